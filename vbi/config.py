@@ -1,0 +1,167 @@
+"""Nested configuration mapping (dict or OmegaConf DictConfig) -> validated Scenario.
+
+Keys left out take the defaults below (the paper's case); unknown keys are errors
+that name the full dotted path. Knows nothing of Hydra beyond accepting a DictConfig.
+"""
+
+from __future__ import annotations
+
+import copy
+from collections.abc import Mapping
+from typing import Any
+
+from vbi.control.laws import PD, Passive, Skyhook
+from vbi.engine.scenario import Scenario, Solver
+from vbi.errors import ConfigError
+from vbi.model import TMD, Bridge, Vehicle
+
+DEFAULTS: dict[str, Any] = {
+    "bridge": {
+        "length": 100.0,
+        "youngs_modulus": 207.0e9,
+        "second_moment": 0.174,
+        "mass_per_length": 20000.0,
+        "damping": 1750.0,
+        "n_modes": 2,
+    },
+    "vehicle": {
+        "model": "quarter_car",
+        "mass": 2172.0,
+        "stiffness": 85439.6,
+        "damping": 2219.6,
+        "speed": 90.0,
+    },
+    "tmd": {"name": "none", "devices": []},
+    "controller": {"kind": "passive"},
+    "solver": {"dt": None, "free_vibration": None, "convective": True, "steps_per_period": 30.0},
+    "output": {"histories": False},
+}
+
+PAPER_TMD_DEVICES = [
+    {"span_fraction": 0.25, "mass": 1.0e4, "stiffness": 280401.59, "damping": 0.0},
+    {"span_fraction": 0.50, "mass": 1.0e4, "stiffness": 17525.08, "damping": 0.0},
+    {"span_fraction": 0.75, "mass": 1.0e4, "stiffness": 280401.59, "damping": 0.0},
+]
+
+CONTROLLER_DEFAULTS: dict[str, dict[str, Any]] = {
+    "passive": {},
+    "skyhook": {"sky_damping": 5000.0, "force_limit": 2000.0, "time_constant": 0.0},
+    "pd": {"kp": 20000.0, "kd": 2000.0, "signal": "suspension", "force_limit": 2000.0,
+           "time_constant": 0.0},
+}
+
+# sections a full pipeline config carries that a single scenario ignores
+PIPELINE_SECTIONS = ("sweep", "cluster", "store", "hydra", "report")
+TMD_DEVICE_KEYS = ("span_fraction", "mass", "stiffness", "damping")
+
+
+def to_plain(config: Any) -> Any:
+    """A DictConfig/ListConfig (or plain containers) as plain dicts and lists."""
+    try:
+        from omegaconf import DictConfig, ListConfig, OmegaConf
+
+        if isinstance(config, DictConfig | ListConfig):
+            return OmegaConf.to_container(config, resolve=True)
+    except ImportError:  # pragma: no cover - omegaconf is a dependency
+        pass
+    if isinstance(config, Mapping):
+        return {k: to_plain(v) for k, v in config.items()}
+    if isinstance(config, list | tuple):
+        return [to_plain(v) for v in config]
+    return config
+
+
+def _merge(defaults: dict, given: Mapping, path: str) -> dict:
+    out = copy.deepcopy(defaults)
+    for key, value in given.items():
+        full = f"{path}.{key}" if path else str(key)
+        if key not in defaults:
+            raise ConfigError(full, value, f"unknown key; known: {sorted(defaults)}")
+        if isinstance(defaults[key], dict) and defaults[key] and key != "devices":
+            if not isinstance(value, Mapping):
+                raise ConfigError(full, value, "must be a mapping")
+            out[key] = _merge(defaults[key], value, full)
+        else:
+            out[key] = value
+    return out
+
+
+def resolve(config: Mapping | None = None) -> dict[str, Any]:
+    """Merge a (partial) nested config onto DEFAULTS, checking every key."""
+    given = to_plain(config) if config is not None else {}
+    if not isinstance(given, Mapping):
+        raise ConfigError("<config>", given, "must be a mapping")
+    given = {k: v for k, v in given.items() if k not in PIPELINE_SECTIONS}
+    ctrl = given.get("controller", {}) or {}
+    if not isinstance(ctrl, Mapping):
+        raise ConfigError("controller", ctrl, "must be a mapping")
+    kind = ctrl.get("kind", "passive")
+    ctrl_defaults = controller_defaults(kind)
+    defaults = copy.deepcopy(DEFAULTS)
+    defaults["controller"] = {"kind": kind, "name": kind, **ctrl_defaults}
+    if "tmd" in given and isinstance(given["tmd"], Mapping) and "name" not in given["tmd"]:
+        defaults["tmd"]["name"] = "custom"
+    merged = _merge(defaults, given, "")
+    devices = merged["tmd"]["devices"]
+    if devices is None:
+        devices = []
+    if not isinstance(devices, list):
+        raise ConfigError("tmd.devices", devices, "must be a list of {span_fraction, mass, stiffness, damping}")
+    clean = []
+    for i, dev in enumerate(devices):
+        if not isinstance(dev, Mapping):
+            raise ConfigError(f"tmd.devices[{i}]", dev, "must be a mapping")
+        for key in dev:
+            if key not in TMD_DEVICE_KEYS:
+                raise ConfigError(f"tmd.devices[{i}].{key}", dev[key], f"unknown key; known: {list(TMD_DEVICE_KEYS)}")
+        for key in ("span_fraction", "mass", "stiffness"):
+            if key not in dev:
+                raise ConfigError(f"tmd.devices[{i}].{key}", None, "is required")
+        clean.append({"damping": 0.0, **dev})
+    merged["tmd"]["devices"] = clean
+    if not isinstance(merged["output"]["histories"], bool):
+        raise ConfigError("output.histories", merged["output"]["histories"], "must be true or false")
+    return merged
+
+
+def controller_defaults(kind: object) -> dict[str, Any]:
+    """Documented defaults of one controller kind (without ``kind``)."""
+    if kind == "fuzzy":
+        from vbi.control.fuzzy_law import FUZZY_DEFAULTS
+
+        return copy.deepcopy(FUZZY_DEFAULTS)
+    if kind not in CONTROLLER_DEFAULTS:
+        raise ConfigError(
+            "controller.kind", kind, f"must be one of {[*CONTROLLER_DEFAULTS, 'fuzzy']}"
+        )
+    return copy.deepcopy(CONTROLLER_DEFAULTS[kind])
+
+
+def build_controller(cfg: Mapping[str, Any]) -> object:
+    """Controller spec from a resolved ``controller`` section."""
+    params = {k: v for k, v in cfg.items() if k not in ("kind", "name")}
+    kind = cfg["kind"]
+    if kind == "passive":
+        return Passive()
+    if kind == "skyhook":
+        return Skyhook(**params)
+    if kind == "pd":
+        return PD(**params)
+    from vbi.control.fuzzy_law import Fuzzy
+
+    return Fuzzy.from_config(params)
+
+
+def scenario_from_config(config: Mapping | None = None) -> Scenario:
+    """Validated Scenario from a nested config mapping (defaults fill the gaps)."""
+    r = resolve(config)
+    return scenario_from_resolved(r)
+
+
+def scenario_from_resolved(r: Mapping[str, Any]) -> Scenario:
+    """Scenario from an already resolved mapping (see :func:`resolve`)."""
+    bridge = Bridge(**r["bridge"])
+    vehicle = Vehicle(**r["vehicle"])
+    tmds = tuple(TMD(**dev, index=i) for i, dev in enumerate(r["tmd"]["devices"]))
+    solver = Solver(**r["solver"])
+    return Scenario(bridge, vehicle, tmds, build_controller(r["controller"]), solver)

@@ -1,0 +1,387 @@
+"""Compiled inner loop: classical RK4 over a batch of scenarios that share a structure.
+
+Everything here is numba ``njit`` on flat arrays; the assembly from the model lives
+in :mod:`vbi.engine.assemble`. One call integrates a whole batch, scenario after
+scenario, each with its own step sizes (the crossing is a whole number of steps, so
+the discontinuity at the exit t = L/v falls on a step boundary and RK4 keeps its
+order). Peaks are accumulated during the run and refined between samples by a
+three-point parabola, so a sampled peak does not under-read the signal's peak.
+
+State layout per scenario: [eta(n), eta'(n), y, y', z(m), z'(m), u_a].
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+# controller kinds (the order of vbi.engine.assemble.CONTROLLER_CODES)
+PASSIVE, SKYHOOK, PD, FUZZY = 0, 1, 2, 3
+# controller parameter columns
+C_LIMIT, C_TAU, C_SIGNAL, C_G1, C_G2, C_ESCALE, C_DESCALE, C_USCALE = range(8)
+N_CTRL = 8
+# peak channels
+P_MID_DISP, P_MID_ACC, P_BODY_DISP, P_BODY_ACC, P_STROKE, P_FORCE = range(6)
+N_PEAK = 6
+# history channels
+H_MID_DISP, H_MID_ACC, H_BODY_DISP, H_BODY_ACC, H_CONTACT, H_FORCE = range(6)
+N_HIST = 6
+
+
+@njit(cache=True, inline="always")
+def _clip(x, lo, hi):
+    return lo if x < lo else (hi if x > hi else x)
+
+
+@njit(cache=True)
+def surface_lookup(table, e, de):
+    """Bilinear interpolation of a table on the uniform grid [-1, 1]^2 (inputs clipped)."""
+    ne = table.shape[0]
+    nd = table.shape[1]
+    e = _clip(e, -1.0, 1.0)
+    de = _clip(de, -1.0, 1.0)
+    he = 2.0 / (ne - 1)
+    hd = 2.0 / (nd - 1)
+    fe = (e + 1.0) / he
+    fd = (de + 1.0) / hd
+    i = min(int(fe), ne - 2)
+    j = min(int(fd), nd - 2)
+    te = fe - i
+    td = fd - j
+    return (
+        (1.0 - te) * (1.0 - td) * table[i, j]
+        + te * (1.0 - td) * table[i + 1, j]
+        + (1.0 - te) * td * table[i, j + 1]
+        + te * td * table[i + 1, j + 1]
+    )
+
+
+@njit(cache=True)
+def _command(kind, p, table, r, rd, y, yd):
+    """Saturated actuator force command [N] from suspension (r, rd) and body (y, yd) state."""
+    if kind == PASSIVE:
+        return 0.0
+    if p[C_SIGNAL] == 0.0:
+        e = -r
+        de = -rd
+    else:
+        e = -y
+        de = -yd
+    if kind == SKYHOOK:
+        u = -p[C_G1] * yd
+    elif kind == PD:
+        u = p[C_G1] * e + p[C_G2] * de
+    else:
+        u = p[C_USCALE] * surface_lookup(table, e / p[C_ESCALE], de / p[C_DESCALE])
+    lim = p[C_LIMIT]
+    return _clip(u, -lim, lim)
+
+
+@njit(cache=True)
+def _shapes(theta, beta, n, psi, dpsi):
+    """psi_j = sin(j theta), dpsi_j = j beta cos(j theta) by the Chebyshev recurrence."""
+    s1 = np.sin(theta)
+    c1 = np.cos(theta)
+    s_prev = 0.0
+    c_prev = 1.0
+    s = s1
+    c = c1
+    for j in range(n):
+        psi[j] = s
+        dpsi[j] = (j + 1) * beta * c
+        s_next = 2.0 * c1 * s - s_prev
+        c_next = 2.0 * c1 * c - c_prev
+        s_prev = s
+        c_prev = c
+        s = s_next
+        c = c_next
+
+
+@njit(cache=True)
+def _deriv(x, dx, on, psi, dpsi, v, n, m, inv_n, cm, km, has_body, mv, kv, cv, weight,
+           phi_t, mt, kt, ct, convective, ckind, cp, table, out):
+    """dx/dt of one scenario; ``out`` receives [w_c, r, r', U, body acc]."""
+    # contact point displacement and velocity from the modes
+    wc = 0.0
+    wcd = 0.0
+    if on:
+        for j in range(n):
+            wc += psi[j] * x[j]
+            wcd += psi[j] * x[n + j]
+            if convective:
+                wcd += v * dpsi[j] * x[j]
+    iy = 2 * n
+    load = 0.0
+    ydd = 0.0
+    u = 0.0
+    r = 0.0
+    rd = 0.0
+    if has_body:
+        y = x[iy]
+        yd = x[iy + 1]
+        r = y - wc
+        rd = yd - wcd
+        if ckind != PASSIVE:
+            tau = cp[C_TAU]
+            if tau > 0.0:
+                u = x[iy + 2 + 2 * m]
+                dx[iy + 2 + 2 * m] = (_command(ckind, cp, table, r, rd, y, yd) - u) / tau
+            else:
+                u = _command(ckind, cp, table, r, rd, y, yd)
+                dx[iy + 2 + 2 * m] = 0.0
+        else:
+            dx[iy + 2 + 2 * m] = 0.0
+        fs = kv * r + cv * rd - u  # suspension + actuator force on the deck, upward
+        ydd = -fs / mv
+        dx[iy] = yd
+        dx[iy + 1] = ydd
+        load = fs - weight
+    else:
+        dx[iy] = 0.0
+        dx[iy + 1] = 0.0
+        dx[iy + 2 + 2 * m] = 0.0
+        load = -weight
+    # modal forces: vehicle (while on the span) then TMDs
+    for j in range(n):
+        dx[j] = x[n + j]
+        dx[n + j] = psi[j] * load if on else 0.0
+    iz = iy + 2
+    for k in range(m):
+        wk = 0.0
+        wkd = 0.0
+        for j in range(n):
+            wk += phi_t[k, j] * x[j]
+            wkd += phi_t[k, j] * x[n + j]
+        fk = kt[k] * (x[iz + k] - wk) + ct[k] * (x[iz + m + k] - wkd)
+        dx[iz + k] = x[iz + m + k]
+        dx[iz + m + k] = -fk / mt[k]
+        for j in range(n):
+            dx[n + j] += phi_t[k, j] * fk
+    for j in range(n):
+        dx[n + j] = (dx[n + j] - cm[j] * x[n + j] - km[j] * x[j]) * inv_n[j]
+    out[0] = wc
+    out[1] = r
+    out[2] = rd
+    out[3] = u
+    out[4] = ydd
+
+
+@njit(cache=True)
+def _track(c, s, t, peak, prev_s, prev_t, count):
+    """Update the running |peak| of channel c with sample s at time t (parabolic refinement)."""
+    a = abs(s)
+    if a > peak[c]:
+        peak[c] = a
+    if count[c] >= 2:
+        y0 = prev_s[c, 0]
+        y1 = prev_s[c, 1]
+        if abs(y1) >= abs(y0) and abs(y1) >= a:
+            h1 = prev_t[c, 1] - prev_t[c, 0]
+            h2 = t - prev_t[c, 1]
+            d1 = (y1 - y0) / h1
+            d2 = (s - y1) / h2
+            curv = (d2 - d1) / (h1 + h2)
+            if curv != 0.0:
+                b = d1 + curv * h1
+                sv = -b / (2.0 * curv)
+                if -h1 <= sv <= h2:
+                    val = abs(y1 + b * sv + curv * sv * sv)
+                    if val > peak[c]:
+                        peak[c] = val
+    prev_s[c, 0] = prev_s[c, 1]
+    prev_t[c, 0] = prev_t[c, 1]
+    prev_s[c, 1] = s
+    prev_t[c, 1] = t
+    count[c] += 1
+
+
+@njit(cache=True)
+def _hermite_at(p0, m0, p1, m1, h, u):
+    u2 = u * u
+    u3 = u2 * u
+    return ((2 * u3 - 3 * u2 + 1) * p0 + (u3 - 2 * u2 + u) * h * m0
+            + (-2 * u3 + 3 * u2) * p1 + (u3 - u2) * h * m1)
+
+
+@njit(cache=True)
+def _track_smooth(c, s, ds, t, peak, prev_s, prev_t, count):
+    """Running |peak| of a channel whose rate ds is known: cubic Hermite between samples."""
+    a = abs(s)
+    if a > peak[c]:
+        peak[c] = a
+    if count[c] >= 1:
+        p0 = prev_s[c, 1]
+        m0 = prev_t[c, 0]  # the previous sample's rate is kept in prev_t[c, 0]
+        h = t - prev_t[c, 1]
+        if m0 * ds <= 0.0 and h > 0.0:
+            qa = 6.0 * p0 + 3.0 * h * m0 - 6.0 * s + 3.0 * h * ds
+            qb = -6.0 * p0 - 4.0 * h * m0 + 6.0 * s - 2.0 * h * ds
+            qc = h * m0
+            if qa == 0.0:
+                if qb != 0.0:
+                    u = -qc / qb
+                    if 0.0 < u < 1.0:
+                        val = abs(_hermite_at(p0, m0, s, ds, h, u))
+                        if val > peak[c]:
+                            peak[c] = val
+            else:
+                disc = qb * qb - 4.0 * qa * qc
+                if disc >= 0.0:
+                    sq = np.sqrt(disc)
+                    for u in ((-qb + sq) / (2.0 * qa), (-qb - sq) / (2.0 * qa)):
+                        if 0.0 < u < 1.0:
+                            val = abs(_hermite_at(p0, m0, s, ds, h, u))
+                            if val > peak[c]:
+                                peak[c] = val
+    prev_s[c, 1] = s
+    prev_t[c, 1] = t
+    prev_t[c, 0] = ds
+    count[c] += 1
+
+
+@njit(cache=True)
+def integrate_batch(n, m, has_body, convective, ckind, table,
+                    inv_n, cm, km, beta, speed, mv, kv, cv, weight,
+                    phi_t, mt, kt, ct, phi_mid, cparams,
+                    dt_on, n_on, dt_free, n_free,
+                    peaks, tmd_peaks, body_acc_rms, final_state,
+                    record, hist_t, hist, hist_tmd):
+    """Integrate every scenario of a batch; fills peaks, rms, final state and histories.
+
+    Shapes: per-scenario arrays lead with the batch size B; ``peaks`` (B, N_PEAK),
+    ``tmd_peaks`` (B, m), ``final_state`` (B, 2n+2+2m+1); histories (B, H, ...) with
+    H >= n_on + n_free + 1 when ``record`` (rows past a scenario's end are left as given).
+    """
+    nb = speed.shape[0]
+    ns = 2 * n + 2 + 2 * m + 1
+    nch = N_PEAK + m
+    x = np.empty(ns)
+    xs = np.empty(ns)
+    k1 = np.empty(ns)
+    k2 = np.empty(ns)
+    k3 = np.empty(ns)
+    k4 = np.empty(ns)
+    psi = np.empty(n)
+    dpsi = np.empty(n)
+    psi_h = np.empty(n)
+    dpsi_h = np.empty(n)
+    psi_e = np.empty(n)
+    dpsi_e = np.empty(n)
+    out = np.empty(5)
+    out_l = np.empty(5)
+    prev_s = np.zeros((nch, 2))
+    prev_t = np.zeros((nch, 2))
+    count = np.zeros(nch, dtype=np.int64)
+    peak = np.zeros(nch)
+    for b in range(nb):
+        x[:] = 0.0
+        peak[:] = 0.0
+        count[:] = 0
+        v = speed[b]
+        bet = beta[b]
+        n_total = n_on[b] + n_free[b]
+        t = 0.0
+        rms_acc = 0.0
+        prev_acc2 = 0.0
+        _shapes(0.0, bet, n, psi, dpsi)
+        for step in range(n_total + 1):
+            on = step < n_on[b]
+            dt = dt_on[b] if on else dt_free[b]
+            if step < n_on[b]:
+                t = step * dt_on[b]
+            else:
+                t = n_on[b] * dt_on[b] + (step - n_on[b]) * dt_free[b]
+            # k1 doubles as the sample at the start of the step (or the end of the run)
+            _deriv(x, k1, on, psi, dpsi, v, n, m, inv_n[b], cm[b], km[b], has_body, mv[b],
+                   kv[b], cv[b], weight[b], phi_t[b], mt[b], kt[b], ct[b], convective,
+                   ckind, cparams[b], table, out)
+            if step == n_on[b]:
+                # left limit at the exit: the vehicle still on the span
+                _deriv(x, k2, True, psi, dpsi, v, n, m, inv_n[b], cm[b], km[b], has_body,
+                       mv[b], kv[b], cv[b], weight[b], phi_t[b], mt[b], kt[b], ct[b],
+                       convective, ckind, cparams[b], table, out_l)
+                mid_left = 0.0
+                for j in range(n):
+                    mid_left += phi_mid[b, j] * k2[n + j]
+                # the deck acceleration is continuous at the exit but has a corner there
+                _track(P_MID_ACC, mid_left, t, peak, prev_s, prev_t, count)
+                count[P_MID_ACC] = 0
+                if has_body:
+                    _track_smooth(P_STROKE, out_l[1], out_l[2], t, peak, prev_s, prev_t, count)
+                    _track(P_BODY_ACC, out_l[4], t, peak, prev_s, prev_t, count)
+                    _track(P_FORCE, out_l[3], t, peak, prev_s, prev_t, count)
+                    acc2 = out_l[4] * out_l[4]
+                    rms_acc += 0.5 * (prev_acc2 + acc2) * dt_on[b]
+                    # body acceleration and force may jump at the exit: new segments
+                    count[P_BODY_ACC] = 0
+                    count[P_FORCE] = 0
+            mid_d = 0.0
+            mid_v = 0.0
+            mid_a = 0.0
+            for j in range(n):
+                mid_d += phi_mid[b, j] * x[j]
+                mid_v += phi_mid[b, j] * x[n + j]
+                mid_a += phi_mid[b, j] * k1[n + j]
+            _track_smooth(P_MID_DISP, mid_d, mid_v, t, peak, prev_s, prev_t, count)
+            _track(P_MID_ACC, mid_a, t, peak, prev_s, prev_t, count)
+            if has_body:
+                _track_smooth(P_BODY_DISP, x[2 * n], x[2 * n + 1], t, peak, prev_s, prev_t, count)
+                _track(P_BODY_ACC, out[4], t, peak, prev_s, prev_t, count)
+                _track(P_FORCE, out[3], t, peak, prev_s, prev_t, count)
+                if on:
+                    _track_smooth(P_STROKE, out[1], out[2], t, peak, prev_s, prev_t, count)
+                    acc2 = out[4] * out[4]
+                    if step > 0:
+                        rms_acc += 0.5 * (prev_acc2 + acc2) * dt
+                    prev_acc2 = acc2
+            for k in range(m):
+                wk = 0.0
+                wkd = 0.0
+                for j in range(n):
+                    wk += phi_t[b, k, j] * x[j]
+                    wkd += phi_t[b, k, j] * x[n + j]
+                _track_smooth(N_PEAK + k, x[2 * n + 2 + k] - wk, x[2 * n + 2 + m + k] - wkd, t,
+                              peak, prev_s, prev_t, count)
+            if record:
+                hist_t[b, step] = t
+                hist[b, step, H_MID_DISP] = mid_d
+                hist[b, step, H_MID_ACC] = mid_a
+                hist[b, step, H_BODY_DISP] = x[2 * n]
+                hist[b, step, H_BODY_ACC] = out[4]
+                hist[b, step, H_CONTACT] = out[0]
+                hist[b, step, H_FORCE] = out[3]
+                for k in range(m):
+                    hist_tmd[b, step, k] = x[2 * n + 2 + k]
+            if step == n_total:
+                break
+            # RK4 stages; shapes at mid-step and end of step (on the span only)
+            if on:
+                _shapes(bet * v * (t + 0.5 * dt), bet, n, psi_h, dpsi_h)
+                _shapes(bet * v * (t + dt), bet, n, psi_e, dpsi_e)
+            for i in range(ns):
+                xs[i] = x[i] + 0.5 * dt * k1[i]
+            _deriv(xs, k2, on, psi_h, dpsi_h, v, n, m, inv_n[b], cm[b], km[b], has_body,
+                   mv[b], kv[b], cv[b], weight[b], phi_t[b], mt[b], kt[b], ct[b], convective,
+                   ckind, cparams[b], table, out_l)
+            for i in range(ns):
+                xs[i] = x[i] + 0.5 * dt * k2[i]
+            _deriv(xs, k3, on, psi_h, dpsi_h, v, n, m, inv_n[b], cm[b], km[b], has_body,
+                   mv[b], kv[b], cv[b], weight[b], phi_t[b], mt[b], kt[b], ct[b], convective,
+                   ckind, cparams[b], table, out_l)
+            for i in range(ns):
+                xs[i] = x[i] + dt * k3[i]
+            _deriv(xs, k4, on, psi_e, dpsi_e, v, n, m, inv_n[b], cm[b], km[b], has_body,
+                   mv[b], kv[b], cv[b], weight[b], phi_t[b], mt[b], kt[b], ct[b], convective,
+                   ckind, cparams[b], table, out_l)
+            for i in range(ns):
+                x[i] += dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
+            if on:
+                psi[:] = psi_e
+                dpsi[:] = dpsi_e
+        for c in range(N_PEAK):
+            peaks[b, c] = peak[c]
+        for k in range(m):
+            tmd_peaks[b, k] = peak[N_PEAK + k]
+        crossing = n_on[b] * dt_on[b]
+        body_acc_rms[b] = np.sqrt(rms_acc / crossing) if has_body else 0.0
+        final_state[b, :] = x

@@ -1,0 +1,95 @@
+"""One scenario: the physical model, the control law and the solver settings."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+from vbi.control.laws import Passive
+from vbi.errors import ConfigError
+from vbi.model import TMD, Bridge, Vehicle
+
+
+@dataclass(frozen=True)
+class Solver:
+    """Fixed-step RK4 settings.
+
+    Parameters
+    ----------
+    dt : largest time step [s]; None chooses it from the fastest rate in the model
+        and ``steps_per_period``. The crossing (and the free phase) are split into a
+        whole number of steps no longer than dt.
+    free_vibration : duration after the vehicle leaves [s]; None = one fundamental
+        bridge period 1/f1.
+    convective : include v * phi'(vt) * eta in the contact velocity.
+    steps_per_period : RK4 steps per period of the fastest rate (accuracy target).
+    """
+
+    dt: float | None = None
+    free_vibration: float | None = None
+    convective: bool = True
+    steps_per_period: float = 30.0
+
+    def __post_init__(self) -> None:
+        if self.dt is not None:
+            _finite_positive("solver.dt", self.dt)
+        if self.free_vibration is not None:
+            fv = self.free_vibration
+            if isinstance(fv, bool) or not isinstance(fv, int | float) or not math.isfinite(fv) or fv < 0:
+                raise ConfigError("solver.free_vibration", fv, "must be null or a finite number >= 0 [s]")
+        if not isinstance(self.convective, bool):
+            raise ConfigError("solver.convective", self.convective, "must be true or false")
+        _finite_positive("solver.steps_per_period", self.steps_per_period)
+        if self.steps_per_period < 4:
+            raise ConfigError("solver.steps_per_period", self.steps_per_period, "must be >= 4")
+
+
+def _finite_positive(key: str, value: object) -> None:
+    if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value) or value <= 0:
+        raise ConfigError(key, value, "must be a finite number > 0")
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """Everything needed to integrate one crossing."""
+
+    bridge: Bridge = field(default_factory=Bridge)
+    vehicle: Vehicle = field(default_factory=Vehicle)
+    tmds: tuple[TMD, ...] = ()
+    controller: object = field(default_factory=Passive)
+    solver: Solver = field(default_factory=Solver)
+
+    def __post_init__(self) -> None:
+        if not self.vehicle.has_body and getattr(self.controller, "kind", "passive") != "passive":
+            raise ConfigError(
+                "controller.kind", self.controller.kind,
+                "an actuator needs a body: use vehicle.model=quarter_car or controller=passive",
+            )
+
+    @property
+    def crossing_time(self) -> float:
+        """L / v [s]."""
+        return self.bridge.length / self.vehicle.speed
+
+    @property
+    def free_vibration_time(self) -> float:
+        """Duration of the free phase after the exit [s]."""
+        fv = self.solver.free_vibration
+        return 1.0 / float(self.bridge.frequencies[0]) if fv is None else float(fv)
+
+    def structure(self) -> tuple:
+        """What must be shared by the scenarios of one batch."""
+        return (
+            self.bridge.n_modes,
+            len(self.tmds),
+            self.vehicle.model,
+            self.solver.convective,
+            _controller_structure(self.controller),
+        )
+
+
+def _controller_structure(controller: object) -> tuple:
+    kind = getattr(controller, "kind", "passive")
+    if kind == "fuzzy":
+        return (kind, controller.membership)
+    return (kind,)

@@ -1,0 +1,211 @@
+"""Validated physical description: beam, vehicle, tuned mass dampers.
+
+Frozen dataclasses, SI units, no knowledge of how they are integrated. The beam is
+simply supported Euler-Bernoulli with sine modes phi_j(x) = sin(j pi x / L) and a
+uniform viscous damping c_eq per metre of span; z is positive upward.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from vbi.errors import ConfigError
+
+GRAVITY = 9.81  # m/s^2
+
+VEHICLE_MODELS = ("quarter_car", "moving_force")
+
+
+def _positive(key: str, value: float) -> float:
+    if isinstance(value, bool) or not isinstance(value, int | float | np.floating | np.integer):
+        raise ConfigError(key, value, "must be a number")
+    value = float(value)
+    if not math.isfinite(value) or value <= 0.0:
+        raise ConfigError(key, value, "must be a finite number > 0")
+    return value
+
+
+def _non_negative(key: str, value: float) -> float:
+    if isinstance(value, bool) or not isinstance(value, int | float | np.floating | np.integer):
+        raise ConfigError(key, value, "must be a number")
+    value = float(value)
+    if not math.isfinite(value) or value < 0.0:
+        raise ConfigError(key, value, "must be a finite number >= 0")
+    return value
+
+
+@dataclass(frozen=True)
+class Bridge:
+    """Simply supported Euler-Bernoulli beam described by its first ``n_modes`` modes.
+
+    Parameters
+    ----------
+    length : span L [m]
+    youngs_modulus : E [Pa]
+    second_moment : I [m^4]
+    mass_per_length : mu [kg/m]
+    damping : c_eq, viscous damping per metre of span [N s/m^2]
+    n_modes : number of sine modes kept (>= 1)
+    """
+
+    length: float = 100.0
+    youngs_modulus: float = 207.0e9
+    second_moment: float = 0.174
+    mass_per_length: float = 20000.0
+    damping: float = 1750.0
+    n_modes: int = 2
+
+    def __post_init__(self) -> None:
+        for name in ("length", "youngs_modulus", "second_moment", "mass_per_length"):
+            object.__setattr__(self, name, _positive(f"bridge.{name}", getattr(self, name)))
+        object.__setattr__(self, "damping", _non_negative("bridge.damping", self.damping))
+        n = self.n_modes
+        if isinstance(n, bool) or not isinstance(n, int | np.integer) or n < 1:
+            raise ConfigError("bridge.n_modes", n, "must be an integer >= 1")
+        object.__setattr__(self, "n_modes", int(n))
+
+    @property
+    def flexural_rigidity(self) -> float:
+        """EI [N m^2]."""
+        return self.youngs_modulus * self.second_moment
+
+    @property
+    def mode_numbers(self) -> np.ndarray:
+        """j = 1..n_modes."""
+        return np.arange(1, self.n_modes + 1)
+
+    @property
+    def angular_frequencies(self) -> np.ndarray:
+        """omega_j = (j pi / L)^2 sqrt(EI / mu) [rad/s]."""
+        j = self.mode_numbers
+        return (j * np.pi / self.length) ** 2 * math.sqrt(self.flexural_rigidity / self.mass_per_length)
+
+    @property
+    def frequencies(self) -> np.ndarray:
+        """f_j [Hz]."""
+        return self.angular_frequencies / (2.0 * np.pi)
+
+    @property
+    def modal_mass(self) -> float:
+        """N_j = mu L / 2 [kg], the same for every sine mode."""
+        return self.mass_per_length * self.length / 2.0
+
+    @property
+    def modal_damping(self) -> float:
+        """c_eq L / 2 [N s/m], the same for every sine mode."""
+        return self.damping * self.length / 2.0
+
+    @property
+    def damping_ratios(self) -> np.ndarray:
+        """zeta_j = c_eq / (2 mu omega_j) [-]."""
+        return self.damping / (2.0 * self.mass_per_length * self.angular_frequencies)
+
+    @property
+    def critical_speeds_paper(self) -> np.ndarray:
+        """The paper's Eq. (5): v_cr,j = 2 f_j L [m/s] (crossing frequency pi v / L = omega_j)."""
+        return 2.0 * self.frequencies * self.length
+
+    @property
+    def critical_speeds_resonance(self) -> np.ndarray:
+        """Resonance of mode j under one moving load: v = 2 f_j L / j [m/s]."""
+        return 2.0 * self.frequencies * self.length / self.mode_numbers
+
+    def static_midspan_deflection(self, force: float) -> float:
+        """P L^3 / (48 EI) [m] for a point force P [N] at mid-span (magnitude)."""
+        return force * self.length**3 / (48.0 * self.flexural_rigidity)
+
+    def mode_shapes(self, x: np.ndarray | float) -> np.ndarray:
+        """phi_j(x) for j = 1..n, shape (..., n_modes)."""
+        x = np.asarray(x, dtype=float)[..., None]
+        return np.sin(self.mode_numbers * np.pi * x / self.length)
+
+
+@dataclass(frozen=True)
+class Vehicle:
+    """A vehicle crossing at constant speed.
+
+    Parameters
+    ----------
+    model : ``quarter_car`` (1-DOF sprung mass on spring and damper) or
+        ``moving_force`` (its weight m g only)
+    mass : body mass m [kg]
+    stiffness : suspension spring k [N/m] (quarter car only)
+    damping : suspension damper c [N s/m] (quarter car only)
+    speed : v [m/s]
+    """
+
+    model: str = "quarter_car"
+    mass: float = 2172.0
+    stiffness: float = 85439.6
+    damping: float = 2219.6
+    speed: float = 90.0
+
+    def __post_init__(self) -> None:
+        if self.model not in VEHICLE_MODELS:
+            raise ConfigError("vehicle.model", self.model, f"must be one of {list(VEHICLE_MODELS)}")
+        object.__setattr__(self, "mass", _positive("vehicle.mass", self.mass))
+        object.__setattr__(self, "speed", _positive("vehicle.speed", self.speed))
+        object.__setattr__(self, "stiffness", _positive("vehicle.stiffness", self.stiffness))
+        object.__setattr__(self, "damping", _non_negative("vehicle.damping", self.damping))
+
+    @property
+    def weight(self) -> float:
+        """m g [N]."""
+        return self.mass * GRAVITY
+
+    @property
+    def has_body(self) -> bool:
+        return self.model == "quarter_car"
+
+    @property
+    def frequency(self) -> float:
+        """Body natural frequency on a rigid road sqrt(k/m)/2pi [Hz]."""
+        return math.sqrt(self.stiffness / self.mass) / (2.0 * math.pi)
+
+
+@dataclass(frozen=True)
+class TMD:
+    """A tuned mass damper hanging from the deck at ``span_fraction`` * L.
+
+    Parameters
+    ----------
+    span_fraction : position x / L, in [0, 1]
+    mass : m_t [kg]
+    stiffness : k_t [N/m]
+    damping : c_t [N s/m]
+    """
+
+    span_fraction: float
+    mass: float
+    stiffness: float
+    damping: float = 0.0
+    index: int = field(default=0, compare=False, repr=False)
+
+    def __post_init__(self) -> None:
+        p = f"tmd.devices[{self.index}]"
+        sf = self.span_fraction
+        if isinstance(sf, bool) or not isinstance(sf, int | float | np.floating | np.integer) or not (
+            math.isfinite(float(sf)) and 0.0 <= float(sf) <= 1.0
+        ):
+            raise ConfigError(f"{p}.span_fraction", sf, "must be a number in [0, 1] (a place on the span)")
+        object.__setattr__(self, "span_fraction", float(sf))
+        object.__setattr__(self, "mass", _positive(f"{p}.mass", self.mass))
+        object.__setattr__(self, "stiffness", _positive(f"{p}.stiffness", self.stiffness))
+        object.__setattr__(self, "damping", _non_negative(f"{p}.damping", self.damping))
+
+    @property
+    def frequency(self) -> float:
+        """sqrt(k_t/m_t)/2pi [Hz]."""
+        return math.sqrt(self.stiffness / self.mass) / (2.0 * math.pi)
+
+
+def paper_tmds() -> tuple[TMD, ...]:
+    """The paper's Table 1: undamped TMDs at L/4 and 3L/4 (tuned to mode 2) and L/2 (mode 1)."""
+    return (
+        TMD(0.25, 1.0e4, 280401.59, 0.0, index=0),
+        TMD(0.50, 1.0e4, 17525.08, 0.0, index=1),
+        TMD(0.75, 1.0e4, 280401.59, 0.0, index=2),
+    )

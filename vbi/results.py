@@ -1,0 +1,102 @@
+"""The dataset contract: variable names, units and long names, and one scenario's Dataset."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+import xarray as xr
+import yaml
+
+from vbi.engine import BatchResult, Scenario
+
+# name: (units, long_name)
+PEAKS: dict[str, tuple[str, str]] = {
+    "midspan_disp_max": ("m", "max abs mid-span deflection over the run"),
+    "midspan_acc_max": ("m/s^2", "max abs mid-span acceleration over the run"),
+    "body_disp_max": ("m", "max abs vehicle body displacement over the run"),
+    "body_acc_max": ("m/s^2", "max abs vehicle body acceleration over the run"),
+    "body_acc_rms": ("m/s^2", "rms vehicle body acceleration during the crossing"),
+    "suspension_stroke_max": ("m", "max abs suspension stroke y - w_c while on the span"),
+    "actuator_force_max": ("N", "max abs actuator force over the run"),
+    "daf": ("1", "dynamic amplification midspan_disp_max / (m g L^3 / 48 EI)"),
+}
+TMD_PEAKS: dict[str, tuple[str, str]] = {
+    "tmd_stroke_max": ("m", "max abs TMD displacement relative to the deck over the run"),
+}
+HISTORIES: dict[str, tuple[str, str]] = {
+    "midspan_disp": ("m", "mid-span deflection"),
+    "midspan_acc": ("m/s^2", "mid-span acceleration"),
+    "body_disp": ("m", "vehicle body displacement"),
+    "body_acc": ("m/s^2", "vehicle body acceleration"),
+    "contact_disp": ("m", "deck displacement under the wheel (0 off the span)"),
+    "actuator_force": ("N", "actuator force on the body"),
+    "tmd_disp": ("m", "TMD mass displacement"),
+}
+MODAL: dict[str, tuple[str, str]] = {
+    "frequency": ("Hz", "bridge natural frequency f_j"),
+    "critical_speed_paper": ("m/s", "critical speed 2 f_j L (paper Eq. 5)"),
+    "critical_speed_resonance": ("m/s", "resonance speed of mode j under one load, 2 f_j L / j"),
+}
+COORDS: dict[str, tuple[str, str]] = {
+    "time": ("s", "time since the vehicle entered the span"),
+    "mode": ("1", "bending mode number j"),
+    "tmd_index": ("1", "TMD number in the layout"),
+}
+ALL_VARIABLES = {**PEAKS, **TMD_PEAKS, **HISTORIES, **MODAL, **COORDS}
+
+
+def attrs(name: str) -> dict[str, str]:
+    """``units`` and ``long_name`` of a contract variable."""
+    units, long_name = ALL_VARIABLES[name]
+    return {"units": units, "long_name": long_name}
+
+
+def modal_dataset(scenario: Scenario) -> xr.Dataset:
+    """frequency(mode) and both critical-speed definitions."""
+    br = scenario.bridge
+    mode = br.mode_numbers
+    return xr.Dataset(
+        {
+            "frequency": ("mode", br.frequencies, attrs("frequency")),
+            "critical_speed_paper": ("mode", br.critical_speeds_paper, attrs("critical_speed_paper")),
+            "critical_speed_resonance": (
+                "mode", br.critical_speeds_resonance, attrs("critical_speed_resonance")
+            ),
+        },
+        coords={"mode": ("mode", mode, attrs("mode"))},
+    )
+
+
+def scenario_dataset(scenario: Scenario, result: BatchResult, index: int,
+                     resolved: dict[str, Any] | None = None) -> xr.Dataset:
+    """One scenario of a batch result as a Dataset following the contract."""
+    ds = modal_dataset(scenario)
+    for name in PEAKS:
+        ds[name] = xr.DataArray(result.peaks[name][index], attrs=attrs(name))
+    m = len(scenario.tmds)
+    ds = ds.assign_coords(tmd_index=("tmd_index", np.arange(m), attrs("tmd_index")))
+    ds["tmd_stroke_max"] = ("tmd_index", result.tmd_stroke_max[index], attrs("tmd_stroke_max"))
+    ds["tmd_span_fraction"] = ("tmd_index", np.array([t.span_fraction for t in scenario.tmds]),
+                               {"units": "1", "long_name": "TMD position x / L"})
+    ds["speed_parameter"] = xr.DataArray(
+        scenario.vehicle.speed / (2.0 * scenario.bridge.frequencies[0] * scenario.bridge.length),
+        attrs={"units": "1", "long_name": "speed parameter alpha = v / (2 f_1 L)"},
+    )
+    ds["status"] = xr.DataArray(
+        np.int8(1 if result.ok[index] else 2),
+        attrs={"long_name": "scenario status", "flag_values": [0, 1, 2],
+               "flag_meanings": "pending done failed"},
+    )
+    if result.time is not None:
+        t = result.time[index]
+        ds = ds.assign_coords(time=("time", t, attrs("time")))
+        for name, series in result.histories.items():
+            ds[name] = ("time", series[index], attrs(name))
+        ds["tmd_disp"] = (("tmd_index", "time"), result.tmd_disp[index], attrs("tmd_disp"))
+    if resolved is not None:
+        ds.attrs["config"] = yaml.safe_dump(resolved, sort_keys=False)
+    from vbi import __version__
+
+    ds.attrs["vbi_version"] = __version__
+    return ds
