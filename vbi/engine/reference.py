@@ -33,7 +33,9 @@ class ReferenceResult:
     peaks: dict[str, float]
 
 
-def _matrices(s: Scenario, x_vehicle: float | None):
+def system_matrices(s: Scenario, x_vehicle: float | None):
+    """Diagonal mass (dof,), stiffness and damping (dof, dof) of q = [eta, y, z], with the
+    vehicle spring and damper attached at x_vehicle [m] (None: off the span)."""
     br, ve = s.bridge, s.vehicle
     n, m = br.n_modes, len(s.tmds)
     dof = n + 1 + m
@@ -71,7 +73,7 @@ def _rhs_factory(s: Scenario, on_span: bool):
     dof = n + 1 + m
     j = br.mode_numbers
     beta = np.pi / br.length
-    base_mass, base_k, base_c = _matrices(s, None)
+    base_mass, base_k, base_c = system_matrices(s, None)
     if not on_span:
         mass, k_off, c_off = base_mass, base_k, base_c
     ctrl = s.controller
@@ -101,7 +103,7 @@ def _rhs_factory(s: Scenario, on_span: bool):
             xv = ve.speed * t
             phi = np.sin(j * beta * xv)
             dphi = j * beta * np.cos(j * beta * xv)
-            mass, kk, cc = _matrices(s, xv)
+            mass, kk, cc = system_matrices(s, xv)
             if ve.has_body and s.solver.convective:
                 # c (y' - phi.eta' - v phi'.eta): the convective part acts like a stiffness
                 g = np.zeros(dof)

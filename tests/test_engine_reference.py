@@ -1,0 +1,87 @@
+"""The fixed-step compiled engine against the independent reference path (matrix
+formulation, scipy DOP853, rtol 1e-11) on the paper's case, with and without the
+paper's TMDs, at speeds across 10-200 m/s and the default time step.
+
+Tolerances (issue 2): displacement peaks within 1e-4 relative, acceleration peaks
+within 1e-3; TMD strokes are displacements (1e-4).
+"""
+
+import numpy as np
+import pytest
+
+from vbi.config import scenario_from_config
+from vbi.engine import run_batch
+from vbi.engine.reference import reference_solve
+
+SPEEDS = [10.0, 42.16, 84.32, 90.0, 150.0, 200.0]
+DISPLACEMENTS = ["midspan_disp_max", "body_disp_max", "suspension_stroke_max"]
+ACCELERATIONS = ["midspan_acc_max", "body_acc_max"]
+
+
+@pytest.fixture(scope="module", params=["none", "paper"])
+def comparison(request):
+    from vbi.config import PAPER_TMD_DEVICES
+
+    devices = PAPER_TMD_DEVICES if request.param == "paper" else []
+    scenarios = [
+        scenario_from_config({"vehicle": {"speed": v}, "tmd": {"devices": devices}})
+        for v in SPEEDS
+    ]
+    batch = run_batch(scenarios)  # all speeds in one call
+    refs = [reference_solve(s, samples_per_second=4000) for s in scenarios]
+    return batch, refs
+
+
+@pytest.mark.parametrize("name", DISPLACEMENTS)
+def test_displacement_peaks(comparison, name):
+    batch, refs = comparison
+    got = batch.peaks[name]
+    want = np.array([r.peaks[name] for r in refs])
+    np.testing.assert_allclose(got, want, rtol=1e-4)
+
+
+@pytest.mark.parametrize("name", ACCELERATIONS)
+def test_acceleration_peaks(comparison, name):
+    batch, refs = comparison
+    got = batch.peaks[name]
+    want = np.array([r.peaks[name] for r in refs])
+    np.testing.assert_allclose(got, want, rtol=1e-3)
+
+
+def test_tmd_strokes(comparison):
+    batch, refs = comparison
+    for b, r in enumerate(refs):
+        if r.tmd_stroke.size:
+            np.testing.assert_allclose(batch.tmd_stroke_max[b], np.abs(r.tmd_stroke).max(axis=1),
+                                       rtol=1e-4)
+
+
+def test_final_state(comparison):
+    """The whole state at the end of the free phase, not only the peaks."""
+    batch, refs = comparison
+    for b, r in enumerate(refs):
+        n = 2  # modes
+        dof = r.final_state[: (r.final_state.size - 1) // 2].size
+        eta = batch.final_state[b, :n]
+        np.testing.assert_allclose(eta, r.final_state[:n], rtol=1e-3, atol=1e-4 * np.abs(eta).max())
+        assert dof >= n + 1
+
+
+def test_batch_equals_single_runs():
+    """A scenario's result does not depend on its batch-mates."""
+    scenarios = [scenario_from_config({"vehicle": {"speed": v}}) for v in (20.0, 90.0, 180.0)]
+    together = run_batch(scenarios)
+    for i, s in enumerate(scenarios):
+        alone = run_batch([s])
+        for name, values in together.peaks.items():
+            assert values[i] == alone.peaks[name][0], name
+
+
+def test_convective_term_switch_matters_and_is_verified():
+    on = scenario_from_config({"vehicle": {"speed": 150.0}})
+    off = scenario_from_config({"vehicle": {"speed": 150.0}, "solver": {"convective": False}})
+    r_on, r_off = run_batch([on]), run_batch([off])
+    ref_off = reference_solve(off, samples_per_second=4000)
+    assert r_off.peaks["body_acc_max"][0] == pytest.approx(ref_off.peaks["body_acc_max"], rel=1e-3)
+    # at 150 m/s the convective velocity v phi' eta is comparable to phi eta'
+    assert abs(r_on.peaks["body_acc_max"][0] / r_off.peaks["body_acc_max"][0] - 1) > 0.01

@@ -1,0 +1,73 @@
+"""Moving constant force on an undamped beam (Fryba): the engine's dynamic amplification
+against the closed-form table of REFERENCES.md within 0.5 %.
+
+Model: vehicle.model = moving_force on the paper's bridge with c_eq = 0, 30 modes,
+default time step (30 RK4 steps per period of mode 30), free vibration of one
+fundamental period after the exit (the DAF of REFERENCES.md takes the max over
+the forced and free phases).
+"""
+
+import numpy as np
+import pytest
+
+from vbi.config import scenario_from_config
+from vbi.engine import run_batch
+from vbi.model import Bridge
+
+N_MODES = 30
+TABLE = [(0.1, 1.0965), (0.2, 1.0653), (0.25, 1.2576), (0.5, 1.7054), (0.617, 1.7317)]
+
+
+def fryba_daf_closed_form(alpha, n_modes=60, samples=40001):
+    """Independent numpy evaluation of the closed form (forced + free phases)."""
+    br = Bridge(damping=0.0, n_modes=n_modes)
+    v = alpha * 2 * br.frequencies[0] * br.length
+    w = br.angular_frequencies
+    big = br.mode_numbers * np.pi * v / br.length
+    p_over = 2.0 / (br.mass_per_length * br.length)  # per unit force
+    t_exit = br.length / v
+    t = np.linspace(0, t_exit, samples)[:, None]
+    eta = p_over / (w**2 - big**2) * (np.sin(big * t) - big / w * np.sin(w * t))
+    phi_mid = np.sin(br.mode_numbers * np.pi / 2)
+    forced = np.abs(eta @ phi_mid).max()
+    e0 = eta[-1]
+    de0 = p_over / (w**2 - big**2) * (big * np.cos(big * t_exit) - big * np.cos(w * t_exit))
+    # free phase: each mode's amplitude at mid-span
+    amp = np.sqrt(e0**2 + (de0 / w) ** 2)
+    tf = np.linspace(0, 1 / br.frequencies[0], samples)[:, None]
+    free = np.abs((e0 * np.cos(w * tf) + de0 / w * np.sin(w * tf)) @ phi_mid).max()
+    assert amp.sum() > 0
+    return max(forced, free) / br.static_midspan_deflection(1.0)
+
+
+@pytest.fixture(scope="module")
+def engine_daf():
+    br = Bridge()
+    speeds = [a * 2 * br.frequencies[0] * br.length for a, _ in TABLE]
+    scenarios = [
+        scenario_from_config(
+            {"bridge": {"damping": 0.0, "n_modes": N_MODES},
+             "vehicle": {"model": "moving_force", "speed": float(v)}}
+        )
+        for v in speeds
+    ]
+    return run_batch(scenarios).peaks["daf"]
+
+
+@pytest.mark.parametrize("i", range(len(TABLE)))
+def test_daf_matches_reference_table(engine_daf, i):
+    alpha, daf = TABLE[i]
+    assert engine_daf[i] == pytest.approx(daf, rel=5e-3), f"alpha={alpha}"
+
+
+@pytest.mark.parametrize("alpha", [0.25, 0.617])
+def test_closed_form_reproduces_table(alpha):
+    """Guard on the table itself: our numpy closed form agrees with it."""
+    expected = dict(TABLE)[alpha]
+    assert fryba_daf_closed_form(alpha) == pytest.approx(expected, rel=2e-3)
+
+
+def test_engine_matches_closed_form_tightly(engine_daf):
+    alpha = 0.5
+    cf = fryba_daf_closed_form(alpha, n_modes=N_MODES)
+    assert engine_daf[3] == pytest.approx(cf, rel=2e-4)
