@@ -53,5 +53,5 @@ def test_bad_input_names_key_and_value(config, key, value):
 
 
 def test_moving_force_rejects_actuator():
-    with pytest.raises(ConfigError, match="controller.kind"):
+    with pytest.raises(ConfigError, match=r"controller\.kind"):
         vbi.simulate({"vehicle": {"model": "moving_force"}, "controller": {"kind": "pd"}})

@@ -2,7 +2,7 @@
 
 __version__ = "0.1.0"
 
-from vbi.errors import ConfigError  # noqa: E402
-from vbi.simulate import simulate  # noqa: E402
+from vbi.errors import ConfigError
+from vbi.simulate import simulate
 
 __all__ = ["ConfigError", "__version__", "simulate"]

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -35,6 +34,8 @@ def controller_gains(controller: object) -> tuple[float, float, float, float]:
     """Equivalent (suspension stiffness, suspension damping, body stiffness, body damping)
     bounds an actuator law adds [N/m, N s/m], for the time-step bound."""
     kind = getattr(controller, "kind", "passive")
+    if kind == "passive" or controller.force_limit == 0.0:
+        return 0.0, 0.0, 0.0, 0.0  # a saturated-at-zero actuator adds nothing
     if kind == "skyhook":
         return 0.0, 0.0, 0.0, controller.sky_damping
     if kind == "pd":
@@ -72,7 +73,9 @@ def _columns(scenarios: Sequence[Scenario]) -> dict[str, np.ndarray]:
             [[getattr(t, name) for t in s.tmds] for s in scenarios], dtype=float
         ).reshape(len(scenarios), m)
     c["gains"] = np.array([controller_gains(s.controller) for s in scenarios]).reshape(-1, 4)
-    c["tau"] = np.array([getattr(s.controller, "time_constant", 0.0) for s in scenarios])
+    c["tau"] = np.array([getattr(s.controller, "time_constant", 0.0)
+                         if getattr(s.controller, "force_limit", 0.0) > 0 else 0.0
+                         for s in scenarios])
     c["crossing"] = c["bridge_length"] / c["vehicle_speed"]
     j = np.arange(1, n + 1)
     ei = c["bridge_youngs_modulus"] * c["bridge_second_moment"]

@@ -378,6 +378,9 @@ def integrate_batch(n, m, has_body, convective, ckind, table,
             if on:
                 psi[:] = psi_e
                 dpsi[:] = dpsi_e
+        if ckind != PASSIVE and peak[P_FORCE] > cparams[b, C_LIMIT]:
+            # the parabola overshoots the flat top of a saturated force
+            peak[P_FORCE] = cparams[b, C_LIMIT]
         for c in range(N_PEAK):
             peaks[b, c] = peak[c]
         for k in range(m):

@@ -73,9 +73,7 @@ def _rhs_factory(s: Scenario, on_span: bool):
     dof = n + 1 + m
     j = br.mode_numbers
     beta = np.pi / br.length
-    base_mass, base_k, base_c = system_matrices(s, None)
-    if not on_span:
-        mass, k_off, c_off = base_mass, base_k, base_c
+    k_off_mass, k_off, c_off = system_matrices(s, None)
     ctrl = s.controller
     kind = getattr(ctrl, "kind", "passive")
 
@@ -136,9 +134,6 @@ def _rhs_factory(s: Scenario, on_span: bool):
             qdd[n] = 0.0
         return qd, qdd, dua, wc, r, u
 
-    if not on_span:
-        k_off_mass = base_mass
-
     def rhs(t, state):
         qd, qdd, dua, *_ = parts(t, state)
         return np.concatenate([qd, qdd, [dua]])
@@ -166,7 +161,7 @@ def reference_solve(s: Scenario, samples_per_second: float = 2000.0, rtol: float
         ys = sol.sol(tt)
         rec = {"t": tt, "md": [], "ma": [], "bd": [], "ba": [], "st": [], "u": [], "ts": []}
         for i, t in enumerate(tt):
-            qd, qdd, _, wc, r, u = parts(t, ys[:, i])
+            _, qdd, _, _, r, u = parts(t, ys[:, i])
             q = ys[:dof, i]
             rec["md"].append(phi_mid @ q[:n])
             rec["ma"].append(phi_mid @ qdd[:n])

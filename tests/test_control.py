@@ -1,0 +1,111 @@
+"""Actuator force laws in the engine: passive / skyhook / PD / fuzzy, on either feedback
+signal, with saturation and first-order lag. Validates: the kernel's time integration of
+each law against the reference path (tight DOP853); the kernel's fuzzy table lookup
+against FuzzySurface.evaluate; force_limit 0 == passive; stability and boundedness
+across 10-200 m/s; bad controller input named by key and value."""
+
+import numpy as np
+import pytest
+
+import vbi
+from vbi.config import PAPER_TMD_DEVICES, scenario_from_config
+from vbi.control.fuzzy import FuzzyMembership, tabulate
+from vbi.engine import kernel, run_batch
+from vbi.engine.reference import reference_solve
+from vbi.errors import ConfigError
+
+CONTROLLERS = {
+    "skyhook": {"kind": "skyhook"},
+    "pd_suspension": {"kind": "pd", "signal": "suspension"},
+    "pd_body": {"kind": "pd", "signal": "body", "time_constant": 0.05},
+    "fuzzy_suspension": {"kind": "fuzzy", "signal": "suspension"},
+    "fuzzy_body": {"kind": "fuzzy", "signal": "body"},
+    "fuzzy_lag_saturated": {"kind": "fuzzy", "signal": "body", "force_limit": 100.0,
+                            "time_constant": 0.02},
+}
+
+
+def _cfg(controller, speed=90.0, tmd=True):
+    return {"controller": controller, "vehicle": {"speed": speed},
+            "tmd": {"devices": PAPER_TMD_DEVICES if tmd else []}}
+
+
+@pytest.mark.parametrize("name", list(CONTROLLERS))
+def test_engine_matches_reference_with_controller(name):
+    s = scenario_from_config(_cfg(CONTROLLERS[name], speed=120.0))
+    got = run_batch([s]).peaks
+    ref = reference_solve(s, samples_per_second=4000).peaks
+    for key in ("midspan_disp_max", "body_disp_max", "suspension_stroke_max"):
+        assert got[key][0] == pytest.approx(ref[key], rel=2e-4), key
+    for key in ("body_acc_max", "actuator_force_max"):
+        assert got[key][0] == pytest.approx(ref[key], rel=2e-3), key
+    assert ref["actuator_force_max"] > 0
+
+
+def test_kernel_lookup_equals_surface_evaluate():
+    surface = tabulate(FuzzyMembership())
+    rng = np.random.default_rng(7)
+    pts = rng.uniform(-1.2, 1.2, size=(2000, 2))  # includes clipped inputs
+    want = surface.evaluate(pts[:, 0], pts[:, 1])
+    got = np.array([kernel.surface_lookup(surface.table, e, de) for e, de in pts])
+    np.testing.assert_allclose(got, want, rtol=0, atol=1e-12)
+
+
+@pytest.mark.parametrize("name", list(CONTROLLERS))
+def test_zero_force_limit_equals_passive(name):
+    passive = vbi.simulate(_cfg({"kind": "passive"}))
+    limited = vbi.simulate(_cfg({**CONTROLLERS[name], "force_limit": 0.0}))
+    for var in ("midspan_disp_max", "body_disp_max", "body_acc_max", "suspension_stroke_max"):
+        assert float(limited[var]) == float(passive[var]), var
+    assert float(limited["actuator_force_max"]) == 0.0
+
+
+@pytest.mark.parametrize("name", list(CONTROLLERS))
+def test_stable_and_bounded_across_speeds(name):
+    speeds = np.linspace(10.0, 200.0, 20)
+    active = run_batch([scenario_from_config(_cfg(CONTROLLERS[name], v)) for v in speeds])
+    passive = run_batch([scenario_from_config(_cfg({"kind": "passive"}, v)) for v in speeds])
+    assert active.ok.all()
+    limit = scenario_from_config(_cfg(CONTROLLERS[name])).controller.force_limit
+    assert np.all(active.peaks["actuator_force_max"] <= limit * (1 + 1e-12))
+    # bounded: no response grows beyond a small multiple of the passive one
+    for var in ("midspan_disp_max", "body_disp_max", "body_acc_max"):
+        assert np.all(active.peaks[var] < 5 * passive.peaks[var]), var
+    # and the run decays: the final state is far below the peak
+    y_final = np.abs(active.final_state[:, 4])
+    assert np.all(y_final < active.peaks["body_disp_max"])
+
+
+def test_body_signal_fuzzy_reduces_body_motion():
+    """Measured, not assumed: skyhook-like feedback on the body lowers its peaks at 90 m/s."""
+    p = vbi.simulate(_cfg({"kind": "passive"}))
+    f = vbi.simulate(_cfg({"kind": "fuzzy", "signal": "body"}))
+    assert float(f["body_disp_max"]) < 0.6 * float(p["body_disp_max"])
+    assert float(f["body_acc_max"]) < float(p["body_acc_max"])
+
+
+BAD = [
+    ({"kind": "fuzy"}, "controller.kind", "fuzy"),
+    ({"kind": "fuzzy", "signal": "wheel"}, "controller.signal", "wheel"),
+    ({"kind": "pd", "signal": "both"}, "controller.signal", "both"),
+    ({"kind": "pd", "kp": -1.0}, "controller.kp", "-1.0"),
+    ({"kind": "pd", "kd": -2.0}, "controller.kd", "-2.0"),
+    ({"kind": "skyhook", "sky_damping": -1.0}, "controller.sky_damping", "-1.0"),
+    ({"kind": "skyhook", "force_limit": -5.0}, "controller.force_limit", "-5.0"),
+    ({"kind": "fuzzy", "time_constant": -0.1}, "controller.time_constant", "-0.1"),
+    ({"kind": "fuzzy", "error_scale": 0.0}, "controller.error_scale", "0.0"),
+    ({"kind": "fuzzy", "force_scale": -1.0}, "controller.force_scale", "-1.0"),
+    ({"kind": "fuzzy", "membership": {"error": {"XNS": [0.5, -0.5, 0.0]}}},
+     "controller.membership.error.XNS", "0.5"),
+    ({"kind": "fuzzy", "membership": {"error": {"XNS": [-1.5, -0.5, 0.0]}}},
+     "controller.membership.error.XNS", "-1.5"),
+    ({"kind": "pd", "sky_damping": 1.0}, "controller.sky_damping", "1.0"),
+]
+
+
+@pytest.mark.parametrize(("controller", "key", "value"), BAD)
+def test_bad_controller_input(controller, key, value):
+    with pytest.raises(ConfigError) as err:
+        vbi.simulate({"controller": controller})
+    assert err.value.key == key
+    assert key in str(err.value) and value in str(err.value)

@@ -1,0 +1,95 @@
+"""The fuzzy controller as a force law: physical scaling around the normalised surface.
+
+    U = force_scale * S(clip(e / error_scale), clip(de / rate_scale)),  |U| <= force_limit
+
+S is the Mamdani surface of :mod:`vbi.control.fuzzy` (built with scikit-fuzzy, evaluated
+through its tabulated form). e = -(y - w_c) for ``signal: suspension`` (the paper) or
+e = -y for ``signal: body``; de is its rate from the state.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from vbi.control.fuzzy import FuzzyMembership, FuzzySurface, surface_max_slopes, tabulate
+from vbi.control.laws import _Active, _positive, _signal
+from vbi.errors import ConfigError
+
+# Defaults from the paper's case at 90 m/s (passive run, docs/control.md): peak
+# suspension stroke 3.4 mm (5.3 mm at worst over 10-200 m/s), peak stroke rate 25 mm/s,
+# body displacement 3.7 mm, body velocity 20 mm/s. The universes' edges sit at about
+# 2-3x those, so the controller works inside its rule base and saturates gracefully.
+FUZZY_DEFAULTS: dict[str, Any] = {
+    "signal": "suspension",
+    "error_scale": 0.01,
+    "rate_scale": 0.05,
+    "force_scale": 1000.0,
+    "force_limit": 1000.0,
+    "time_constant": 0.0,
+    "membership": {},
+}
+
+
+@dataclass(frozen=True)
+class Fuzzy(_Active):
+    """The paper's Mamdani controller (Table 2) with physical input/output gains.
+
+    Parameters
+    ----------
+    signal : ``suspension`` (e = -(y - w_c)) or ``body`` (e = -y)
+    error_scale : |e| [m] mapped to the edge of the normalised error universe
+    rate_scale : |de/dt| [m/s] mapped to the edge of the rate universe
+    force_scale : force [N] at the edge of the output universe
+    force_limit : actuator saturation [N]
+    time_constant : first-order actuator lag [s] (0 = none)
+    membership : triangular MFs on the normalised universes
+    """
+
+    signal: str = "suspension"
+    error_scale: float = 0.01
+    rate_scale: float = 0.05
+    force_scale: float = 1000.0
+    membership: FuzzyMembership = field(default_factory=FuzzyMembership)
+    kind = "fuzzy"
+
+    def __post_init__(self) -> None:
+        self._validate_common()
+        object.__setattr__(self, "signal", _signal(self.signal))
+        for name in ("error_scale", "rate_scale"):
+            object.__setattr__(self, name, _positive(f"controller.{name}", getattr(self, name)))
+        value = self.force_scale
+        if isinstance(value, bool) or not isinstance(value, int | float) or not np.isfinite(value) or value < 0:
+            raise ConfigError("controller.force_scale", value, "must be a finite number >= 0")
+        object.__setattr__(self, "force_scale", float(value))
+
+    @classmethod
+    def from_config(cls, params: Mapping[str, Any]) -> Fuzzy:
+        """Build from a resolved ``controller`` section (without ``kind``/``name``)."""
+        params = dict(params)
+        membership = params.pop("membership", None) or {}
+        if not isinstance(membership, Mapping):
+            raise ConfigError("controller.membership", membership, "must be a mapping")
+        return cls(**params, membership=FuzzyMembership.from_mapping(membership))
+
+    def surface(self) -> FuzzySurface:
+        """The tabulated normalised surface (cached)."""
+        return tabulate(self.membership)
+
+    def surface_table(self) -> np.ndarray:
+        """The table the engine interpolates, on the uniform grid over [-1, 1]^2."""
+        return self.surface().table
+
+    def equivalent_gains(self) -> tuple[float, float]:
+        """Largest local stiffness [N/m] and damping [N s/m] the law can act with."""
+        s_e, s_r = surface_max_slopes(self.surface())
+        return self.force_scale * s_e / self.error_scale, self.force_scale * s_r / self.rate_scale
+
+    def force(self, e: np.ndarray, de: np.ndarray) -> np.ndarray:
+        """Saturated actuator force [N] for physical e [m], de [m/s] (numpy reference)."""
+        u = self.force_scale * self.surface().evaluate(np.asarray(e) / self.error_scale,
+                                                       np.asarray(de) / self.rate_scale)
+        return np.clip(u, -self.force_limit, self.force_limit)
