@@ -9,6 +9,7 @@ e = -y for ``signal: body``; de is its rate from the state.
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
@@ -32,6 +33,20 @@ FUZZY_DEFAULTS: dict[str, Any] = {
     "time_constant": 0.0,
     "membership": {},
 }
+
+
+@functools.lru_cache(maxsize=16)
+def _max_slopes(membership: FuzzyMembership) -> tuple[float, float]:
+    return surface_max_slopes(tabulate(membership))
+
+
+@functools.lru_cache(maxsize=16)
+def _origin_slopes(membership: FuzzyMembership) -> tuple[float, float]:
+    surface = tabulate(membership)
+    h = 0.05
+    s_e = float(surface.evaluate(h, 0.0) - surface.evaluate(-h, 0.0)) / (2 * h)
+    s_r = float(surface.evaluate(0.0, h) - surface.evaluate(0.0, -h)) / (2 * h)
+    return abs(s_e), abs(s_r)
 
 
 @dataclass(frozen=True)
@@ -83,9 +98,13 @@ class Fuzzy(_Active):
         """The table the engine interpolates, on the uniform grid over [-1, 1]^2."""
         return self.surface().table
 
-    def equivalent_gains(self) -> tuple[float, float]:
-        """Largest local stiffness [N/m] and damping [N s/m] the law can act with."""
-        s_e, s_r = surface_max_slopes(self.surface())
+    def equivalent_gains(self, where: str = "max") -> tuple[float, float]:
+        """Local stiffness [N/m] and damping [N s/m] of the law: the largest anywhere on
+        the surface (``where="max"``, a bound for stability) or its small-signal
+        linearisation at e = de = 0 (``"origin"``, which sets the accuracy step)."""
+        s_e, s_r = _max_slopes(self.membership) if where == "max" else _origin_slopes(
+            self.membership
+        )
         return self.force_scale * s_e / self.error_scale, self.force_scale * s_r / self.rate_scale
 
     def force(self, e: np.ndarray, de: np.ndarray) -> np.ndarray:

@@ -30,9 +30,10 @@ class Steps:
     n_free: np.ndarray
 
 
-def controller_gains(controller: object) -> tuple[float, float, float, float]:
+def controller_gains(controller: object, where: str = "max") -> tuple[float, float, float, float]:
     """Equivalent (suspension stiffness, suspension damping, body stiffness, body damping)
-    bounds an actuator law adds [N/m, N s/m], for the time-step bound."""
+    an actuator law adds [N/m, N s/m]: its largest local gains (``where="max"``, for the
+    stability bound) or its small-signal gains (``"origin"``, for the accuracy step)."""
     kind = getattr(controller, "kind", "passive")
     if kind == "passive" or controller.force_limit == 0.0:
         return 0.0, 0.0, 0.0, 0.0  # a saturated-at-zero actuator adds nothing
@@ -41,7 +42,7 @@ def controller_gains(controller: object) -> tuple[float, float, float, float]:
     if kind == "pd":
         kp, kd = controller.kp, controller.kd
     elif kind == "fuzzy":
-        kp, kd = controller.equivalent_gains()
+        kp, kd = controller.equivalent_gains(where)
     else:
         return 0.0, 0.0, 0.0, 0.0
     if controller.signal == "suspension":
@@ -73,6 +74,9 @@ def _columns(scenarios: Sequence[Scenario]) -> dict[str, np.ndarray]:
             [[getattr(t, name) for t in s.tmds] for s in scenarios], dtype=float
         ).reshape(len(scenarios), m)
     c["gains"] = np.array([controller_gains(s.controller) for s in scenarios]).reshape(-1, 4)
+    c["gains_origin"] = np.array(
+        [controller_gains(s.controller, "origin") for s in scenarios]
+    ).reshape(-1, 4)
     c["tau"] = np.array([getattr(s.controller, "time_constant", 0.0)
                          if getattr(s.controller, "force_limit", 0.0) > 0 else 0.0
                          for s in scenarios])
@@ -99,7 +103,10 @@ def _columns(scenarios: Sequence[Scenario]) -> dict[str, np.ndarray]:
     return c
 
 
-def _rates(c: dict[str, np.ndarray], on_span: bool) -> np.ndarray:
+def _rates(c: dict[str, np.ndarray], on_span: bool, accuracy: bool = False) -> np.ndarray:
+    """Eigenvalue bound per scenario. With ``accuracy`` the tighter estimate
+    max(sqrt(kappa), gamma) per row (exact for one damped oscillator) sets the step;
+    the stability check uses gamma/2 + sqrt(gamma^2/4 + kappa), a strict upper bound."""
     n = int(c["n"])
     nm = c["modal_mass"][:, None]
     kappa = c["omega"] ** 2
@@ -115,7 +122,7 @@ def _rates(c: dict[str, np.ndarray], on_span: bool) -> np.ndarray:
     rate = np.zeros(kappa.shape[0])
     if bool(c["has_body"]):
         mv = c["vehicle_mass"]
-        ks, cs, kb, cb = c["gains"].T
+        ks, cs, kb, cb = c["gains_origin" if accuracy else "gains"].T
         k = c["vehicle_stiffness"] + ks
         cc = c["vehicle_damping"] + cs
         body_k = (k + kb) / mv
@@ -136,7 +143,11 @@ def _rates(c: dict[str, np.ndarray], on_span: bool) -> np.ndarray:
         rate = np.where(tau > 0, 1.0 / np.where(tau > 0, tau, 1.0), 0.0)
     kap = np.concatenate([kappa, *rows_k], axis=1)
     gam = np.concatenate([gamma, *rows_c], axis=1)
-    rate = np.maximum(rate, np.max(gam / 2 + np.sqrt(gam**2 / 4 + kap), axis=1))
+    if accuracy:
+        bound = np.maximum(np.sqrt(kap), gam)
+    else:
+        bound = gam / 2 + np.sqrt(gam**2 / 4 + kap)
+    rate = np.maximum(rate, np.max(bound, axis=1))
     if on_span:
         rate = np.maximum(rate, n * np.pi * c["vehicle_speed"] / c["bridge_length"])
     return rate
@@ -157,7 +168,7 @@ def choose_steps(scenarios: Sequence[Scenario], columns: dict | None = None) -> 
                 f"unstable during the {phase}: the fastest rate is {rate[i]:.4g} rad/s, "
                 f"so RK4 needs dt <= {STABILITY_LIMIT / rate[i]:.4g} s",
             )
-        dt_max = np.where(explicit, c["dt"], 2.0 * np.pi / (c["spp"] * rate))
+        dt_max = np.where(explicit, c["dt"], 2.0 * np.pi / (c["spp"] * _rates(c, on, True)))
         steps = np.where(duration > 0, np.maximum(1, np.ceil(duration / dt_max - 1e-9)), 0)
         steps = steps.astype(np.int64)
         dt = np.where(steps > 0, duration / np.maximum(steps, 1), 0.0)

@@ -1,0 +1,82 @@
+"""Controller cost: scenarios/s of the paper's case (2 modes, 3 TMDs, 2,000 speeds over
+10-200 m/s, one batch, one core) for every controller, as ratios against `passive`
+measured in the same run; and one scikit-fuzzy ControlSystemSimulation.compute() call
+for comparison (what a naive time loop would pay per step).
+
+    python benchmarks/bench_control.py
+"""
+
+from __future__ import annotations
+
+import time
+import warnings
+
+import numpy as np
+
+from vbi.config import PAPER_TMD_DEVICES, scenario_from_config
+from vbi.control.fuzzy import FuzzyMembership, build_control_system
+from vbi.engine import run_batch
+
+CONTROLLERS = {
+    "passive": {"kind": "passive"},
+    "fuzzy (suspension)": {"kind": "fuzzy", "signal": "suspension"},
+    "fuzzy (body)": {"kind": "fuzzy", "signal": "body"},
+    "fuzzy (body, lag 20 ms)": {"kind": "fuzzy", "signal": "body", "time_constant": 0.02},
+    "skyhook": {"kind": "skyhook"},
+    "pd": {"kind": "pd"},
+}
+
+
+def rate(scenarios, repeat=3):
+    run_batch(scenarios[:2])
+    best = np.inf
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        run_batch(scenarios)
+        best = min(best, time.perf_counter() - t0)
+    return len(scenarios) / best
+
+
+def main() -> None:
+    speeds = np.linspace(10.0, 200.0, 2000)
+    base = None
+    print("| controller | scenarios/s | cost vs passive | mean steps |")
+    print("|---|---|---|---|")
+    for name, ctrl in CONTROLLERS.items():
+        sc = [scenario_from_config({"controller": ctrl, "vehicle": {"speed": float(v)},
+                                    "tmd": {"devices": PAPER_TMD_DEVICES}}) for v in speeds]
+        from vbi.engine.assemble import choose_steps
+
+        st = choose_steps(sc)
+        r = rate(sc)
+        base = base or r
+        print(f"| {name} | {r:.0f} | {base / r:.2f}x | {(st.n_on + st.n_free).mean():.0f} |")
+    print("\nSame explicit step for all (solver.dt = 0.005 s): the per-step cost of each law")
+    base = None
+    for name in ("passive", "fuzzy (suspension)", "fuzzy (body)", "skyhook", "pd"):
+        sc = [scenario_from_config({"controller": CONTROLLERS[name], "vehicle": {"speed": float(v)},
+                                    "tmd": {"devices": PAPER_TMD_DEVICES},
+                                    "solver": {"dt": 0.005}}) for v in speeds[::4]]
+        r = rate(sc)
+        base = base or r
+        print(f"| {name} | {r:.0f} | {base / r:.2f}x |")
+    from skfuzzy.control import ControlSystemSimulation
+
+    sim = ControlSystemSimulation(build_control_system(FuzzyMembership()))
+    rng = np.random.default_rng(0)
+    n = 200
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        t0 = time.perf_counter()
+        for e, de in rng.uniform(-1, 1, size=(n, 2)):
+            sim.input["error"] = e
+            sim.input["rate"] = de
+            sim.compute()
+        per_call = (time.perf_counter() - t0) / n
+    print(f"\nscikit-fuzzy ControlSystemSimulation.compute(): {per_call * 1e3:.2f} ms per call")
+    print(f"(a time loop calling it 4x per RK4 step for ~230 steps would cost "
+          f"{per_call * 4 * 230:.1f} s per scenario)")
+
+
+if __name__ == "__main__":
+    main()
