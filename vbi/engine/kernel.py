@@ -279,6 +279,19 @@ def integrate_batch(n, m, has_body, convective, ckind, table,
         count[:] = 0
         v = speed[b]
         bet = beta[b]
+        # per-scenario views, hoisted out of the time loop
+        inv_nb = inv_n[b]
+        cmb = cm[b]
+        kmb = km[b]
+        phi_tb = phi_t[b]
+        mtb = mt[b]
+        ktb = kt[b]
+        ctb = ct[b]
+        cpb = cparams[b]
+        mvb = mv[b]
+        kvb = kv[b]
+        cvb = cv[b]
+        wb = weight[b]
         n_total = n_on[b] + n_free[b]
         t = 0.0
         rms_acc = 0.0
@@ -292,14 +305,14 @@ def integrate_batch(n, m, has_body, convective, ckind, table,
             else:
                 t = n_on[b] * dt_on[b] + (step - n_on[b]) * dt_free[b]
             # k1 doubles as the sample at the start of the step (or the end of the run)
-            _deriv(x, k1, on, psi, dpsi, v, n, m, inv_n[b], cm[b], km[b], has_body, mv[b],
-                   kv[b], cv[b], weight[b], phi_t[b], mt[b], kt[b], ct[b], convective,
-                   ckind, cparams[b], table, out)
+            _deriv(x, k1, on, psi, dpsi, v, n, m, inv_nb, cmb, kmb, has_body, mvb,
+                   kvb, cvb, wb, phi_tb, mtb, ktb, ctb, convective,
+                   ckind, cpb, table, out)
             if step == n_on[b]:
                 # left limit at the exit: the vehicle still on the span
-                _deriv(x, k2, True, psi, dpsi, v, n, m, inv_n[b], cm[b], km[b], has_body,
-                       mv[b], kv[b], cv[b], weight[b], phi_t[b], mt[b], kt[b], ct[b],
-                       convective, ckind, cparams[b], table, out_l)
+                _deriv(x, k2, True, psi, dpsi, v, n, m, inv_nb, cmb, kmb, has_body,
+                       mvb, kvb, cvb, wb, phi_tb, mtb, ktb, ctb,
+                       convective, ckind, cpb, table, out_l)
                 mid_left = 0.0
                 for j in range(n):
                     mid_left += phi_mid[b, j] * k2[n + j]
@@ -360,19 +373,19 @@ def integrate_batch(n, m, has_body, convective, ckind, table,
                 _shapes(bet * v * (t + dt), bet, n, psi_e, dpsi_e)
             for i in range(ns):
                 xs[i] = x[i] + 0.5 * dt * k1[i]
-            _deriv(xs, k2, on, psi_h, dpsi_h, v, n, m, inv_n[b], cm[b], km[b], has_body,
-                   mv[b], kv[b], cv[b], weight[b], phi_t[b], mt[b], kt[b], ct[b], convective,
-                   ckind, cparams[b], table, out_l)
+            _deriv(xs, k2, on, psi_h, dpsi_h, v, n, m, inv_nb, cmb, kmb, has_body,
+                   mvb, kvb, cvb, wb, phi_tb, mtb, ktb, ctb, convective,
+                   ckind, cpb, table, out_l)
             for i in range(ns):
                 xs[i] = x[i] + 0.5 * dt * k2[i]
-            _deriv(xs, k3, on, psi_h, dpsi_h, v, n, m, inv_n[b], cm[b], km[b], has_body,
-                   mv[b], kv[b], cv[b], weight[b], phi_t[b], mt[b], kt[b], ct[b], convective,
-                   ckind, cparams[b], table, out_l)
+            _deriv(xs, k3, on, psi_h, dpsi_h, v, n, m, inv_nb, cmb, kmb, has_body,
+                   mvb, kvb, cvb, wb, phi_tb, mtb, ktb, ctb, convective,
+                   ckind, cpb, table, out_l)
             for i in range(ns):
                 xs[i] = x[i] + dt * k3[i]
-            _deriv(xs, k4, on, psi_e, dpsi_e, v, n, m, inv_n[b], cm[b], km[b], has_body,
-                   mv[b], kv[b], cv[b], weight[b], phi_t[b], mt[b], kt[b], ct[b], convective,
-                   ckind, cparams[b], table, out_l)
+            _deriv(xs, k4, on, psi_e, dpsi_e, v, n, m, inv_nb, cmb, kmb, has_body,
+                   mvb, kvb, cvb, wb, phi_tb, mtb, ktb, ctb, convective,
+                   ckind, cpb, table, out_l)
             for i in range(ns):
                 x[i] += dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
             if on:
