@@ -7,6 +7,7 @@ that name the full dotted path. Knows nothing of Hydra beyond accepting a DictCo
 from __future__ import annotations
 
 import copy
+import math
 from collections.abc import Mapping
 from typing import Any
 
@@ -34,7 +35,7 @@ DEFAULTS: dict[str, Any] = {
     "tmd": {"name": "none", "devices": []},
     "controller": {"kind": "passive"},
     "solver": {"dt": None, "free_vibration": None, "convective": True, "steps_per_period": 30.0},
-    "output": {"histories": False},
+    "output": {"histories": False, "history_dt": None},
 }
 
 PAPER_TMD_DEVICES = [
@@ -121,6 +122,11 @@ def resolve(config: Mapping | None = None) -> dict[str, Any]:
     merged["tmd"]["devices"] = clean
     if not isinstance(merged["output"]["histories"], bool):
         raise ConfigError("output.histories", merged["output"]["histories"], "must be true or false")
+    hdt = merged["output"]["history_dt"]
+    if hdt is not None and (
+        isinstance(hdt, bool) or not isinstance(hdt, int | float) or not math.isfinite(hdt) or hdt <= 0
+    ):
+        raise ConfigError("output.history_dt", hdt, "must be null or a finite number > 0 [s]")
     return merged
 
 

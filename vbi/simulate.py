@@ -4,11 +4,12 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 
+import numpy as np
 import xarray as xr
 
 from vbi.config import resolve, scenario_from_resolved
 from vbi.engine import run_batch
-from vbi.results import scenario_dataset
+from vbi.results import attrs, scenario_dataset
 
 
 def simulate(config: Mapping | None = None) -> xr.Dataset:
@@ -29,4 +30,12 @@ def simulate(config: Mapping | None = None) -> xr.Dataset:
     resolved = resolve(config)
     scenario = scenario_from_resolved(resolved)
     result = run_batch([scenario], histories=resolved["output"]["histories"])
-    return scenario_dataset(scenario, result, 0, resolved)
+    ds = scenario_dataset(scenario, result, 0, resolved)
+    history_dt = resolved["output"]["history_dt"]
+    if history_dt is not None and "time" in ds.dims:
+        # resample onto a uniform axis (the peaks stay those of the integrator)
+        end = float(ds["time"][-1])
+        uniform = np.arange(0.0, end + 0.5 * history_dt, history_dt)
+        ds = ds.interp(time=uniform[uniform <= end + 1e-12])
+        ds["time"].attrs.update(attrs("time"))
+    return ds

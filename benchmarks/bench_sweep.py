@@ -1,0 +1,192 @@
+"""Sweep throughput, store size and driver memory.
+
+Measures, on one grid (default 1250 speeds x n_modes [1, 2, 4, 8] x tmd [none, paper]
+= 10,000 scenarios):
+
+- the engine's single-process throughput: one warm ``run_batch`` per structure, in
+  this process (the baseline), and the same work split over plain processes (no Dask,
+  no I/O: what the machine's cores give);
+- the sweep on ``cluster=local`` (2 worker processes x 1 thread): the task phase
+  (submit -> all chunks written) and end to end (plan + cluster start + template +
+  tasks), as scenarios/s and as a ratio to the baseline;
+- store bytes per scenario;
+- the driver's peak Python memory (tracemalloc) for planning + writing the template of
+  10^4, 10^5 and 10^6 scenario grids (template only: no integration), and during the
+  10^4 run (the in-process scheduler included).
+
+Usage::
+
+    .venv/bin/python benchmarks/bench_sweep.py [--speeds 1250] [--chunk-sizes 2000]
+"""
+
+from __future__ import annotations
+
+import argparse
+import gc
+import shutil
+import tempfile
+import time
+import tracemalloc
+from pathlib import Path
+
+import numpy as np
+
+from vbi.engine import run_batch
+from vbi.sweep import build_plan, resolved_config
+from vbi.sweep.plan import file_option_loader
+from vbi.sweep.runner import execute, open_or_create, prepare_store
+
+LOAD = file_option_loader()
+
+
+def config(speeds: int, path: Path, chunk_size: int, n_modes=(1, 2, 4, 8)) -> dict:
+    return {"sweep": {"axes": {"vehicle": {"speed": f"linspace(10,200,{speeds})"},
+                               "bridge": {"n_modes": list(n_modes)},
+                               "tmd": ["none", "paper"], "controller": ["passive"]},
+                      "chunk_size": chunk_size, "progress": False},
+            "store": {"path": str(path), "mode": "overwrite"}}
+
+
+def _groups(cfg: dict, part: int = 0, parts: int = 1) -> list[list]:
+    """The grid's scenarios grouped by structure (every ``parts``-th one from ``part``)."""
+    grid = build_plan(cfg, LOAD).grid
+    structural = [k for k, a in enumerate(grid.axes) if a.structural]
+    groups: dict[tuple, list] = {}
+    for c in range(grid.n_chunks):
+        region = grid.chunk_region(c)
+        key = tuple(region[k].start for k in structural)
+        groups.setdefault(key, []).extend(grid.scenarios(region))
+    return [v[part::parts] for v in groups.values()]
+
+
+def _timed_batches(groups: list[list]) -> float:
+    seconds = 0.0
+    for scenarios in groups:
+        run_batch(scenarios[:2])  # numba cache load, not timed
+        start = time.perf_counter()
+        run_batch(scenarios)
+        seconds += time.perf_counter() - start
+    return seconds
+
+
+def baseline(cfg: dict) -> tuple[float, int]:
+    """Seconds of warm run_batch calls, one per structure, over the whole grid."""
+    groups = _groups(cfg)
+    return _timed_batches(groups), sum(len(v) for v in groups)
+
+
+def _half(args: tuple) -> float:
+    cfg, part, parts = args
+    return _timed_batches(_groups(cfg, part, parts))
+
+
+def parallel_baseline(cfg: dict, workers: int) -> float:
+    """Plain multiprocessing, no Dask, no I/O: each process runs an interleaved share of
+    every structure; the slowest process's run_batch seconds (the hardware's ceiling)."""
+    import multiprocessing as mp
+
+    with mp.get_context("spawn").Pool(workers) as pool:
+        return max(pool.map(_half, [(cfg, p, workers) for p in range(workers)]))
+
+
+def warm(client) -> None:
+    """Load the numba cache in every worker (what a first chunk would pay)."""
+    def job():
+        from vbi.config import scenario_from_config
+
+        run_batch([scenario_from_config({})])
+    client.run(job)
+
+
+def sweep(cfg: dict, n_workers: int = 2) -> dict:
+    from distributed import Client, LocalCluster
+
+    t0 = time.perf_counter()
+    tracemalloc.start()
+    plan = build_plan(cfg, LOAD)
+    plan, found = prepare_store(plan)
+    t_plan = time.perf_counter()
+    with LocalCluster(n_workers=n_workers, threads_per_worker=1, processes=True,
+                      dashboard_address=None) as cluster, Client(cluster) as client:
+        t_cluster = time.perf_counter()
+        pending, status = open_or_create(plan, found, resolved_config(cfg))
+        t_template = time.perf_counter()
+        warm(client)
+        t_warm = time.perf_counter()
+        summary = execute(plan, client, pending, status)
+        t_done = time.perf_counter()
+    _, peak = tracemalloc.get_traced_memory()
+    tracemalloc.stop()
+    path = Path(cfg["store"]["path"])
+    size = sum(p.stat().st_size for p in path.rglob("*") if p.is_file())
+    return {"n": summary.scenarios, "done": summary.done, "chunks": plan.grid.n_chunks,
+            "tasks_s": t_done - t_warm, "end_to_end_s": t_done - t0 - (t_warm - t_template),
+            "plan_s": t_plan - t0, "cluster_s": t_cluster - t_plan,
+            "template_s": t_template - t_cluster, "warm_s": t_warm - t_template,
+            "bytes": size, "peak": peak}
+
+
+def planning_memory(speeds: int, where: Path) -> tuple[int, float, float]:
+    """(scenarios, peak MiB, seconds) of plan + template of a grid, nothing integrated."""
+    cfg = config(speeds, where / f"plan{speeds}.zarr", 2000)
+    gc.collect()
+    tracemalloc.start()
+    start = time.perf_counter()
+    plan = build_plan(cfg, LOAD)
+    plan, found = prepare_store(plan)
+    open_or_create(plan, found, resolved_config(cfg))
+    seconds = time.perf_counter() - start
+    _, peak = tracemalloc.get_traced_memory()
+    tracemalloc.stop()
+    shutil.rmtree(cfg["store"]["path"])
+    return plan.grid.size, peak / 2**20, seconds
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--speeds", type=int, default=1250, help="speeds (x 8 = scenarios)")
+    parser.add_argument("--chunk-sizes", default="1000,2000",
+                        help="comma-separated sweep.chunk_size values")
+    parser.add_argument("--workers", type=int, default=2)
+    args = parser.parse_args()
+    where = Path(tempfile.mkdtemp(prefix="bench_sweep_"))
+    try:
+        base_s, n = baseline(config(args.speeds, where / "x.zarr", 2000))
+        base_rate = n / base_s
+        print(f"grid: {n} scenarios = {args.speeds} speeds x n_modes [1,2,4,8] x tmd "
+              f"[none,paper]; {args.workers} workers")
+        print(f"baseline run_batch (1 process, warm): {base_s:.2f} s, {base_rate:.0f} scenarios/s")
+        par_s = parallel_baseline(config(args.speeds, where / "x.zarr", 2000), args.workers)
+        par_rate = n / par_s
+        print(f"plain {args.workers}-process run_batch (no Dask, no I/O): {par_s:.2f} s, "
+              f"{par_rate:.0f} scenarios/s = {par_rate / base_rate:.2f} x baseline "
+              "(the machine's ceiling)")
+        print()
+        print("| chunk_size | chunks | tasks s | scen/s | x baseline | x plain parallel | "
+              "end-to-end s | x baseline | bytes/scen | driver peak MiB |")
+        print("|---|---|---|---|---|---|---|---|---|---|")
+        for chunk in (int(c) for c in args.chunk_sizes.split(",")):
+            r = sweep(config(args.speeds, where / f"s{chunk}.zarr", chunk), args.workers)
+            assert r["done"] == r["n"] == n
+            rate, e2e = n / r["tasks_s"], n / r["end_to_end_s"]
+            print(f"| {chunk} | {r['chunks']} | {r['tasks_s']:.2f} | {rate:.0f} | "
+                  f"{rate / base_rate:.2f} | {rate / par_rate:.2f} | {r['end_to_end_s']:.2f} | "
+                  f"{e2e / base_rate:.2f} | "
+                  f"{r['bytes'] / n:.0f} | {r['peak'] / 2**20:.1f} |")
+            print(f"|   (plan {r['plan_s']:.2f} s, cluster start {r['cluster_s']:.2f} s, "
+                  f"template {r['template_s']:.2f} s, worker warm-up {r['warm_s']:.2f} s "
+                  "not counted) ||||||||||")
+            shutil.rmtree(where / f"s{chunk}.zarr")
+        print()
+        print("| scenarios | driver peak MiB (plan + template) | seconds |")
+        print("|---|---|---|")
+        for speeds in (1250, 12500, 125000):
+            size, peak, seconds = planning_memory(speeds, where)
+            print(f"| {size} | {peak:.1f} | {seconds:.2f} |")
+    finally:
+        shutil.rmtree(where, ignore_errors=True)
+
+
+if __name__ == "__main__":
+    np.seterr(all="ignore")
+    main()

@@ -1,0 +1,46 @@
+# vbi-sweep's primary config. Everything here can be overridden on the command line:
+#   vbi-sweep sweep=smoke bridge.damping=2000 store.path=results/smoke.zarr
+# The physics sections (bridge, vehicle, tmd, controller, solver, output) are the
+# single-scenario contract of DESIGN.md; their values here equal vbi.config.DEFAULTS
+# (the paper's case; tests/test_conf.py checks it). See docs/sweep.md.
+defaults:
+  - _self_
+  - tmd: none
+  - controller: passive
+  - sweep: default
+  - cluster: local
+
+bridge:
+  length: 100.0              # L [m]
+  youngs_modulus: 207.0e9    # E [Pa]
+  second_moment: 0.174       # I [m^4]
+  mass_per_length: 20000.0   # mu [kg/m]
+  damping: 1750.0            # c_eq, viscous damping per metre of span [N s/m^2]
+  n_modes: 2                 # sine modes kept
+
+vehicle:
+  model: quarter_car         # quarter_car | moving_force
+  mass: 2172.0               # [kg]
+  stiffness: 85439.6         # [N/m]
+  damping: 2219.6            # [N s/m]
+  speed: 90.0                # [m/s]
+
+solver:
+  dt: null                   # null = chosen from the fastest rate and steps_per_period
+  free_vibration: null       # [s] after the exit; null = one fundamental period
+  convective: true
+  steps_per_period: 30.0
+
+output:
+  histories: false           # true: time histories on a common `time` axis
+  history_dt: null           # [s] step of that axis; null = the smallest step of the grid
+
+sweep:
+  chunk_size: 2000           # scenarios per chunk = per Dask task (structural dims get 1)
+  retries: 2                 # resubmissions of a task that raised
+  progress: true             # tqdm bar on stderr
+  # axes: from the sweep group (sweep=default | paper | smoke)
+
+store:
+  path: results/sweep.zarr   # relative to the current directory
+  mode: resume               # resume | overwrite

@@ -1,0 +1,3 @@
+# No actuator.
+kind: passive
+name: passive

@@ -1,0 +1,3 @@
+# No tuned mass damper.
+name: none
+devices: []

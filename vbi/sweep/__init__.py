@@ -1,0 +1,18 @@
+"""Sweeps: a Hydra grid -> Dask tasks -> a chunked, resumable Zarr store.
+
+- :mod:`vbi.sweep.axes` - axis values (lists, range strings)
+- :mod:`vbi.sweep.grid` - the grid, its chunks, scenarios built per chunk
+- :mod:`vbi.sweep.plan` - validation of every scenario before any work
+- :mod:`vbi.sweep.store` - the Zarr store (template, resume check, region writes)
+- :mod:`vbi.sweep.runner` - one Dask task per chunk, progress and summary
+- :mod:`vbi.sweep.cluster` - local / address / slurm / pbs clusters
+
+The command line is ``vbi-sweep`` (:mod:`pipelines.sweep`); see docs/sweep.md.
+"""
+
+from vbi.sweep.grid import Axis, Grid
+from vbi.sweep.plan import Plan, build_plan, resolved_config
+from vbi.sweep.runner import Summary, execute, open_or_create, prepare_store, run
+
+__all__ = ["Axis", "Grid", "Plan", "Summary", "build_plan", "execute", "open_or_create",
+           "prepare_store", "resolved_config", "run"]

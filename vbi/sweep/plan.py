@@ -1,0 +1,358 @@
+"""Validate a sweep config and plan it: the driver's whole job before any work starts.
+
+What guarantees that *every* scenario is valid without building them all? Each
+physical check in :mod:`vbi.model`, :mod:`vbi.control` and :class:`vbi.engine.Solver`
+looks at one config value at a time; the only cross-value checks are
+
+1. :class:`vbi.engine.Scenario`'s "an actuator needs a body" (vehicle model x
+   controller kind, both structural), and
+2. the RK4 stability bound of an explicit ``solver.dt``, which depends on every value.
+
+So the driver builds and checks (a) every value of every axis once (the other axes at
+their first value), (b) every combination of the structural axes' values, and (c) the
+corners of the numeric axes (each at its min or max) within each structural
+combination; with automatic time steps (``solver.dt: null``, the default) that covers
+every scenario. Only when some ``solver.dt`` is explicit does it check the step of
+every scenario, chunk by chunk (bounded memory, ~10 us a scenario). The corners also
+give the longest run and the smallest step, for the common history time axis.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field, replace
+from typing import Any
+
+import numpy as np
+
+from vbi.config import resolve
+from vbi.engine import Scenario
+from vbi.engine.assemble import choose_steps
+from vbi.errors import ConfigError
+from vbi.sweep.grid import Grid, OptionLoader, collect_axes, plan_chunks, split_base
+
+#: Corners per structural combination are enumerated up to 2**MAX_CORNER_AXES.
+MAX_CORNER_AXES = 10
+#: Values of one axis built at a time while checking it.
+LINE_BLOCK = 4096
+#: Bytes of history one task may hold (its chunk is shrunk to fit).
+HISTORY_TASK_BYTES = 128 * 2**20
+SWEEP_KEYS = {"axes", "chunk_size", "retries", "progress"}
+STORE_KEYS = {"path", "mode"}
+STORE_MODES = ("resume", "overwrite")
+
+
+@dataclass(frozen=True)
+class Plan:
+    """A validated grid plus what the driver needs to schedule it.
+
+    Attributes
+    ----------
+    grid : the grid every task receives
+    settings : ``sweep`` settings (chunk_size, retries, progress)
+    store : ``store`` settings (path, mode)
+    cost : estimated work per scenario for each structural combination, keyed by the
+        indices along the structural dims (for task priorities)
+    checked : number of scenarios the driver built to validate the grid
+    """
+
+    grid: Grid
+    settings: Mapping[str, Any]
+    store: Mapping[str, Any]
+    cost: Mapping[tuple[int, ...], float] = field(default_factory=dict)
+    checked: int = 0
+    history_dt: float | None = None
+
+    def spec(self) -> dict[str, Any]:
+        """What the results depend on (see :func:`vbi.sweep.store.spec`)."""
+        from vbi.sweep.store import spec
+
+        return spec(self.grid, self.history_dt)
+
+    @property
+    def structural_dims(self) -> list[int]:
+        return [k for k, a in enumerate(self.grid.axes) if a.structural]
+
+    def chunk_cost(self, chunk: int) -> float:
+        """Estimated work of one chunk (scenarios x steps x state size)."""
+        region = self.grid.chunk_region(chunk)
+        key = tuple(region[k].start for k in self.structural_dims)
+        n = math.prod(s.stop - s.start for s in region)
+        return n * self.cost.get(key, 1.0)
+
+
+def _int_setting(key: str, value: Any, minimum: int) -> int:
+    if isinstance(value, bool) or not isinstance(value, int) or value < minimum:
+        raise ConfigError(key, value, f"must be an integer >= {minimum}")
+    return value
+
+
+def check_settings(config: Mapping[str, Any]) -> tuple[dict[str, Any], dict[str, Any]]:
+    """Validated ``sweep`` (without axes) and ``store`` sections."""
+    sweep = dict(config.get("sweep") or {})
+    for key in sweep:
+        if key not in SWEEP_KEYS:
+            raise ConfigError(f"sweep.{key}", sweep[key], f"unknown key; known: {sorted(SWEEP_KEYS)}")
+    settings = {
+        "chunk_size": _int_setting("sweep.chunk_size", sweep.get("chunk_size", 2000), 1),
+        "retries": _int_setting("sweep.retries", sweep.get("retries", 2), 0),
+        "progress": sweep.get("progress", True),
+    }
+    if not isinstance(settings["progress"], bool):
+        raise ConfigError("sweep.progress", settings["progress"], "must be true or false")
+    store = dict(config.get("store") or {})
+    for key in store:
+        if key not in STORE_KEYS:
+            raise ConfigError(f"store.{key}", store[key], f"unknown key; known: {sorted(STORE_KEYS)}")
+    path = store.get("path", "results/sweep.zarr")
+    if not isinstance(path, str) or not path.strip():
+        raise ConfigError("store.path", path, "must be a non-empty path")
+    mode = store.get("mode", "resume")
+    if mode not in STORE_MODES:
+        raise ConfigError("store.mode", mode, f"must be one of {list(STORE_MODES)}")
+    return settings, {"path": path, "mode": mode}
+
+
+def _history_dt(value: Any) -> float | None:
+    if value is None:
+        return None
+    if isinstance(value, bool) or not isinstance(value, int | float) or not (
+        math.isfinite(value) and value > 0
+    ):
+        raise ConfigError("output.history_dt", value, "must be null or a finite number > 0 [s]")
+    return float(value)
+
+
+def _build(grid: Grid, index: Sequence[int], phase: str) -> Scenario:
+    try:
+        return grid.scenario(index)
+    except ConfigError as exc:
+        if phase == "value" or len(grid.axes) == 1:
+            raise
+        raise ConfigError(exc.key, exc.value,
+                          f"{exc.reason} (at {grid.describe_point(index)})") from None
+    except (ImportError, TypeError, KeyError) as exc:
+        raise ConfigError("sweep.axes", grid.describe_point(index),
+                          f"cannot build this scenario: {exc}") from None
+
+
+def _check_points(grid: Grid, points: Sequence[tuple[int, ...]], phase: str,
+                  seen: dict[tuple[int, ...], Scenario]) -> None:
+    for index in points:
+        if index not in seen:
+            seen[index] = _build(grid, index, phase)
+
+
+def _check_line(grid: Grid, k: int, extent: list[float]) -> set[tuple]:
+    """Build every value of axis ``k`` (the others at their first value), in blocks.
+
+    Uses the per-chunk builder, so a long axis costs ~15 us a value and bounded memory.
+    Returns the set of structures seen; updates ``extent`` = [smallest step, longest run].
+    """
+    structures: set[tuple] = set()
+    size = grid.axes[k].size
+    for start in range(0, size, LINE_BLOCK):
+        region = tuple(slice(start, min(start + LINE_BLOCK, size)) if j == k else slice(0, 1)
+                       for j in range(len(grid.axes)))
+        try:
+            block = grid.scenarios(region)
+        except (ImportError, TypeError, KeyError) as exc:
+            raise ConfigError(f"sweep.axes.{grid.axes[k].key}", grid.axes[k].spec,
+                              f"cannot build its scenarios: {exc}") from None
+        for s in block:
+            structures.add(s.structure())
+        try:
+            steps = _steps(block)
+        except ConfigError as exc:
+            bad = _first_unstable(block)
+            index = [0] * len(grid.axes)
+            index[k] = start + bad
+            raise ConfigError(exc.key, exc.value,
+                              f"{exc.reason} (at {grid.describe_point(index)})") from None
+        extent[0] = min(extent[0], *(v[0] for v in steps.values()))
+        extent[1] = max(extent[1], *(v[1] for v in steps.values()))
+    return structures
+
+
+def _corner_points(grid: Grid, structural: Sequence[int]) -> list[tuple[int, ...]]:
+    numeric = [k for k, a in enumerate(grid.axes)
+               if k not in structural and a.numeric and a.size > 1]
+    extremes = {k: (int(np.argmin(grid.axes[k].values)), int(np.argmax(grid.axes[k].values)))
+                for k in numeric}
+    if len(numeric) > MAX_CORNER_AXES:
+        corner_sets = [tuple(extremes[k][0] for k in numeric),
+                       tuple(extremes[k][1] for k in numeric)]
+    else:
+        corner_sets = list(itertools.product(*(extremes[k] for k in numeric)))
+    points = []
+    for combo in itertools.product(*(range(grid.axes[k].size) for k in structural)):
+        for corner in corner_sets:
+            index = [0] * len(grid.axes)
+            for k, i in zip(structural, combo, strict=True):
+                index[k] = i
+            for k, i in zip(numeric, corner, strict=True):
+                index[k] = i
+            points.append(tuple(index))
+    return points
+
+
+def _steps(scenarios: Sequence[Scenario]) -> dict[int, tuple[float, float, float]]:
+    """id -> (smallest step, run duration, steps) for each scenario, grouped by structure."""
+    groups: dict[tuple, list[Scenario]] = {}
+    for s in scenarios:
+        groups.setdefault(s.structure(), []).append(s)
+    out = {}
+    for group in groups.values():
+        with np.errstate(all="ignore"):  # extreme but finite inputs may overflow the bound
+            st = choose_steps(group)
+        for j, s in enumerate(group):
+            dts = [st.dt_on[j]] + ([st.dt_free[j]] if st.n_free[j] > 0 else [])
+            duration = st.n_on[j] * st.dt_on[j] + st.n_free[j] * st.dt_free[j]
+            out[id(s)] = (float(min(dts)), float(duration), float(st.n_on[j] + st.n_free[j]))
+    return out
+
+
+def _state_size(s: Scenario) -> int:
+    return 2 * s.bridge.n_modes + 2 * len(s.tmds) + 3
+
+
+def build_plan(config: Mapping[str, Any], load_option: OptionLoader) -> Plan:
+    """Parse, validate and chunk a composed sweep config.
+
+    Parameters
+    ----------
+    config : the composed config (physics sections, ``sweep``, ``store``, ...)
+    load_option : ``(group, option) -> section`` for group axes
+
+    Returns
+    -------
+    Plan
+
+    Raises
+    ------
+    ConfigError
+        For the first problem found, naming the key and the value.
+    """
+    settings, store = check_settings(config)
+    base, extra = split_base(config)
+    history_dt = _history_dt(extra.get("history_dt"))
+    resolved = resolve(base)
+    axes = collect_axes((config.get("sweep") or {}).get("axes"), resolved, load_option)
+    grid = Grid(resolved, tuple(axes), chunks=(1,) * len(axes),
+                histories=bool(resolved["output"]["histories"]))
+    seen: dict[tuple[int, ...], Scenario] = {}
+    structural = []
+    extent = [math.inf, 0.0]  # smallest step, longest run over the axis lines
+    for k in range(len(grid.axes)):
+        if len(_check_line(grid, k, extent)) > 1:
+            structural.append(k)
+    _check_points(grid, [tuple(0 for _ in axes)], "value", seen)
+    grid = replace(grid, axes=tuple(replace(a, structural=k in structural)
+                                    for k, a in enumerate(grid.axes)))
+    combos = [tuple(dict(zip(structural, c, strict=True)).get(k, 0) for k in range(len(axes)))
+              for c in itertools.product(*(range(axes[k].size) for k in structural))]
+    _check_points(grid, combos, "combination", seen)
+    _check_points(grid, _corner_points(grid, structural), "corner", seen)
+    try:
+        steps = _steps(list(seen.values()))
+    except ConfigError:
+        for index, s in seen.items():
+            try:
+                choose_steps([s])
+            except ConfigError as exc:
+                raise ConfigError(exc.key, exc.value,
+                                  f"{exc.reason} (at {grid.describe_point(index)})") from None
+        raise
+    cost: dict[tuple[int, ...], float] = {}
+    for index, s in seen.items():
+        key = tuple(index[k] for k in structural)
+        work = steps[id(s)][2] * _state_size(s)
+        cost[key] = max(cost.get(key, 0.0), work)
+    scenarios = list(seen.values())
+    n_tmd = max(len(s.tmds) for s in scenarios)
+    n_modes = max(s.bridge.n_modes for s in scenarios)
+    explicit_dt = any(s.solver.dt is not None for s in scenarios)
+    time_step, n_time = 0.0, 0
+    if grid.histories:
+        time_step = history_dt or min(extent[0], *(v[0] for v in steps.values()))
+        longest = max(extent[1], *(v[1] for v in steps.values()))
+        n_time = math.ceil(longest / time_step - 1e-9) + 1
+    target = settings["chunk_size"]
+    if grid.histories:
+        per_scenario = 8 * n_time * (7 + n_tmd)
+        target = max(1, min(target, HISTORY_TASK_BYTES // per_scenario))
+    chunks = plan_chunks(grid.shape, [a.structural for a in grid.axes], target)
+    grid = replace(grid, chunks=chunks, time_step=float(time_step), n_time=n_time,
+                   n_tmd=n_tmd, n_modes=n_modes, explicit_dt=explicit_dt)
+    plan = Plan(grid, settings, store, cost, checked=len(seen), history_dt=history_dt)
+    if explicit_dt:
+        check_every_step(grid)
+    return plan
+
+
+def check_every_step(grid: Grid) -> None:
+    """Stability of an explicit ``solver.dt`` for every scenario, one chunk at a time."""
+    for chunk in range(grid.n_chunks):
+        region = grid.chunk_region(chunk)
+        scenarios = grid.scenarios(region)
+        try:
+            choose_steps(scenarios)
+        except ConfigError as exc:
+            bad = _first_unstable(scenarios)
+            point = np.unravel_index(bad, [s.stop - s.start for s in region])
+            index = tuple(int(s.start + p) for s, p in zip(region, point, strict=True))
+            raise ConfigError(exc.key, exc.value,
+                              f"{exc.reason} (at {grid.describe_point(index)})") from None
+
+
+def _first_unstable(scenarios: Sequence[Scenario]) -> int:
+    for i, s in enumerate(scenarios):
+        try:
+            choose_steps([s])
+        except ConfigError:
+            return i
+    return 0  # pragma: no cover - the batch failed, so one of them does
+
+
+def resolved_config(config: Mapping[str, Any]) -> dict[str, Any]:
+    """The composed config with its physics resolved (every default filled in)."""
+    from vbi.config import to_plain
+
+    plain = to_plain(config)
+    base, extra = split_base(plain)
+    out = resolve(base)
+    out["output"].update(extra)
+    for section in ("sweep", "store", "cluster"):
+        if section in plain:
+            out[section] = plain[section]
+    return out
+
+
+def file_option_loader(conf_dir: str | None = None) -> OptionLoader:
+    """``(group, option) -> section`` reading ``<conf_dir>/<group>/<option>.yaml`` directly.
+
+    For use without Hydra (notebooks, tests); ``conf_dir`` defaults to the source tree's
+    ``conf/``. Option files must not use defaults lists.
+    """
+    from pathlib import Path
+
+    from omegaconf import OmegaConf
+
+    root = Path(conf_dir) if conf_dir else Path(__file__).resolve().parents[2] / "conf"
+
+    def load(group: str, option: str) -> dict[str, Any]:
+        folder = root / group
+        if not folder.is_dir():
+            groups = sorted(p.name for p in root.iterdir() if p.is_dir())
+            raise ConfigError(f"sweep.axes.{group}", option,
+                              f"{group} is not a config group (groups: {', '.join(groups)})")
+        path = folder / f"{option}.yaml"
+        if not path.is_file():
+            options = sorted(p.stem for p in folder.glob("*.yaml"))
+            raise ConfigError(f"sweep.axes.{group}", option, f"no option {option!r} in "
+                              f"conf/{group} (available: {', '.join(options)})")
+        return OmegaConf.to_container(OmegaConf.load(path), resolve=True) or {}
+
+    return load

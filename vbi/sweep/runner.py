@@ -1,0 +1,250 @@
+"""Run a planned sweep: one Dask task per chunk, a progress bar, a summary.
+
+The driver holds the plan, the done mask and the futures; each task builds its own
+scenarios on the worker (:meth:`vbi.sweep.grid.Grid.scenarios`), integrates them in one
+:func:`vbi.engine.run_batch` call, writes its region of the store and returns counts.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import sys
+import time
+import uuid
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field, replace
+from typing import Any
+
+import numpy as np
+
+from vbi.engine import run_batch
+from vbi.errors import ConfigError
+from vbi.results import PEAKS
+from vbi.sweep import store
+from vbi.sweep.grid import Grid, with_chunks
+from vbi.sweep.plan import Plan
+
+
+@dataclass
+class Summary:
+    """What a sweep run did.
+
+    ``scenarios`` is the grid size; ``done``/``failed``/``pending`` count the whole store
+    after the run; ``ran`` the scenarios integrated by this run, in ``chunks_run`` tasks.
+    """
+
+    path: str
+    scenarios: int
+    done: int = 0
+    failed: int = 0
+    pending: int = 0
+    ran: int = 0
+    chunks_run: int = 0
+    chunks_skipped: int = 0
+    wall: float = 0.0
+    errors: list[str] = field(default_factory=list)
+
+    @property
+    def rate(self) -> float:
+        """Scenarios integrated per second of wall time in this run."""
+        return self.ran / self.wall if self.wall > 0 else math.nan
+
+    def lines(self) -> list[str]:
+        lines = [
+            f"vbi-sweep: {self.scenarios} scenarios: {self.done} done, {self.failed} failed, "
+            f"{self.pending} pending",
+            f"vbi-sweep: this run: {self.ran} scenarios in {self.chunks_run} chunks "
+            f"({self.chunks_skipped} already done), {self.wall:.1f} s wall, "
+            f"{self.rate:.1f} scenarios/s",
+            f"vbi-sweep: store {self.path}",
+        ]
+        for error in self.errors[:3]:
+            lines.append(f"vbi-sweep: task error: {error}")
+        if self.pending:
+            lines.append("vbi-sweep: rerun the same command to finish the pending scenarios")
+        return lines
+
+
+# ---------------------------------------------------------------------------------------
+# worker side
+def _pad(values: np.ndarray, width: int) -> np.ndarray:
+    out = np.full((values.shape[0], width), np.nan)
+    out[:, : values.shape[1]] = values
+    return out
+
+
+def chunk_arrays(grid: Grid, region: tuple[slice, ...]) -> tuple[dict[str, np.ndarray], np.ndarray]:
+    """Integrate one region; its variables (region shape) and status."""
+    shape = tuple(s.stop - s.start for s in region)
+    scenarios = grid.scenarios(region)
+    result = run_batch(scenarios, histories=grid.histories)
+    arrays = {name: np.asarray(result.peaks[name], dtype=float).reshape(shape) for name in PEAKS}
+    if grid.n_tmd:
+        arrays["tmd_stroke_max"] = _pad(result.tmd_stroke_max, grid.n_tmd).reshape(
+            (*shape, grid.n_tmd))
+    if grid.histories:
+        arrays.update(_histories(grid, result, shape))
+    status = np.where(result.ok, store.STATUS_DONE, store.STATUS_FAILED).astype(np.int8)
+    return arrays, status.reshape(shape)
+
+
+def _histories(grid: Grid, result: Any, shape: tuple[int, ...]) -> dict[str, np.ndarray]:
+    """Each scenario's series interpolated onto the common time axis (NaN after its end)."""
+    t = np.arange(grid.n_time) * grid.time_step
+    nb = len(result.time)
+    out = {name: np.full((nb, grid.n_time), np.nan) for name in store.SERIES}
+    tmd = np.full((nb, grid.n_tmd, grid.n_time), np.nan) if grid.n_tmd else None
+    for b in range(nb):
+        tb = result.time[b]
+        for name in store.SERIES:
+            out[name][b] = np.interp(t, tb, result.histories[name][b], right=np.nan)
+        if tmd is not None:
+            for k, series in enumerate(result.tmd_disp[b]):
+                tmd[b, k] = np.interp(t, tb, series, right=np.nan)
+    arrays = {name: v.reshape((*shape, grid.n_time)) for name, v in out.items()}
+    if tmd is not None:
+        arrays["tmd_disp"] = tmd.reshape((*shape, grid.n_tmd, grid.n_time))
+    return arrays
+
+
+def run_chunk(grid: Grid, path: str, chunk: int) -> tuple[int, int, int, float]:
+    """One Dask task: integrate chunk ``chunk`` and write it; returns (chunk, done, failed, s)."""
+    start = time.perf_counter()
+    region = grid.chunk_region(chunk)
+    arrays, status = chunk_arrays(grid, region)
+    store.write_region(path, grid, region, arrays, status)
+    done = int(np.count_nonzero(status == store.STATUS_DONE))
+    return chunk, done, int(status.size - done), time.perf_counter() - start
+
+
+# ---------------------------------------------------------------------------------------
+# driver side
+def _progress(total: int, initial: int, enabled: bool) -> Any:
+    from tqdm import tqdm
+
+    tty = sys.stderr.isatty()
+    return tqdm(total=total, initial=initial, unit="scenario", desc="vbi-sweep",
+                file=sys.stderr, disable=not enabled, mininterval=0.5 if tty else 30.0,
+                dynamic_ncols=tty, smoothing=0.1)
+
+
+def execute(plan: Plan, client: Any, pending: list[int], status: np.ndarray | None,
+            on_chunk: Callable[[int], None] | None = None) -> Summary:
+    """Submit the pending chunks, most expensive first; wait; count.
+
+    Parameters
+    ----------
+    plan : the validated plan (its grid has the store's chunks)
+    client : a ``distributed.Client``
+    pending : chunk numbers to run
+    status : the store's status before the run (None for a new store)
+    on_chunk : called with each finished chunk number (tests use it)
+    """
+    grid, path = plan.grid, os.fspath(plan.store["path"])
+    summary = Summary(path=path, scenarios=grid.size, chunks_skipped=grid.n_chunks - len(pending))
+    done_before = 0
+    if status is not None:
+        pending_set = set(pending)
+        for c in range(grid.n_chunks):
+            if c not in pending_set:
+                block = status[grid.chunk_region(c)]
+                summary.done += int(np.count_nonzero(block == store.STATUS_DONE))
+                summary.failed += int(np.count_nonzero(block == store.STATUS_FAILED))
+        done_before = summary.done + summary.failed
+    order = sorted(pending, key=plan.chunk_cost, reverse=True)
+    # unique per run: a key the scheduler still remembers from an earlier run (or an
+    # orphaned task of a killed driver) must never stand in for this run's write
+    token = f"{store.fingerprint({'spec': plan.spec(), 'path': path})[:8]}-{uuid.uuid4().hex[:8]}"
+    bar = _progress(grid.size, done_before, bool(plan.settings.get("progress", True)))
+    start = time.perf_counter()
+    futures = [] if not order else [
+        client.submit(run_chunk, grid, path, c, key=f"vbi-chunk-{token}-{c}",
+                      retries=int(plan.settings.get("retries", 2)), priority=len(order) - rank,
+                      pure=False)
+        for rank, c in enumerate(order)
+    ]
+    try:
+        for future in _as_completed(futures):
+            chunk = None
+            try:
+                chunk, n_done, n_failed, _ = future.result()
+            except Exception as exc:  # the task failed after its retries
+                summary.errors.append(f"{type(exc).__name__}: {exc}".splitlines()[0])
+            else:
+                summary.done += n_done
+                summary.failed += n_failed
+                summary.ran += n_done + n_failed
+                summary.chunks_run += 1
+                bar.update(n_done + n_failed)
+                if on_chunk is not None:
+                    on_chunk(chunk)
+            future.release()
+    finally:
+        summary.wall = time.perf_counter() - start
+        bar.close()
+    summary.pending = grid.size - summary.done - summary.failed
+    return summary
+
+
+def _as_completed(futures: list[Any]) -> Any:
+    if not futures:
+        return iter(())
+    from distributed import as_completed
+
+    return as_completed(futures)
+
+
+def run(plan: Plan, client: Any, config: Mapping[str, Any],
+        on_chunk: Callable[[int], None] | None = None) -> Summary:
+    """Prepare the store (new, resumed or overwritten) and execute the pending chunks.
+
+    The compatibility check happens in :func:`prepare_store`, which the CLI calls before
+    starting a cluster; calling :func:`run` directly does both.
+    """
+    plan, found = prepare_store(plan)
+    pending, status = open_or_create(plan, found, config)
+    return execute(plan, client, pending, status, on_chunk)
+
+
+def prepare_store(plan: Plan) -> tuple[Plan, dict[str, Any] | None]:
+    """Check an existing store against the plan without writing anything.
+
+    Returns the plan (with the store's chunks when resuming) and the store's attrs
+    (None when a new template must be written).
+
+    Raises
+    ------
+    ConfigError
+        ``store.path`` holds something else, or a different sweep in resume mode.
+    """
+    path = plan.store["path"]
+    found = store.read_attrs(path) if plan.store["mode"] == "resume" else None
+    if plan.store["mode"] == "overwrite" and os.path.exists(path):
+        try:
+            store.read_attrs(path)
+        except ConfigError:
+            raise ConfigError("store.path", path, "exists and is not a vbi sweep store; "
+                              "store.mode=overwrite only replaces sweep stores") from None
+    if found is not None:
+        store.check_compatible(path, found, plan.spec())
+        chunks = store.store_chunks(path)
+        if chunks != plan.grid.chunks:
+            plan = replace(plan, grid=with_chunks(plan.grid, chunks))
+    return plan, found
+
+
+def read_pending(plan: Plan) -> tuple[list[int], np.ndarray]:
+    """Pending chunks and the status of an existing store (reads only)."""
+    status = store.read_status(plan.store["path"])
+    return store.pending_chunks(plan.grid, status), status
+
+
+def open_or_create(plan: Plan, found: dict[str, Any] | None, config: Mapping[str, Any]
+                   ) -> tuple[list[int], np.ndarray | None]:
+    """Write the template if needed; the pending chunks and the status before the run."""
+    if found is None:
+        ds, encoding = store.template(plan.grid, store.root_attributes(config, plan.spec()))
+        store.write_template(plan.store["path"], ds, encoding)
+        return list(range(plan.grid.n_chunks)), None
+    return read_pending(plan)

@@ -1,0 +1,383 @@
+"""The sweep's Zarr store: template, compatibility check, region writes, status.
+
+This module is the only one that writes the store. Layout (see docs/sweep.md):
+
+- one dimension per axis (``speed``, ``n_modes``, ``tmd``, ``controller``, ...) with
+  its coordinate, plus ``mode`` (1..max n_modes), ``tmd_index`` (0..largest layout - 1)
+  and, with histories, ``time``;
+- per scenario: the peaks of :data:`vbi.results.PEAKS`, ``tmd_stroke_max(..., tmd_index)``
+  and ``status`` (int8, 0 pending / 1 done / 2 failed); with histories the series of
+  :data:`vbi.results.HISTORIES` on ``time`` (Zarr shards of one task's region, inner
+  chunks of one scenario, so reading one history is one small read);
+- ``frequency``, ``critical_speed_paper``, ``critical_speed_resonance`` on ``mode`` and
+  any swept bridge dims they depend on; ``tmd_span_fraction`` on ``tmd_index``.
+
+The template is written with ``compute=False`` into a temporary directory that is
+then renamed into place, so a store at ``store.path`` always has complete metadata.
+Each task writes whole chunks of its own region (``to_zarr(region=..., mode="r+")``),
+``status`` last; no two tasks ever write one chunk.
+"""
+
+from __future__ import annotations
+
+import datetime as _dt
+import hashlib
+import itertools
+import json
+import os
+import shutil
+import subprocess
+import warnings
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+import dask.array as da
+import numpy as np
+import xarray as xr
+import yaml
+import zarr
+
+from vbi.config import resolve
+from vbi.errors import ConfigError
+from vbi.model import Bridge
+from vbi.results import HISTORIES, PEAKS, TMD_PEAKS, attrs
+from vbi.sweep.grid import Grid
+
+STATUS_PENDING, STATUS_DONE, STATUS_FAILED = 0, 1, 2
+STATUS_ATTRS = {"units": "1", "long_name": "scenario status",
+                "flag_values": [0, 1, 2], "flag_meanings": "pending done failed"}
+SERIES = tuple(name for name in HISTORIES if name != "tmd_disp")
+MODAL_NAMES = ("frequency", "critical_speed_paper", "critical_speed_resonance")
+SWEPT = "<swept>"
+
+
+# ---------------------------------------------------------------------------------------
+# spec and fingerprint
+def _values_hash(values: Sequence[Any]) -> str:
+    text = json.dumps([repr(v) for v in values])
+    return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
+def spec(grid: Grid, history_dt: float | None = None) -> dict[str, Any]:
+    """What the results depend on: physics, axes, history axis (not cluster or store).
+
+    Swept keys of the base config are replaced by ``<swept>``, so their (unused) base
+    values do not count.
+    """
+    physics = resolve(grid.base)
+    physics["output"]["history_dt"] = history_dt
+    axes = {}
+    for axis in grid.axes:
+        if axis.group:
+            physics[axis.path[0]] = SWEPT
+            options = {str(o): resolve({axis.path[0]: dict(axis.options[o])})[axis.path[0]]
+                       for o in axis.values}
+        else:
+            node = physics
+            for key in axis.path[:-1]:
+                node = node[key]
+            node[axis.path[-1]] = SWEPT
+            options = None
+        entry: dict[str, Any] = {"dim": axis.dim, "values": axis.describe(),
+                                 "values_sha": _values_hash(axis.values)}
+        if options is not None:
+            entry["options"] = options
+        axes[axis.key] = entry
+    out: dict[str, Any] = {"physics": physics, "axes": axes}
+    if grid.histories:
+        out["time"] = {"step": grid.time_step, "n": grid.n_time}
+    return out
+
+
+def fingerprint(spec_: Mapping[str, Any]) -> str:
+    """A short hash of a spec."""
+    text = json.dumps(spec_, sort_keys=True, default=repr)
+    return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
+def _flatten(node: Any, prefix: str = "") -> dict[str, Any]:
+    if isinstance(node, Mapping):
+        out: dict[str, Any] = {}
+        for key, value in node.items():
+            out.update(_flatten(value, f"{prefix}.{key}" if prefix else str(key)))
+        return out
+    if isinstance(node, list):
+        out = {}
+        for i, value in enumerate(node):
+            out.update(_flatten(value, f"{prefix}.{i}"))
+        return out if out else {prefix: []}
+    return {prefix: node}
+
+
+def describe_difference(old: Mapping[str, Any], new: Mapping[str, Any], limit: int = 4) -> str:
+    """``key: old -> new; ...`` for the keys that differ between two specs."""
+    a, b = _flatten(_readable(old)), _flatten(_readable(new))
+    diffs = [k for k in sorted(set(a) | set(b), key=lambda k: (not k.startswith("sweep.axes"), k))
+             if a.get(k, "<absent>") != b.get(k, "<absent>")]
+    parts, shown = [], set()
+    for key in diffs:
+        name, _, detail = key.partition(" (")
+        if name in shown:
+            continue
+        shown.add(name)
+        if detail.startswith("values") and a.get(name) == b.get(name):
+            parts.append(f"{name}: the values differ")
+        elif detail.startswith("options"):
+            where = detail.split(").", 1)[-1]
+            parts.append(f"{name} option {where}: {a.get(key, '<absent>')} -> "
+                         f"{b.get(key, '<absent>')}")
+        else:
+            parts.append(f"{name}: {a.get(name, '<absent>')} -> {b.get(name, '<absent>')}")
+    if len(parts) > limit:
+        parts = [*parts[:limit], f"and {len(parts) - limit} more"]
+    return "; ".join(parts) or "the fingerprints differ"
+
+
+def _readable(s: Mapping[str, Any]) -> dict[str, Any]:
+    out = {k: v for k, v in s.items() if k not in ("axes", "physics")}
+    out.update(s.get("physics", {}))
+    for key, entry in s.get("axes", {}).items():
+        out[f"sweep.axes.{key}"] = entry.get("values")
+        out[f"sweep.axes.{key} (values)"] = entry.get("values_sha")
+        if "options" in entry:
+            out[f"sweep.axes.{key} (options)"] = entry["options"]
+    return out
+
+
+def git_revision() -> str | None:
+    """The commit of the vbi source tree, if it is a git checkout."""
+    here = Path(__file__).resolve().parent
+    try:
+        out = subprocess.run(["git", "-C", str(here), "rev-parse", "HEAD"], capture_output=True,
+                             text=True, timeout=5, check=False)
+    except (OSError, subprocess.SubprocessError):
+        return None
+    rev = out.stdout.strip()
+    if out.returncode != 0 or not rev:
+        return None
+    dirty = subprocess.run(["git", "-C", str(here), "status", "--porcelain", "--", "."],
+                           capture_output=True, text=True, timeout=5, check=False)
+    return rev + ("-dirty" if dirty.stdout.strip() else "")
+
+
+# ---------------------------------------------------------------------------------------
+# template
+def _sweep_coords(grid: Grid) -> dict[str, Any]:
+    coords: dict[str, Any] = {a.dim: (a.dim, a.coordinate(), a.attrs()) for a in grid.axes}
+    coords["mode"] = ("mode", np.arange(1, grid.n_modes + 1), attrs("mode"))
+    if grid.n_tmd:
+        coords["tmd_index"] = ("tmd_index", np.arange(grid.n_tmd), attrs("tmd_index"))
+    if grid.histories:
+        coords["time"] = ("time", np.arange(grid.n_time) * grid.time_step, attrs("time"))
+    return coords
+
+
+def _points(grid: Grid, dims: Sequence[int]) -> list[tuple[tuple[int, ...], list[int]]]:
+    """(index along ``dims``, full grid index with the other axes at 0) pairs."""
+    out = []
+    for sub in itertools.product(*(range(grid.axes[k].size) for k in dims)):
+        index = [0] * len(grid.axes)
+        for k, i in zip(dims, sub, strict=True):
+            index[k] = i
+        out.append((sub, index))
+    return out
+
+
+def _modal_variables(grid: Grid) -> dict[str, Any]:
+    """frequency and critical speeds on the swept bridge dims (not n_modes) and mode."""
+    dims = [k for k, a in enumerate(grid.axes)
+            if not a.group and a.path[0] == "bridge" and a.path[-1] != "n_modes"]
+    shape = [grid.axes[k].size for k in dims] + [grid.n_modes]
+    arrays = {name: np.full(shape, np.nan) for name in MODAL_NAMES}
+    for sub, index in _points(grid, dims):
+        section = resolve(grid.point_config(index))["bridge"]
+        bridge = Bridge(**{**section, "n_modes": grid.n_modes})
+        arrays["frequency"][sub] = bridge.frequencies
+        arrays["critical_speed_paper"][sub] = bridge.critical_speeds_paper
+        arrays["critical_speed_resonance"][sub] = bridge.critical_speeds_resonance
+    names = (*[grid.axes[k].dim for k in dims], "mode")
+    return {name: (names, arrays[name], attrs(name)) for name in MODAL_NAMES}
+
+
+def _tmd_span_fraction(grid: Grid) -> dict[str, Any]:
+    if not grid.n_tmd:
+        return {}
+    dims = [k for k, a in enumerate(grid.axes) if a.path[0] == "tmd"]
+    shape = [grid.axes[k].size for k in dims] + [grid.n_tmd]
+    values = np.full(shape, np.nan)
+    for sub, index in _points(grid, dims):
+        devices = resolve(grid.point_config(index))["tmd"]["devices"]
+        values[sub][: len(devices)] = [float(d["span_fraction"]) for d in devices]
+    names = (*[grid.axes[k].dim for k in dims], "tmd_index")
+    return {"tmd_span_fraction": (names, values, {"units": "1", "long_name":
+                                                  "TMD position x / L (NaN: no such TMD)"})}
+
+
+def template(grid: Grid, root_attrs: Mapping[str, Any]) -> tuple[xr.Dataset, dict[str, Any]]:
+    """The store's Dataset (lazy per-scenario variables) and its Zarr encoding."""
+    dims, chunks, shape = grid.dims, grid.chunks, grid.shape
+    ds = xr.Dataset(coords=_sweep_coords(grid))
+    ds = ds.assign_coords(_tmd_span_fraction(grid))
+    for name, var in _modal_variables(grid).items():
+        ds[name] = var
+    encoding: dict[str, dict[str, Any]] = {}
+
+    def lazy(name: str, extra: Sequence[tuple[str, int]], dtype: Any = float, fill: Any = np.nan,
+             inner: Sequence[int] | None = None) -> None:
+        full_shape = (*shape, *(n for _, n in extra))
+        task_chunks = (*chunks, *(n for _, n in extra))
+        data = da.full(full_shape, fill, dtype=dtype, chunks=task_chunks)
+        ds[name] = ((*dims, *(d for d, _ in extra)), data,
+                    STATUS_ATTRS if name == "status" else attrs(name))
+        enc: dict[str, Any] = {"chunks": tuple(inner) if inner else task_chunks}
+        if inner:
+            enc["shards"] = task_chunks
+        if name == "status":
+            enc["fill_value"] = fill
+        else:
+            enc["_FillValue"] = fill
+        encoding[name] = enc
+
+    for name in PEAKS:
+        lazy(name, ())
+    if grid.n_tmd:
+        for name in TMD_PEAKS:
+            lazy(name, (("tmd_index", grid.n_tmd),))
+    if grid.histories:
+        ones = (1,) * len(dims)
+        for name in SERIES:
+            lazy(name, (("time", grid.n_time),), inner=(*ones, grid.n_time))
+        if grid.n_tmd:
+            lazy("tmd_disp", (("tmd_index", grid.n_tmd), ("time", grid.n_time)),
+                 inner=(*ones, grid.n_tmd, grid.n_time))
+    lazy("status", (), dtype=np.int8, fill=np.int8(STATUS_PENDING))
+    ds.attrs.update(root_attrs)
+    return ds, encoding
+
+
+def root_attributes(config: Mapping[str, Any], spec_: Mapping[str, Any]) -> dict[str, Any]:
+    """Root attrs: resolved config (YAML), spec (JSON), fingerprint, version, revision."""
+    from vbi import __version__
+
+    out = {
+        "title": "vbi sweep store",
+        "config": yaml.safe_dump(dict(config), sort_keys=False),
+        "fingerprint": fingerprint(spec_),
+        "sweep_spec": json.dumps(spec_, sort_keys=True, default=repr),
+        "vbi_version": __version__,
+        "created": _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds"),
+    }
+    rev = git_revision()
+    if rev:
+        out["git_revision"] = rev
+    return out
+
+
+def write_template(path: str | os.PathLike, ds: xr.Dataset, encoding: Mapping[str, Any]) -> None:
+    """Write the template next to ``path`` and move it into place (replacing ``path``)."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.parent / f".{path.name}.tmp-{os.getpid()}"
+    old = path.parent / f".{path.name}.old-{os.getpid()}"
+    shutil.rmtree(tmp, ignore_errors=True)
+    with warnings.catch_warnings():
+        warnings.filterwarnings("ignore", message=r".*[Cc]onsolidated metadata.*")
+        ds.to_zarr(tmp, mode="w-", compute=False, consolidated=True, zarr_format=3,
+                   encoding=dict(encoding))
+    if path.exists():
+        path.rename(old)
+    tmp.rename(path)
+    shutil.rmtree(old, ignore_errors=True)
+
+
+# ---------------------------------------------------------------------------------------
+# existing stores
+def read_attrs(path: str | os.PathLike) -> dict[str, Any] | None:
+    """Root attributes of the store at ``path``, None if there is nothing there.
+
+    Raises
+    ------
+    ConfigError
+        If ``path`` exists but is not a vbi sweep store.
+    """
+    path = Path(path)
+    if not path.exists():
+        return None
+    try:
+        group = zarr.open_group(str(path), mode="r")
+        found = dict(group.attrs)
+    except Exception as exc:  # zarr raises several kinds for "not a group"
+        raise ConfigError("store.path", str(path), "exists and is not a Zarr store; move it "
+                          f"away or choose another store.path ({type(exc).__name__})") from None
+    if "fingerprint" not in found or "status" not in group:
+        raise ConfigError("store.path", str(path), "is a Zarr store but not a vbi sweep store; "
+                          "choose another store.path")
+    return found
+
+
+def check_compatible(path: str | os.PathLike, found: Mapping[str, Any],
+                     spec_: Mapping[str, Any]) -> None:
+    """Refuse (ConfigError) if the store at ``path`` holds a different sweep."""
+    if found.get("fingerprint") == fingerprint(spec_):
+        return
+    try:
+        old = json.loads(found.get("sweep_spec", "{}"))
+    except json.JSONDecodeError:
+        old = {}
+    raise ConfigError("store.path", str(path),
+                      f"holds a different sweep ({describe_difference(old, spec_)}); use "
+                      "store.mode=overwrite to replace it, or another store.path")
+
+
+def store_chunks(path: str | os.PathLike) -> tuple[int, ...]:
+    """Chunk sizes of ``status`` in an existing store (one chunk = one task)."""
+    array = zarr.open_group(str(path), mode="r")["status"]
+    return tuple(int(c) for c in array.chunks)
+
+
+def read_status(path: str | os.PathLike) -> np.ndarray:
+    """The whole ``status`` array (int8, one byte per scenario)."""
+    return np.asarray(zarr.open_group(str(path), mode="r")["status"][...], dtype=np.int8)
+
+
+def pending_chunks(grid: Grid, status: np.ndarray | None) -> list[int]:
+    """Chunks with at least one pending scenario (all of them without a status)."""
+    if status is None:
+        return list(range(grid.n_chunks))
+    return [c for c in range(grid.n_chunks) if not status[grid.chunk_region(c)].all()]
+
+
+# ---------------------------------------------------------------------------------------
+# region writes (on the workers)
+def write_region(path: str | os.PathLike, grid: Grid, region: Sequence[slice],
+                 arrays: Mapping[str, np.ndarray], status: np.ndarray) -> None:
+    """Write one task's region of every variable, then its ``status``.
+
+    Parameters
+    ----------
+    arrays : variable name -> array of the region's shape (plus ``tmd_index`` and
+        ``time`` where the variable has them)
+    status : int8 array of the region's shape
+    """
+    dims = grid.dims
+    extra = {"tmd_index": grid.n_tmd, "time": grid.n_time}
+    data = {}
+    for name, values in arrays.items():
+        names = (*dims, *(d for d, n in extra.items() if _has(name, d, grid)))
+        data[name] = (names, values)
+    where = {d: s for d, s in zip(dims, region, strict=True)}
+    used = {d for names, _ in data.values() for d in names}
+    for d, n in extra.items():
+        if d in used:
+            where[d] = slice(0, n)
+    xr.Dataset(data).to_zarr(str(path), region=where, mode="r+", consolidated=False)
+    status_where = {d: s for d, s in zip(dims, region, strict=True)}
+    xr.Dataset({"status": (dims, status)}).to_zarr(str(path), region=status_where, mode="r+",
+                                                   consolidated=False)
+
+
+def _has(name: str, dim: str, grid: Grid) -> bool:
+    if dim == "tmd_index":
+        return name in ("tmd_stroke_max", "tmd_disp")
+    return grid.histories and name in HISTORIES
