@@ -294,7 +294,11 @@ def plot_reduction_map(
     limit = float(np.max(np.abs(finite))) if finite.size else 1.0
     limit = limit if limit > 0 else 1.0
     if da.ndim == 2:
-        return plot_map(da, cmap=cmap, vmin=-limit, vmax=limit, title=title, ax=ax)
+        # the long name goes in the title; the colorbar only needs "reduction [%]"
+        short = da.copy()
+        short.attrs = {**da.attrs, "long_name": "reduction", "units": "%"}
+        title = title if title is not None else _map_title(da)
+        return plot_map(short, cmap=cmap, vmin=-limit, vmax=limit, title=title, ax=ax)
     if da.ndim != 1:
         raise ValueError(f"a reduction plot needs 1 or 2 dimensions, got {list(da.dims)}")
     dim = str(da.dims[0])
