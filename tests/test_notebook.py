@@ -1,6 +1,6 @@
-"""notebooks/explore_sweep.ipynb runs top to bottom against a small sweep store with
-histories (written by the real vbi-sweep): it opens the store, plots a curve and a map
-and loads one scenario's history."""
+"""notebooks/explore_sweep.ipynb and vbi-report run against a small real sweep store with
+histories (written by vbi-sweep): the notebook opens the store, plots a curve and a map
+and loads one scenario's history; the report writes its figures and tables."""
 
 import os
 import subprocess
@@ -8,20 +8,42 @@ import sys
 from pathlib import Path
 
 import nbformat
+import pandas as pd
+import pytest
 from nbclient import NotebookClient
+
+from pipelines.report import main as report_main
 
 ROOT = Path(__file__).resolve().parents[1]
 SWEEP = Path(sys.executable).with_name("vbi-sweep")
 
 
-def test_notebook_executes_against_a_small_sweep(tmp_path, monkeypatch):
-    store = tmp_path / "smoke.zarr"
+@pytest.fixture(scope="module")
+def smoke_store(tmp_path_factory):
+    tmp = tmp_path_factory.mktemp("smoke")
+    store = tmp / "smoke.zarr"
     run = subprocess.run(
         [str(SWEEP), "sweep=smoke", "output.histories=true", f"store.path={store}",
-         "sweep.progress=false"],
-        cwd=tmp_path, capture_output=True, text=True, timeout=600,
+         "sweep.progress=false", "sweep.axes.controller=[passive,fuzzy]"],
+        cwd=tmp, capture_output=True, text=True, timeout=600,
     )
     assert run.returncode == 0, run.stderr
+    return store
+
+
+def test_report_on_a_real_sweep(smoke_store, tmp_path):
+    out = tmp_path / "report"
+    assert report_main([str(smoke_store), "--out", str(out)]) == 0
+    pngs = sorted(p.name for p in out.glob("*.png"))
+    assert "curves_daf.png" in pngs
+    assert any(p.startswith("reduction_") and "fuzzy_vs_passive" in p for p in pngs)
+    table = pd.read_csv(out / "critical_speeds.csv")
+    assert set(table["controller"]) == {"passive", "fuzzy"}
+    assert "## Critical speeds" in (out / "summary.md").read_text()
+
+
+def test_notebook_executes_against_a_small_sweep(smoke_store, tmp_path, monkeypatch):
+    store = smoke_store
     nb = nbformat.read(ROOT / "notebooks" / "explore_sweep.ipynb", as_version=4)
     monkeypatch.setenv("VBI_STORE", str(store))
     monkeypatch.delenv("MPLBACKEND", raising=False)  # the notebook uses the inline backend

@@ -28,6 +28,7 @@ class Steps:
     n_on: np.ndarray
     dt_free: np.ndarray
     n_free: np.ndarray
+    n_sub: np.ndarray  # body sub-steps per free step (the body alone off the span)
 
 
 def controller_gains(controller: object, where: str = "max") -> tuple[float, float, float, float]:
@@ -103,10 +104,13 @@ def _columns(scenarios: Sequence[Scenario]) -> dict[str, np.ndarray]:
     return c
 
 
-def _rates(c: dict[str, np.ndarray], on_span: bool, accuracy: bool = False) -> np.ndarray:
+def _rates(c: dict[str, np.ndarray], on_span: bool, accuracy: bool = False,
+           part: str = "all") -> np.ndarray:
     """Eigenvalue bound per scenario. With ``accuracy`` the tighter estimate
     max(sqrt(kappa), gamma) per row (exact for one damped oscillator) sets the step;
-    the stability check uses gamma/2 + sqrt(gamma^2/4 + kappa), a strict upper bound."""
+    the stability check uses gamma/2 + sqrt(gamma^2/4 + kappa), a strict upper bound.
+    ``part`` = ``structure`` (deck modes and TMDs) or ``body`` (body and actuator lag)
+    bounds one subsystem only: off the span the two are uncoupled."""
     n = int(c["n"])
     nm = c["modal_mass"][:, None]
     kappa = c["omega"] ** 2
@@ -141,8 +145,16 @@ def _rates(c: dict[str, np.ndarray], on_span: bool, accuracy: bool = False) -> n
         rows_c.append(body_c[:, None])
         tau = c["tau"]
         rate = np.where(tau > 0, 1.0 / np.where(tau > 0, tau, 1.0), 0.0)
+    if part == "structure":
+        rows_k, rows_c = rows_k[:1], rows_c[:1]
+        rate = np.zeros(kappa.shape[0])
+    elif part == "body":
+        kappa, gamma = kappa[:, :0], gamma[:, :0]
+        rows_k, rows_c = rows_k[1:], rows_c[1:]
     kap = np.concatenate([kappa, *rows_k], axis=1)
     gam = np.concatenate([gamma, *rows_c], axis=1)
+    if kap.shape[1] == 0:
+        return rate
     if accuracy:
         bound = np.maximum(np.sqrt(kap), gam)
     else:
@@ -168,12 +180,22 @@ def choose_steps(scenarios: Sequence[Scenario], columns: dict | None = None) -> 
                 f"unstable during the {phase}: the fastest rate is {rate[i]:.4g} rad/s, "
                 f"so RK4 needs dt <= {STABILITY_LIMIT / rate[i]:.4g} s",
             )
-        dt_max = np.where(explicit, c["dt"], 2.0 * np.pi / (c["spp"] * _rates(c, on, True)))
+        split = not on and bool(c["has_body"])
+        # off the span the body rides on the rigid road, uncoupled from the deck: the
+        # deck and TMDs take the free step, the body sub-steps it (it is one DOF)
+        accuracy_rate = _rates(c, on, True, "structure" if split else "all")
+        dt_max = np.where(explicit, c["dt"], 2.0 * np.pi / (c["spp"] * accuracy_rate))
         steps = np.where(duration > 0, np.maximum(1, np.ceil(duration / dt_max - 1e-9)), 0)
         steps = steps.astype(np.int64)
         dt = np.where(steps > 0, duration / np.maximum(steps, 1), 0.0)
         out += [dt, steps]
-    return Steps(*out)
+        if split:
+            dt_body = 2.0 * np.pi / (c["spp"] * _rates(c, False, True, "body"))
+            n_sub = np.maximum(1, np.ceil(dt / dt_body - 1e-9)).astype(np.int64)
+            n_sub = np.where(explicit, 1, n_sub)
+        else:
+            n_sub = np.ones(len(dt), dtype=np.int64)
+    return Steps(*out, n_sub)
 
 
 @dataclass(frozen=True)

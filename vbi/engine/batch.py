@@ -60,7 +60,7 @@ def run_batch(scenarios: Sequence[Scenario], histories: bool = False) -> BatchRe
         n, m, asm.has_body, asm.convective, asm.ckind, asm.table,
         a["inv_n"], a["cm"], a["km"], a["beta"], a["speed"], a["mv"], a["kv"], a["cv"],
         a["weight"], a["phi_t"], a["mt"], a["kt"], a["ct"], a["phi_mid"], a["cparams"],
-        st.dt_on, st.n_on, st.dt_free, st.n_free,
+        st.dt_on, st.n_on, st.dt_free, st.n_free, st.n_sub,
         peaks, tmd_peaks, rms, final, histories, hist_t, hist, hist_tmd,
     )
     ok = np.isfinite(peaks).all(axis=1) & np.isfinite(final).all(axis=1) & np.isfinite(rms)

@@ -167,6 +167,21 @@ def _deriv(x, dx, on, psi, dpsi, v, n, m, inv_n, cm, km, has_body, mv, kv, cv, w
 
 
 @njit(cache=True)
+def _body_rhs(y, yd, ua, mv, kv, cv, ckind, cp, table):
+    """The body alone on the rigid road (off the span): (y', y'', u_a', U)."""
+    u = 0.0
+    dua = 0.0
+    if ckind != PASSIVE:
+        tau = cp[C_TAU]
+        if tau > 0.0:
+            u = ua
+            dua = (_command(ckind, cp, table, y, yd, y, yd) - ua) / tau
+        else:
+            u = _command(ckind, cp, table, y, yd, y, yd)
+    return yd, -(kv * y + cv * yd - u) / mv, dua, u
+
+
+@njit(cache=True)
 def _track(c, s, t, peak, prev_s, prev_t, count):
     """Update the running |peak| of channel c with sample s at time t (parabolic refinement)."""
     a = abs(s)
@@ -243,7 +258,7 @@ def _track_smooth(c, s, ds, t, peak, prev_s, prev_t, count):
 def integrate_batch(n, m, has_body, convective, ckind, table,
                     inv_n, cm, km, beta, speed, mv, kv, cv, weight,
                     phi_t, mt, kt, ct, phi_mid, cparams,
-                    dt_on, n_on, dt_free, n_free,
+                    dt_on, n_on, dt_free, n_free, n_sub,
                     peaks, tmd_peaks, body_acc_rms, final_state,
                     record, hist_t, hist, hist_tmd):
     """Integrate every scenario of a batch; fills peaks, rms, final state and histories.
@@ -337,7 +352,8 @@ def integrate_batch(n, m, has_body, convective, ckind, table,
                 mid_a += phi_mid[b, j] * k1[n + j]
             _track_smooth(P_MID_DISP, mid_d, mid_v, t, peak, prev_s, prev_t, count)
             _track(P_MID_ACC, mid_a, t, peak, prev_s, prev_t, count)
-            if has_body:
+            if has_body and step <= n_on[b]:
+                # (off the span the body is tracked at its own sub-steps, below)
                 _track_smooth(P_BODY_DISP, x[2 * n], x[2 * n + 1], t, peak, prev_s, prev_t, count)
                 _track(P_BODY_ACC, out[4], t, peak, prev_s, prev_t, count)
                 _track(P_FORCE, out[3], t, peak, prev_s, prev_t, count)
@@ -386,8 +402,40 @@ def integrate_batch(n, m, has_body, convective, ckind, table,
             _deriv(xs, k4, on, psi_e, dpsi_e, v, n, m, inv_nb, cmb, kmb, has_body,
                    mvb, kvb, cvb, wb, phi_tb, mtb, ktb, ctb, convective,
                    ckind, cpb, table, out_l)
+            iy = 2 * n
+            iu = ns - 1
+            y0 = x[iy]
+            yd0 = x[iy + 1]
+            ua0 = x[iu]
             for i in range(ns):
                 x[i] += dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
+            if has_body and not on:
+                # uncoupled body: redo its part of the step with n_sub RK4 sub-steps
+                h = dt / n_sub[b]
+                yb = y0
+                ydb = yd0
+                uab = ua0
+                for q in range(n_sub[b]):
+                    a1, b1, c1, _ = _body_rhs(yb, ydb, uab, mvb, kvb, cvb, ckind, cpb, table)
+                    a2, b2, c2, _ = _body_rhs(yb + 0.5 * h * a1, ydb + 0.5 * h * b1,
+                                              uab + 0.5 * h * c1, mvb, kvb, cvb, ckind, cpb,
+                                              table)
+                    a3, b3, c3, _ = _body_rhs(yb + 0.5 * h * a2, ydb + 0.5 * h * b2,
+                                              uab + 0.5 * h * c2, mvb, kvb, cvb, ckind, cpb,
+                                              table)
+                    a4, b4, c4, _ = _body_rhs(yb + h * a3, ydb + h * b3, uab + h * c3, mvb,
+                                              kvb, cvb, ckind, cpb, table)
+                    yb += h / 6.0 * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
+                    ydb += h / 6.0 * (b1 + 2.0 * b2 + 2.0 * b3 + b4)
+                    uab += h / 6.0 * (c1 + 2.0 * c2 + 2.0 * c3 + c4)
+                    ts = t + (q + 1) * h
+                    _, acc_s, _, u_s = _body_rhs(yb, ydb, uab, mvb, kvb, cvb, ckind, cpb, table)
+                    _track_smooth(P_BODY_DISP, yb, ydb, ts, peak, prev_s, prev_t, count)
+                    _track(P_BODY_ACC, acc_s, ts, peak, prev_s, prev_t, count)
+                    _track(P_FORCE, u_s, ts, peak, prev_s, prev_t, count)
+                x[iy] = yb
+                x[iy + 1] = ydb
+                x[iu] = uab
             if on:
                 psi[:] = psi_e
                 dpsi[:] = dpsi_e
