@@ -352,8 +352,8 @@ def integrate_batch(n, m, has_body, convective, ckind, table,
                 mid_a += phi_mid[b, j] * k1[n + j]
             _track_smooth(P_MID_DISP, mid_d, mid_v, t, peak, prev_s, prev_t, count)
             _track(P_MID_ACC, mid_a, t, peak, prev_s, prev_t, count)
-            if has_body and step <= n_on[b]:
-                # (off the span the body is tracked at its own sub-steps, below)
+            if has_body and (step <= n_on[b] or n_sub[b] == 1):
+                # (off the span a sub-stepped body is tracked at its sub-steps, below)
                 _track_smooth(P_BODY_DISP, x[2 * n], x[2 * n + 1], t, peak, prev_s, prev_t, count)
                 _track(P_BODY_ACC, out[4], t, peak, prev_s, prev_t, count)
                 _track(P_FORCE, out[3], t, peak, prev_s, prev_t, count)
@@ -409,7 +409,7 @@ def integrate_batch(n, m, has_body, convective, ckind, table,
             ua0 = x[iu]
             for i in range(ns):
                 x[i] += dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
-            if has_body and not on:
+            if has_body and not on and n_sub[b] > 1:
                 # uncoupled body: redo its part of the step with n_sub RK4 sub-steps
                 h = dt / n_sub[b]
                 yb = y0
