@@ -7,13 +7,12 @@ that name the full dotted path. Knows nothing of Hydra beyond accepting a DictCo
 from __future__ import annotations
 
 import copy
-import math
 from collections.abc import Mapping
 from typing import Any
 
 from vbi.control.laws import PD, Passive, Skyhook
 from vbi.engine.scenario import Scenario, Solver
-from vbi.errors import ConfigError
+from vbi.errors import ConfigError, check_number
 from vbi.model import TMD, Bridge, Vehicle
 
 DEFAULTS: dict[str, Any] = {
@@ -122,11 +121,7 @@ def resolve(config: Mapping | None = None) -> dict[str, Any]:
     merged["tmd"]["devices"] = clean
     if not isinstance(merged["output"]["histories"], bool):
         raise ConfigError("output.histories", merged["output"]["histories"], "must be true or false")
-    hdt = merged["output"]["history_dt"]
-    if hdt is not None and (
-        isinstance(hdt, bool) or not isinstance(hdt, int | float) or not math.isfinite(hdt) or hdt <= 0
-    ):
-        raise ConfigError("output.history_dt", hdt, "must be null or a finite number > 0 [s]")
+    check_number("output.history_dt", merged["output"]["history_dt"], allow_none=True, unit=" [s]")
     return merged
 
 

@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import math
+import numbers
+
 
 class ConfigError(ValueError):
     """A configuration value is missing, unknown or outside its physical range.
@@ -15,3 +18,22 @@ class ConfigError(ValueError):
         self.value = value
         self.reason = reason
         super().__init__(f"{key}={value!r}: {reason}")
+
+
+def check_number(key: str, value: object, *, minimum: float = 0.0, strict: bool = True,
+                 allow_none: bool = False, unit: str = "") -> float | None:
+    """A finite real number above ``minimum`` (``>=`` when not ``strict``), as float.
+
+    Raises :class:`ConfigError` naming ``key`` and the value otherwise; with
+    ``allow_none`` a None passes through. ``unit`` (e.g. ``" [s]"``) ends the message.
+    """
+    if value is None and allow_none:
+        return None
+    if isinstance(value, bool) or not isinstance(value, numbers.Real):
+        raise ConfigError(key, value, "must be a number")
+    number = float(value)
+    if not math.isfinite(number) or (number <= minimum if strict else number < minimum):
+        relation = ">" if strict else ">="
+        null = "null or " if allow_none else ""
+        raise ConfigError(key, number, f"must be {null}a finite number {relation} {minimum:g}{unit}")
+    return number

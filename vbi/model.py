@@ -12,7 +12,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from vbi.errors import ConfigError
+from vbi.errors import ConfigError, check_number
 
 GRAVITY = 9.81  # m/s^2
 
@@ -20,21 +20,11 @@ VEHICLE_MODELS = ("quarter_car", "moving_force")
 
 
 def _positive(key: str, value: float) -> float:
-    if isinstance(value, bool) or not isinstance(value, int | float | np.floating | np.integer):
-        raise ConfigError(key, value, "must be a number")
-    value = float(value)
-    if not math.isfinite(value) or value <= 0.0:
-        raise ConfigError(key, value, "must be a finite number > 0")
-    return value
+    return check_number(key, value)
 
 
 def _non_negative(key: str, value: float) -> float:
-    if isinstance(value, bool) or not isinstance(value, int | float | np.floating | np.integer):
-        raise ConfigError(key, value, "must be a number")
-    value = float(value)
-    if not math.isfinite(value) or value < 0.0:
-        raise ConfigError(key, value, "must be a finite number >= 0")
-    return value
+    return check_number(key, value, strict=False)
 
 
 @dataclass(frozen=True)

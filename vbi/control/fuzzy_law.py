@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 
 from vbi.control.fuzzy import FuzzyMembership, FuzzySurface, surface_max_slopes, tabulate
-from vbi.control.laws import _Active, _positive, _signal
+from vbi.control.laws import _Active, _gain, _positive, _signal
 from vbi.errors import ConfigError
 
 # Defaults from the paper's case at 90 m/s (passive run, docs/control.md): peak
@@ -76,10 +76,7 @@ class Fuzzy(_Active):
         object.__setattr__(self, "signal", _signal(self.signal))
         for name in ("error_scale", "rate_scale"):
             object.__setattr__(self, name, _positive(f"controller.{name}", getattr(self, name)))
-        value = self.force_scale
-        if isinstance(value, bool) or not isinstance(value, int | float) or not np.isfinite(value) or value < 0:
-            raise ConfigError("controller.force_scale", value, "must be a finite number >= 0")
-        object.__setattr__(self, "force_scale", float(value))
+        object.__setattr__(self, "force_scale", _gain("controller.force_scale", self.force_scale))
 
     @classmethod
     def from_config(cls, params: Mapping[str, Any]) -> Fuzzy:

@@ -9,28 +9,19 @@ suspension deflection r = y - w_c (the paper: e = 0 - r) or the body displacemen
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
-from vbi.errors import ConfigError
+from vbi.errors import ConfigError, check_number
 
 SIGNALS = ("suspension", "body")
 
 
 def _gain(key: str, value: object) -> float:
-    if isinstance(value, bool) or not isinstance(value, int | float):
-        raise ConfigError(key, value, "must be a number")
-    value = float(value)
-    if not math.isfinite(value) or value < 0.0:
-        raise ConfigError(key, value, "must be a finite number >= 0")
-    return value
+    return check_number(key, value, strict=False)
 
 
 def _positive(key: str, value: object) -> float:
-    value = _gain(key, value)
-    if value == 0.0:
-        raise ConfigError(key, value, "must be > 0")
-    return value
+    return check_number(key, value)
 
 
 def _signal(value: object) -> str:

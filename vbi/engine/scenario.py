@@ -2,11 +2,10 @@
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 
 from vbi.control.laws import Passive
-from vbi.errors import ConfigError
+from vbi.errors import ConfigError, check_number
 from vbi.model import TMD, Bridge, Vehicle
 
 
@@ -31,22 +30,12 @@ class Solver:
     steps_per_period: float = 30.0
 
     def __post_init__(self) -> None:
-        if self.dt is not None:
-            _finite_positive("solver.dt", self.dt)
-        if self.free_vibration is not None:
-            fv = self.free_vibration
-            if isinstance(fv, bool) or not isinstance(fv, int | float) or not math.isfinite(fv) or fv < 0:
-                raise ConfigError("solver.free_vibration", fv, "must be null or a finite number >= 0 [s]")
+        check_number("solver.dt", self.dt, allow_none=True, unit=" [s]")
+        check_number("solver.free_vibration", self.free_vibration, strict=False,
+                     allow_none=True, unit=" [s]")
         if not isinstance(self.convective, bool):
             raise ConfigError("solver.convective", self.convective, "must be true or false")
-        _finite_positive("solver.steps_per_period", self.steps_per_period)
-        if self.steps_per_period < 4:
-            raise ConfigError("solver.steps_per_period", self.steps_per_period, "must be >= 4")
-
-
-def _finite_positive(key: str, value: object) -> None:
-    if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value) or value <= 0:
-        raise ConfigError(key, value, "must be a finite number > 0")
+        check_number("solver.steps_per_period", self.steps_per_period, minimum=4.0, strict=False)
 
 
 @dataclass(frozen=True)

@@ -30,7 +30,7 @@ import numpy as np
 from vbi.config import resolve
 from vbi.engine import Scenario
 from vbi.engine.assemble import choose_steps
-from vbi.errors import ConfigError
+from vbi.errors import ConfigError, check_number
 from vbi.sweep.grid import Grid, OptionLoader, collect_axes, plan_chunks, split_base
 
 #: Corners per structural combination are enumerated up to 2**MAX_CORNER_AXES.
@@ -116,13 +116,7 @@ def check_settings(config: Mapping[str, Any]) -> tuple[dict[str, Any], dict[str,
 
 
 def _history_dt(value: Any) -> float | None:
-    if value is None:
-        return None
-    if isinstance(value, bool) or not isinstance(value, int | float) or not (
-        math.isfinite(value) and value > 0
-    ):
-        raise ConfigError("output.history_dt", value, "must be null or a finite number > 0 [s]")
-    return float(value)
+    return check_number("output.history_dt", value, allow_none=True, unit=" [s]")
 
 
 def _build(grid: Grid, index: Sequence[int], phase: str) -> Scenario:
