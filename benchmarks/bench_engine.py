@@ -18,7 +18,7 @@ from scipy.integrate import solve_ivp
 
 from vbi.config import PAPER_TMD_DEVICES, scenario_from_config
 from vbi.engine import run_batch
-from vbi.engine.reference import reference_solve, system_matrices
+from vbi.engine.reference import reference_rhs, reference_solve
 
 
 def paper_scenarios(speeds, n_modes=2):
@@ -40,34 +40,18 @@ def best_rate(fn, count, repeat=3):
 
 
 def solve_ivp_loop(scenarios):
-    """The plain baseline: one RK45 solve per scenario, peaks from the dense output."""
+    """The plain baseline: one RK45 solve per scenario of the reference path's equations,
+    peaks from the dense output."""
     out = []
     for s in scenarios:
-        br, ve = s.bridge, s.vehicle
-        n, m = br.n_modes, len(s.tmds)
-        dof = n + 1 + m
-        j = br.mode_numbers
+        br = s.bridge
+        n = br.n_modes
         phi_mid = br.mode_shapes(br.length / 2)
         peak = 0.0
-        state = np.zeros(2 * dof)
+        state = np.zeros(2 * (n + 1 + len(s.tmds)) + 1)
         t0 = 0.0
         for on, dur in ((True, s.crossing_time), (False, s.free_vibration_time)):
-            def rhs(t, x, on=on):
-                xv = ve.speed * t
-                mass, k, c = system_matrices(s, xv if on else None)
-                f = np.zeros(dof)
-                if on:
-                    phi = np.sin(j * np.pi * xv / br.length)
-                    f[:n] = -ve.weight * phi
-                    dphi = j * np.pi / br.length * np.cos(j * np.pi * xv / br.length)
-                    g = np.zeros(dof)
-                    g[n] = 1.0
-                    g[:n] = -phi
-                    h = np.zeros(dof)
-                    h[:n] = -ve.speed * dphi
-                    k = k + ve.damping * np.outer(g, h)
-                q, dq = x[:dof], x[dof:]
-                return np.concatenate([dq, (f - c @ dq - k @ q) / mass])
+            rhs, _ = reference_rhs(s, on)
             sol = solve_ivp(rhs, (t0, t0 + dur), state, method="RK45", rtol=1e-8, atol=1e-12,
                             dense_output=True)
             tt = np.linspace(t0, t0 + dur, 2000)

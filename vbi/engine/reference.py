@@ -67,13 +67,14 @@ def system_matrices(s: Scenario, x_vehicle: float | None):
     return mass, stiff, damp
 
 
-def _rhs_factory(s: Scenario, on_span: bool):
+def reference_rhs(s: Scenario, on_span: bool):
+    """(rhs(t, state), parts(t, state)) of one phase; state = [q, q', u_a] (2 dof + 1)."""
     br, ve = s.bridge, s.vehicle
     n, m = br.n_modes, len(s.tmds)
     dof = n + 1 + m
     j = br.mode_numbers
     beta = np.pi / br.length
-    k_off_mass, k_off, c_off = system_matrices(s, None)
+    off_mass, off_k, off_c = system_matrices(s, None)
     ctrl = s.controller
     kind = getattr(ctrl, "kind", "passive")
 
@@ -86,9 +87,7 @@ def _rhs_factory(s: Scenario, on_span: bool):
         elif kind == "pd":
             u = ctrl.kp * e + ctrl.kd * de
         else:
-            u = ctrl.force_scale * float(
-                ctrl.surface().evaluate(np.array([e / ctrl.error_scale]), np.array([de / ctrl.rate_scale]))[0]
-            )
+            return float(ctrl.force(e, de))  # already saturated
         return float(np.clip(u, -ctrl.force_limit, ctrl.force_limit))
 
     tau = getattr(ctrl, "time_constant", 0.0) if kind != "passive" else 0.0
@@ -114,7 +113,7 @@ def _rhs_factory(s: Scenario, on_span: bool):
             wcd = phi @ qd[:n] + (ve.speed * dphi @ q[:n] if s.solver.convective else 0.0)
             force[:n] = -ve.weight * phi
         else:
-            mass, kk, cc = k_off_mass, k_off, c_off
+            mass, kk, cc = off_mass, off_k, off_c
             phi = np.zeros(n)
             wc = wcd = 0.0
         u = 0.0
@@ -154,7 +153,7 @@ def reference_solve(s: Scenario, samples_per_second: float = 2000.0, rtol: float
     for on, duration in ((True, s.crossing_time), (False, s.free_vibration_time)):
         if duration <= 0:
             continue
-        rhs, parts = _rhs_factory(s, on)
+        rhs, parts = reference_rhs(s, on)
         sol = solve_ivp(rhs, (t0, t0 + duration), state, method="DOP853", rtol=rtol, atol=atol,
                         dense_output=True)
         tt = np.linspace(t0, t0 + duration, max(3, int(duration * samples_per_second) + 1))
