@@ -32,20 +32,13 @@ def comparison(request):
     return batch, refs
 
 
-@pytest.mark.parametrize("name", DISPLACEMENTS)
-def test_displacement_peaks(comparison, name):
+@pytest.mark.parametrize(("name", "rtol"), [(n, 1e-4) for n in DISPLACEMENTS]
+                         + [(n, 1e-3) for n in ACCELERATIONS])
+def test_peaks(comparison, name, rtol):
     batch, refs = comparison
     got = batch.peaks[name]
     want = np.array([r.peaks[name] for r in refs])
-    np.testing.assert_allclose(got, want, rtol=1e-4)
-
-
-@pytest.mark.parametrize("name", ACCELERATIONS)
-def test_acceleration_peaks(comparison, name):
-    batch, refs = comparison
-    got = batch.peaks[name]
-    want = np.array([r.peaks[name] for r in refs])
-    np.testing.assert_allclose(got, want, rtol=1e-3)
+    np.testing.assert_allclose(got, want, rtol=rtol)
 
 
 def test_tmd_strokes(comparison):
