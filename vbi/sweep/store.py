@@ -41,14 +41,14 @@ import zarr
 from vbi.config import resolve
 from vbi.errors import ConfigError
 from vbi.model import Bridge
-from vbi.results import HISTORIES, PEAKS, TMD_PEAKS, attrs
+from vbi.results import HISTORIES, MODAL, PEAKS, TMD_PEAKS, attrs
 from vbi.sweep.grid import Grid
 
 STATUS_PENDING, STATUS_DONE, STATUS_FAILED = 0, 1, 2
 STATUS_ATTRS = {"units": "1", "long_name": "scenario status",
                 "flag_values": [0, 1, 2], "flag_meanings": "pending done failed"}
 SERIES = tuple(name for name in HISTORIES if name != "tmd_disp")
-MODAL_NAMES = ("frequency", "critical_speed_paper", "critical_speed_resonance")
+MODAL_NAMES = tuple(MODAL)
 SWEPT = "<swept>"
 
 
