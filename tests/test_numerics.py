@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from vbi.config import PAPER_TMD_DEVICES, scenario_from_config
-from vbi.engine import run_batch
+from vbi.engine import free, run_batch
 from vbi.engine.reference import reference_solve
 from vbi.errors import ConfigError
 
@@ -62,20 +62,31 @@ def _energy(s, x):
     return e
 
 
-def test_energy_conserved_in_undamped_free_vibration():
+def _free_energy_drift(spp: float) -> float:
+    """Relative energy change over 20 s of undamped free vibration after the exit."""
     cfg = {"bridge": {"damping": 0.0, "n_modes": 4}, "vehicle": {"speed": 60.0, "damping": 0.0},
            "tmd": {"devices": PAPER_TMD_DEVICES}}
-    at_exit = scenario_from_config({**cfg, "solver": {"free_vibration": 0.0}})
-    later = scenario_from_config({**cfg, "solver": {"free_vibration": 20.0}})
-    finer = scenario_from_config({**cfg, "solver": {"free_vibration": 20.0, "steps_per_period": 60}})
+    at_exit, later = (
+        scenario_from_config({**cfg, "solver": {"free_vibration": fv, "steps_per_period": spp}})
+        for fv in (0.0, 20.0)
+    )
     e0 = _energy(at_exit, run_batch([at_exit]).final_state[0])
-    drift = abs(_energy(later, run_batch([later]).final_state[0]) / e0 - 1)
-    drift_fine = abs(_energy(finer, run_batch([finer]).final_state[0]) / e0 - 1)
     assert e0 > 0
-    # 20 s of free vibration (about 70 periods of mode 4) at the default step
-    assert drift < 1e-5
-    # RK4's amplitude error is O(dt^4) per unit time or better
-    assert drift_fine < drift / 8
+    return abs(_energy(later, run_batch([later]).final_state[0]) / e0 - 1)
+
+
+def test_energy_conserved_in_undamped_free_vibration():
+    # the exact eigenbasis propagation: only rounding, over about 70 periods of mode 4
+    assert _free_energy_drift(30) < 1e-10
+
+
+def test_energy_drift_of_the_rk4_free_phase(monkeypatch):
+    # a free phase too ill-conditioned for the eigenbasis keeps RK4: force that path
+    monkeypatch.setattr(free, "COND_LIMIT", 0.0)
+    drift = _free_energy_drift(30)
+    assert 1e-12 < drift < 1e-5  # RK4 is not symplectic: a small but real drift
+    # RK4's amplitude error is O(dt^4) per unit time: halving dt divides it by about 16
+    assert _free_energy_drift(60) < drift / 8
 
 
 def test_midspan_displacement_converges_with_mode_count():

@@ -166,7 +166,9 @@ def test_span_fraction_sweep_of_one_tmd(client, tmp_path):
     one = vbi.simulate({"tmd": {**LOAD("tmd", "single_midspan"),
                                 "devices": [{**LOAD("tmd", "single_midspan")["devices"][0],
                                              "span_fraction": 0.3}]}})
-    assert float(ds["daf"].isel(span_fraction=1, speed=0)) == float(one["daf"])
+    # linspace gives 0.30000000000000004, not 0.3: equal to rounding, not bit for bit
+    np.testing.assert_allclose(float(ds["daf"].isel(span_fraction=1, speed=0)),
+                               float(one["daf"]), rtol=1e-12)
 
 
 def test_modal_variables_follow_swept_bridge_dims(client, tmp_path):

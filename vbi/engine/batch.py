@@ -9,6 +9,7 @@ import numpy as np
 
 from vbi.engine import kernel
 from vbi.engine.assemble import assemble
+from vbi.engine.free import free_propagators
 from vbi.engine.scenario import Scenario
 
 PEAK_NAMES = (
@@ -56,11 +57,13 @@ def run_batch(scenarios: Sequence[Scenario], histories: bool = False) -> BatchRe
     hist_t = np.full((rows, n_rows), np.nan)
     hist = np.full((rows, n_rows, kernel.N_HIST), np.nan)
     hist_tmd = np.full((rows, n_rows, m), np.nan)
+    fp = free_propagators(a, n, m, st.dt_free, st.n_sub)
     kernel.integrate_batch(
         n, m, asm.has_body, asm.convective, asm.ckind, asm.table,
         a["inv_n"], a["cm"], a["km"], a["beta"], a["speed"], a["mv"], a["kv"], a["cv"],
         a["weight"], a["phi_t"], a["mt"], a["kt"], a["ct"], a["phi_mid"], a["cparams"],
         st.dt_on, st.n_on, st.dt_free, st.n_free, st.n_sub,
+        fp.exact, fp.n_keep, fp.mu, fp.vinv, fp.vw, fp.gain, fp.body,
         peaks, tmd_peaks, rms, final, histories, hist_t, hist, hist_tmd,
     )
     ok = np.isfinite(peaks).all(axis=1) & np.isfinite(final).all(axis=1) & np.isfinite(rms)

@@ -166,7 +166,7 @@ def _deriv(x, dx, on, psi, dpsi, v, n, m, inv_n, cm, km, has_body, mv, kv, cv, w
     out[4] = ydd
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _body_rhs(y, yd, ua, mv, kv, cv, ckind, cp, table):
     """The body alone on the rigid road (off the span): (y', y'', u_a', U)."""
     u = 0.0
@@ -181,7 +181,7 @@ def _body_rhs(y, yd, ua, mv, kv, cv, ckind, cp, table):
     return yd, -(kv * y + cv * yd - u) / mv, dua, u
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _track(c, s, t, peak, prev_s, prev_t, count):
     """Update the running |peak| of channel c with sample s at time t (parabolic refinement)."""
     a = abs(s)
@@ -210,7 +210,7 @@ def _track(c, s, t, peak, prev_s, prev_t, count):
     count[c] += 1
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _hermite_at(p0, m0, p1, m1, h, u):
     u2 = u * u
     u3 = u2 * u
@@ -218,7 +218,7 @@ def _hermite_at(p0, m0, p1, m1, h, u):
             + (-2 * u3 + 3 * u2) * p1 + (u3 - u2) * h * m1)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _track_smooth(c, s, ds, t, peak, prev_s, prev_t, count):
     """Running |peak| of a channel whose rate ds is known: cubic Hermite between samples."""
     a = abs(s)
@@ -253,12 +253,125 @@ def _track_smooth(c, s, ds, t, peak, prev_s, prev_t, count):
     prev_t[c, 0] = ds
     count[c] += 1
 
+@njit(cache=True, inline="always")
+def _body_substeps(yb, ydb, uab, t, h, n_sub, exp_body, phib, mv, kv, cv, ckind, cp, table,
+                   peak, prev_s, prev_t, count):
+    """Advance the body alone (off the span) by n_sub sub-steps of h, tracking its peaks at
+    each; a passive body by its exact 2x2 propagator phib when ``exp_body``, else RK4."""
+    for q in range(n_sub):
+        if exp_body:
+            y_new = phib[0, 0] * yb + phib[0, 1] * ydb
+            ydb = phib[1, 0] * yb + phib[1, 1] * ydb
+            yb = y_new
+        else:
+            a1, b1, c1, _ = _body_rhs(yb, ydb, uab, mv, kv, cv, ckind, cp, table)
+            a2, b2, c2, _ = _body_rhs(yb + 0.5 * h * a1, ydb + 0.5 * h * b1,
+                                      uab + 0.5 * h * c1, mv, kv, cv, ckind, cp, table)
+            a3, b3, c3, _ = _body_rhs(yb + 0.5 * h * a2, ydb + 0.5 * h * b2,
+                                      uab + 0.5 * h * c2, mv, kv, cv, ckind, cp, table)
+            a4, b4, c4, _ = _body_rhs(yb + h * a3, ydb + h * b3, uab + h * c3, mv, kv, cv,
+                                      ckind, cp, table)
+            yb += h / 6.0 * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
+            ydb += h / 6.0 * (b1 + 2.0 * b2 + 2.0 * b3 + b4)
+            uab += h / 6.0 * (c1 + 2.0 * c2 + 2.0 * c3 + c4)
+        ts = t + (q + 1) * h
+        _, acc_s, _, u_s = _body_rhs(yb, ydb, uab, mv, kv, cv, ckind, cp, table)
+        _track_smooth(P_BODY_DISP, yb, ydb, ts, peak, prev_s, prev_t, count)
+        _track(P_BODY_ACC, acc_s, ts, peak, prev_s, prev_t, count)
+        _track(P_FORCE, u_s, ts, peak, prev_s, prev_t, count)
+    return yb, ydb, uab
+
+
+@njit(cache=True)
+def _free_exact(b, x, t0, n, m, has_body, ckind, cp, table, mv, kv, cv, dt, n_free, n_sub,
+                n_keep, mu, vinv, vw, gain, phib, peak, prev_s, prev_t, count,
+                record, row0, hist_t, hist, hist_tmd):
+    """The free phase of scenario b from its exit state x at t0, propagated exactly in the
+    eigenbasis (vbi.engine.free); leaves the final state in x."""
+    ns = x.shape[0]
+    size = 2 * n + 2 * m
+    nk = n_keep[b]
+    q = np.empty(nk, dtype=np.complex128)
+    for k in range(nk):
+        acc = 0.0j
+        for i in range(size):
+            acc += vinv[b, k, i] * x[i if i < 2 * n else i + 2]
+        q[k] = acc
+    yb = x[2 * n]
+    ydb = x[2 * n + 1]
+    uab = x[ns - 1]
+    h = dt / n_sub
+    exp_body = ckind == PASSIVE
+    for step in range(n_free + 1):
+        t = t0 + step * dt
+        mid_d = 0.0
+        mid_v = 0.0
+        mid_a = 0.0
+        for k in range(nk):
+            qr = q[k].real
+            qi = q[k].imag
+            mid_d += gain[b, 0, k].real * qr - gain[b, 0, k].imag * qi
+            mid_v += gain[b, 1, k].real * qr - gain[b, 1, k].imag * qi
+            mid_a += gain[b, 2, k].real * qr - gain[b, 2, k].imag * qi
+        _track_smooth(P_MID_DISP, mid_d, mid_v, t, peak, prev_s, prev_t, count)
+        _track(P_MID_ACC, mid_a, t, peak, prev_s, prev_t, count)
+        for j in range(m):
+            st = 0.0
+            sr = 0.0
+            for k in range(nk):
+                qr = q[k].real
+                qi = q[k].imag
+                st += gain[b, 3 + j, k].real * qr - gain[b, 3 + j, k].imag * qi
+                sr += gain[b, 3 + m + j, k].real * qr - gain[b, 3 + m + j, k].imag * qi
+            _track_smooth(N_PEAK + j, st, sr, t, peak, prev_s, prev_t, count)
+        acc_b = 0.0
+        u_b = 0.0
+        if has_body:
+            _, acc_b, _, u_b = _body_rhs(yb, ydb, uab, mv, kv, cv, ckind, cp, table)
+            if step == 0:
+                _track_smooth(P_BODY_DISP, yb, ydb, t, peak, prev_s, prev_t, count)
+                _track(P_BODY_ACC, acc_b, t, peak, prev_s, prev_t, count)
+                _track(P_FORCE, u_b, t, peak, prev_s, prev_t, count)
+        if record:
+            r = row0 + step
+            hist_t[b, r] = t
+            hist[b, r, H_MID_DISP] = mid_d
+            hist[b, r, H_MID_ACC] = mid_a
+            hist[b, r, H_BODY_DISP] = yb if has_body else 0.0
+            hist[b, r, H_BODY_ACC] = acc_b
+            hist[b, r, H_CONTACT] = 0.0
+            hist[b, r, H_FORCE] = u_b
+            for j in range(m):
+                zj = 0.0
+                for k in range(nk):
+                    zj += (gain[b, 3 + 2 * m + j, k].real * q[k].real
+                           - gain[b, 3 + 2 * m + j, k].imag * q[k].imag)
+                hist_tmd[b, r, j] = zj
+        if step == n_free:
+            break
+        for k in range(nk):
+            q[k] = q[k] * mu[b, k]
+        if has_body:
+            yb, ydb, uab = _body_substeps(yb, ydb, uab, t, h, n_sub, exp_body, phib[b], mv,
+                                          kv, cv, ckind, cp, table, peak, prev_s, prev_t,
+                                          count)
+    for i in range(size):
+        acc = 0.0
+        for k in range(nk):
+            acc += vw[b, i, k].real * q[k].real - vw[b, i, k].imag * q[k].imag
+        x[i if i < 2 * n else i + 2] = acc
+    if has_body:
+        x[2 * n] = yb
+        x[2 * n + 1] = ydb
+        x[ns - 1] = uab
+
 
 @njit(cache=True)
 def integrate_batch(n, m, has_body, convective, ckind, table,
                     inv_n, cm, km, beta, speed, mv, kv, cv, weight,
                     phi_t, mt, kt, ct, phi_mid, cparams,
                     dt_on, n_on, dt_free, n_free, n_sub,
+                    exact, n_keep, mu, vinv, vw, gain, phib,
                     peaks, tmd_peaks, body_acc_rms, final_state,
                     record, hist_t, hist, hist_tmd):
     """Integrate every scenario of a batch; fills peaks, rms, final state and histories.
@@ -343,6 +456,13 @@ def integrate_batch(n, m, has_body, convective, ckind, table,
                     # body acceleration and force may jump at the exit: new segments
                     count[P_BODY_ACC] = 0
                     count[P_FORCE] = 0
+                if exact[b]:
+                    # the free phase is linear: propagate it exactly (vbi.engine.free)
+                    _free_exact(b, x, t, n, m, has_body, ckind, cpb, table, mvb, kvb, cvb,
+                                dt_free[b], n_free[b], n_sub[b], n_keep, mu, vinv, vw, gain,
+                                phib, peak, prev_s, prev_t, count, record, step, hist_t, hist,
+                                hist_tmd)
+                    break
             mid_d = 0.0
             mid_v = 0.0
             mid_a = 0.0
@@ -411,31 +531,9 @@ def integrate_batch(n, m, has_body, convective, ckind, table,
                 x[i] += dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
             if has_body and not on and n_sub[b] > 1:
                 # uncoupled body: redo its part of the step with n_sub RK4 sub-steps
-                h = dt / n_sub[b]
-                yb = y0
-                ydb = yd0
-                uab = ua0
-                for q in range(n_sub[b]):
-                    a1, b1, c1, _ = _body_rhs(yb, ydb, uab, mvb, kvb, cvb, ckind, cpb, table)
-                    a2, b2, c2, _ = _body_rhs(yb + 0.5 * h * a1, ydb + 0.5 * h * b1,
-                                              uab + 0.5 * h * c1, mvb, kvb, cvb, ckind, cpb,
-                                              table)
-                    a3, b3, c3, _ = _body_rhs(yb + 0.5 * h * a2, ydb + 0.5 * h * b2,
-                                              uab + 0.5 * h * c2, mvb, kvb, cvb, ckind, cpb,
-                                              table)
-                    a4, b4, c4, _ = _body_rhs(yb + h * a3, ydb + h * b3, uab + h * c3, mvb,
-                                              kvb, cvb, ckind, cpb, table)
-                    yb += h / 6.0 * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
-                    ydb += h / 6.0 * (b1 + 2.0 * b2 + 2.0 * b3 + b4)
-                    uab += h / 6.0 * (c1 + 2.0 * c2 + 2.0 * c3 + c4)
-                    ts = t + (q + 1) * h
-                    _, acc_s, _, u_s = _body_rhs(yb, ydb, uab, mvb, kvb, cvb, ckind, cpb, table)
-                    _track_smooth(P_BODY_DISP, yb, ydb, ts, peak, prev_s, prev_t, count)
-                    _track(P_BODY_ACC, acc_s, ts, peak, prev_s, prev_t, count)
-                    _track(P_FORCE, u_s, ts, peak, prev_s, prev_t, count)
-                x[iy] = yb
-                x[iy + 1] = ydb
-                x[iu] = uab
+                x[iy], x[iy + 1], x[iu] = _body_substeps(
+                    y0, yd0, ua0, t, dt / n_sub[b], n_sub[b], False, phib[b], mvb, kvb, cvb,
+                    ckind, cpb, table, peak, prev_s, prev_t, count)
             if on:
                 psi[:] = psi_e
                 dpsi[:] = dpsi_e
