@@ -86,6 +86,18 @@ def main() -> None:
     print(f"max rel. error of midspan_disp_max vs DOP853 rtol 1e-11: engine "
           f"{np.max(np.abs(eng_peaks / ref - 1)):.1e}, solve_ivp loop {np.max(np.abs(ivp_peaks / ref - 1)):.1e}")
 
+    print("\n## Accuracy at the default step vs DOP853 (7 speeds over 10-200 m/s)")
+    for label, devices in (("no TMD", []), ("paper TMDs", PAPER_TMD_DEVICES)):
+        sc = [scenario_from_config({"vehicle": {"speed": float(v)}, "tmd": {"devices": devices}})
+              for v in np.linspace(10.0, 200.0, 4 if args.quick else 7)]
+        got = run_batch(sc).peaks
+        refs = [reference_solve(s, samples_per_second=4000).peaks for s in sc]
+        for kind, names in (("displacement", ("midspan_disp_max", "body_disp_max",
+                                              "suspension_stroke_max")),
+                            ("acceleration", ("midspan_acc_max", "body_acc_max"))):
+            err = max(np.max(np.abs(got[k] / np.array([r[k] for r in refs]) - 1)) for k in names)
+            print(f"{label:10s} {kind} peaks: max rel. error {err:.1e}")
+
     print("\n## Mode count (batch 200 speeds over 10-200 m/s)")
     base = None
     for n in (2, 8, 32):

@@ -4,8 +4,11 @@ Everything here is numba ``njit`` on flat arrays; the assembly from the model li
 in :mod:`vbi.engine.assemble`. One call integrates a whole batch, scenario after
 scenario, each with its own step sizes (the crossing is a whole number of steps, so
 the discontinuity at the exit t = L/v falls on a step boundary and RK4 keeps its
-order). Peaks are accumulated during the run and refined between samples by a
-three-point parabola, so a sampled peak does not under-read the signal's peak.
+order). After the exit the deck and TMDs are propagated exactly in their eigenbasis
+(``_free_exact``, inputs from :mod:`vbi.engine.free`), with RK4 kept for a scenario whose
+eigenbasis is ill-conditioned. Peaks are accumulated during the run and refined between
+samples (cubic Hermite for displacements, three-point parabola otherwise), so a sampled
+peak does not under-read the signal's peak.
 
 State layout per scenario: [eta(n), eta'(n), y, y', z(m), z'(m), u_a].
 """
@@ -33,17 +36,15 @@ def _clip(x, lo, hi):
     return lo if x < lo else (hi if x > hi else x)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def surface_lookup(table, e, de):
     """Bilinear interpolation of a table on the uniform grid [-1, 1]^2 (inputs clipped)."""
     ne = table.shape[0]
     nd = table.shape[1]
     e = _clip(e, -1.0, 1.0)
     de = _clip(de, -1.0, 1.0)
-    he = 2.0 / (ne - 1)
-    hd = 2.0 / (nd - 1)
-    fe = (e + 1.0) / he
-    fd = (de + 1.0) / hd
+    fe = (e + 1.0) * (0.5 * (ne - 1))
+    fd = (de + 1.0) * (0.5 * (nd - 1))
     i = min(int(fe), ne - 2)
     j = min(int(fd), nd - 2)
     te = fe - i
@@ -56,7 +57,7 @@ def surface_lookup(table, e, de):
     )
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _command(kind, p, table, r, rd, y, yd):
     """Saturated actuator force command [N] from suspension (r, rd) and body (y, yd) state."""
     if kind == PASSIVE:
@@ -254,17 +255,22 @@ def _track_smooth(c, s, ds, t, peak, prev_s, prev_t, count):
     count[c] += 1
 
 @njit(cache=True, inline="always")
-def _body_substeps(yb, ydb, uab, t, h, n_sub, exp_body, phib, mv, kv, cv, ckind, cp, table,
-                   peak, prev_s, prev_t, count):
+def _body_substeps(yb, ydb, uab, acc, dua, t, h, n_sub, exp_body, phib, mv, kv, cv, ckind, cp,
+                   table, peak, prev_s, prev_t, count):
     """Advance the body alone (off the span) by n_sub sub-steps of h, tracking its peaks at
-    each; a passive body by its exact 2x2 propagator phib when ``exp_body``, else RK4."""
+    each; a passive body by its exact 2x2 propagator phib when ``exp_body``, else RK4.
+    (acc, dua) are y'' and u_a' at the start; returns the state, (y'', u_a') and U at the
+    end, so that the next call reuses them as its first RK4 stage."""
+    u_s = 0.0
     for q in range(n_sub):
         if exp_body:
             y_new = phib[0, 0] * yb + phib[0, 1] * ydb
             ydb = phib[1, 0] * yb + phib[1, 1] * ydb
             yb = y_new
         else:
-            a1, b1, c1, _ = _body_rhs(yb, ydb, uab, mv, kv, cv, ckind, cp, table)
+            a1 = ydb
+            b1 = acc
+            c1 = dua
             a2, b2, c2, _ = _body_rhs(yb + 0.5 * h * a1, ydb + 0.5 * h * b1,
                                       uab + 0.5 * h * c1, mv, kv, cv, ckind, cp, table)
             a3, b3, c3, _ = _body_rhs(yb + 0.5 * h * a2, ydb + 0.5 * h * b2,
@@ -275,11 +281,11 @@ def _body_substeps(yb, ydb, uab, t, h, n_sub, exp_body, phib, mv, kv, cv, ckind,
             ydb += h / 6.0 * (b1 + 2.0 * b2 + 2.0 * b3 + b4)
             uab += h / 6.0 * (c1 + 2.0 * c2 + 2.0 * c3 + c4)
         ts = t + (q + 1) * h
-        _, acc_s, _, u_s = _body_rhs(yb, ydb, uab, mv, kv, cv, ckind, cp, table)
+        _, acc, dua, u_s = _body_rhs(yb, ydb, uab, mv, kv, cv, ckind, cp, table)
         _track_smooth(P_BODY_DISP, yb, ydb, ts, peak, prev_s, prev_t, count)
-        _track(P_BODY_ACC, acc_s, ts, peak, prev_s, prev_t, count)
+        _track(P_BODY_ACC, acc, ts, peak, prev_s, prev_t, count)
         _track(P_FORCE, u_s, ts, peak, prev_s, prev_t, count)
-    return yb, ydb, uab
+    return yb, ydb, uab, acc, dua, u_s
 
 
 @njit(cache=True)
@@ -302,6 +308,11 @@ def _free_exact(b, x, t0, n, m, has_body, ckind, cp, table, mv, kv, cv, dt, n_fr
     uab = x[ns - 1]
     h = dt / n_sub
     exp_body = ckind == PASSIVE
+    acc_b = 0.0
+    dua_b = 0.0
+    u_b = 0.0
+    if has_body:
+        _, acc_b, dua_b, u_b = _body_rhs(yb, ydb, uab, mv, kv, cv, ckind, cp, table)
     for step in range(n_free + 1):
         t = t0 + step * dt
         mid_d = 0.0
@@ -324,14 +335,10 @@ def _free_exact(b, x, t0, n, m, has_body, ckind, cp, table, mv, kv, cv, dt, n_fr
                 st += gain[b, 3 + j, k].real * qr - gain[b, 3 + j, k].imag * qi
                 sr += gain[b, 3 + m + j, k].real * qr - gain[b, 3 + m + j, k].imag * qi
             _track_smooth(N_PEAK + j, st, sr, t, peak, prev_s, prev_t, count)
-        acc_b = 0.0
-        u_b = 0.0
-        if has_body:
-            _, acc_b, _, u_b = _body_rhs(yb, ydb, uab, mv, kv, cv, ckind, cp, table)
-            if step == 0:
-                _track_smooth(P_BODY_DISP, yb, ydb, t, peak, prev_s, prev_t, count)
-                _track(P_BODY_ACC, acc_b, t, peak, prev_s, prev_t, count)
-                _track(P_FORCE, u_b, t, peak, prev_s, prev_t, count)
+        if has_body and step == 0:
+            _track_smooth(P_BODY_DISP, yb, ydb, t, peak, prev_s, prev_t, count)
+            _track(P_BODY_ACC, acc_b, t, peak, prev_s, prev_t, count)
+            _track(P_FORCE, u_b, t, peak, prev_s, prev_t, count)
         if record:
             r = row0 + step
             hist_t[b, r] = t
@@ -352,9 +359,9 @@ def _free_exact(b, x, t0, n, m, has_body, ckind, cp, table, mv, kv, cv, dt, n_fr
         for k in range(nk):
             q[k] = q[k] * mu[b, k]
         if has_body:
-            yb, ydb, uab = _body_substeps(yb, ydb, uab, t, h, n_sub, exp_body, phib[b], mv,
-                                          kv, cv, ckind, cp, table, peak, prev_s, prev_t,
-                                          count)
+            yb, ydb, uab, acc_b, dua_b, u_b = _body_substeps(
+                yb, ydb, uab, acc_b, dua_b, t, h, n_sub, exp_body, phib[b], mv, kv, cv, ckind,
+                cp, table, peak, prev_s, prev_t, count)
     for i in range(size):
         acc = 0.0
         for k in range(nk):
@@ -531,9 +538,10 @@ def integrate_batch(n, m, has_body, convective, ckind, table,
                 x[i] += dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
             if has_body and not on and n_sub[b] > 1:
                 # uncoupled body: redo its part of the step with n_sub RK4 sub-steps
-                x[iy], x[iy + 1], x[iu] = _body_substeps(
-                    y0, yd0, ua0, t, dt / n_sub[b], n_sub[b], False, phib[b], mvb, kvb, cvb,
-                    ckind, cpb, table, peak, prev_s, prev_t, count)
+                _, acc0, dua0, _ = _body_rhs(y0, yd0, ua0, mvb, kvb, cvb, ckind, cpb, table)
+                x[iy], x[iy + 1], x[iu], _, _, _ = _body_substeps(
+                    y0, yd0, ua0, acc0, dua0, t, dt / n_sub[b], n_sub[b], False, phib[b], mvb,
+                    kvb, cvb, ckind, cpb, table, peak, prev_s, prev_t, count)
             if on:
                 psi[:] = psi_e
                 dpsi[:] = dpsi_e
