@@ -6,9 +6,10 @@ Measures, on one grid (default 1250 speeds x n_modes [1, 2, 4, 8] x tmd [none, p
 - the engine's single-process throughput: one warm ``run_batch`` per structure, in
   this process (the baseline), and the same work split over plain processes (no Dask,
   no I/O: what the machine's cores give);
-- the sweep on ``cluster=local`` (2 worker processes x 1 thread): the task phase
-  (submit -> all chunks written) and end to end (plan + cluster start + template +
-  tasks), as scenarios/s and as a ratio to the baseline;
+- the sweep on ``cluster=local`` (2 worker processes x 1 thread), run as ``vbi-sweep``
+  runs it after composing the config: the task phase (submit -> all chunks written) and
+  end to end (plan + cluster start with the workers' warm-up, the template written
+  meanwhile + tasks; nothing excluded), as scenarios/s and as a ratio to the baseline;
 - store bytes per scenario;
 - the driver's peak Python memory (tracemalloc) for planning + writing the template of
   10^4, 10^5 and 10^6 scenario grids (template only: no integration), and during the
@@ -23,6 +24,7 @@ from __future__ import annotations
 
 import argparse
 import gc
+import math
 import shutil
 import tempfile
 import time
@@ -34,7 +36,7 @@ import numpy as np
 from vbi.engine import run_batch
 from vbi.sweep import build_plan, resolved_config
 from vbi.sweep.plan import file_option_loader
-from vbi.sweep.runner import execute, open_or_create, prepare_store
+from vbi.sweep.runner import open_or_create, prepare_store
 
 LOAD = file_option_loader()
 
@@ -89,41 +91,30 @@ def parallel_baseline(cfg: dict, workers: int) -> float:
         return max(pool.map(_half, [(cfg, p, workers) for p in range(workers)]))
 
 
-def warm(client) -> None:
-    """Load the numba cache in every worker (what a first chunk would pay)."""
-    def job():
-        from vbi.config import scenario_from_config
+def sweep(cfg: dict, n_workers: int = 2, trace: bool = False) -> dict:
+    """What ``vbi-sweep`` does after composing the config: plan, check the store, start
+    the local cluster (workers warm up while starting) while the template is written,
+    run the tasks. Nothing is excluded from the end-to-end time."""
+    from pipelines.sweep import _run
 
-        run_batch([scenario_from_config({})])
-    client.run(job)
-
-
-def sweep(cfg: dict, n_workers: int = 2) -> dict:
-    from distributed import Client, LocalCluster
-
+    if trace:
+        tracemalloc.start()
     t0 = time.perf_counter()
-    tracemalloc.start()
     plan = build_plan(cfg, LOAD)
     plan, found = prepare_store(plan)
     t_plan = time.perf_counter()
-    with LocalCluster(n_workers=n_workers, threads_per_worker=1, processes=True,
-                      dashboard_address=None) as cluster, Client(cluster) as client:
-        t_cluster = time.perf_counter()
-        pending, status = open_or_create(plan, found, resolved_config(cfg))
-        t_template = time.perf_counter()
-        warm(client)
-        t_warm = time.perf_counter()
-        summary = execute(plan, client, pending, status)
-        t_done = time.perf_counter()
-    _, peak = tracemalloc.get_traced_memory()
-    tracemalloc.stop()
+    summary = _run(plan, found, resolved_config(cfg),
+                   {"kind": "local", "n_workers": n_workers}, None, None)
+    t_done = time.perf_counter()
+    peak = math.nan
+    if trace:
+        _, peak = tracemalloc.get_traced_memory()
+        tracemalloc.stop()
     path = Path(cfg["store"]["path"])
     size = sum(p.stat().st_size for p in path.rglob("*") if p.is_file())
     return {"n": summary.scenarios, "done": summary.done, "chunks": plan.grid.n_chunks,
-            "tasks_s": t_done - t_warm, "end_to_end_s": t_done - t0 - (t_warm - t_template),
-            "plan_s": t_plan - t0, "cluster_s": t_cluster - t_plan,
-            "template_s": t_template - t_cluster, "warm_s": t_warm - t_template,
-            "bytes": size, "peak": peak}
+            "tasks_s": summary.wall, "end_to_end_s": t_done - t0, "plan_s": t_plan - t0,
+            "start_s": t_done - t_plan - summary.wall, "bytes": size, "peak": peak}
 
 
 def planning_memory(speeds: int, where: Path) -> tuple[int, float, float]:
@@ -163,7 +154,7 @@ def main() -> None:
               "(the machine's ceiling)")
         print()
         print("| chunk_size | chunks | tasks s | scen/s | x baseline | x plain parallel | "
-              "end-to-end s | x baseline | bytes/scen | driver peak MiB |")
+              "end-to-end s | x baseline | x plain parallel | bytes/scen |")
         print("|---|---|---|---|---|---|---|---|---|---|")
         for chunk in (int(c) for c in args.chunk_sizes.split(",")):
             r = sweep(config(args.speeds, where / f"s{chunk}.zarr", chunk), args.workers)
@@ -171,12 +162,15 @@ def main() -> None:
             rate, e2e = n / r["tasks_s"], n / r["end_to_end_s"]
             print(f"| {chunk} | {r['chunks']} | {r['tasks_s']:.2f} | {rate:.0f} | "
                   f"{rate / base_rate:.2f} | {rate / par_rate:.2f} | {r['end_to_end_s']:.2f} | "
-                  f"{e2e / base_rate:.2f} | "
-                  f"{r['bytes'] / n:.0f} | {r['peak'] / 2**20:.1f} |")
-            print(f"|   (plan {r['plan_s']:.2f} s, cluster start {r['cluster_s']:.2f} s, "
-                  f"template {r['template_s']:.2f} s, worker warm-up {r['warm_s']:.2f} s "
-                  "not counted) ||||||||||")
+                  f"{e2e / base_rate:.2f} | {e2e / par_rate:.2f} | {r['bytes'] / n:.0f} |")
+            print(f"|   (plan {r['plan_s']:.2f} s, cluster start with worker warm-up and "
+                  f"the template beside it {r['start_s']:.2f} s) ||||||||||")
             shutil.rmtree(where / f"s{chunk}.zarr")
+        chunk = int(args.chunk_sizes.split(",")[-1])
+        r = sweep(config(args.speeds, where / "mem.zarr", chunk), args.workers, trace=True)
+        print(f"\ndriver peak during a traced run of the same grid (chunk_size {chunk}, the "
+              f"in-process scheduler included): {r['peak'] / 2**20:.1f} MiB")
+        shutil.rmtree(where / "mem.zarr")
         print()
         print("| scenarios | driver peak MiB (plan + template) | seconds |")
         print("|---|---|---|")

@@ -20,7 +20,9 @@ anything is written. Exit status 1 means some chunks are still pending (rerun).
 
 from __future__ import annotations
 
+import contextlib
 import re
+import shutil
 import sys
 from collections.abc import Mapping, Sequence
 from pathlib import Path
@@ -254,6 +256,42 @@ def _print_plan(plan: Any) -> None:
     print(f"{PROG}: store {plan.store['path']} (mode {plan.store['mode']})")
 
 
+def _run(plan: Any, found: Any, full: Mapping[str, Any], cluster_cfg: Mapping[str, Any],
+         pending: Any, status: Any) -> Any:
+    """Start the cluster and execute; a new store's template is written meanwhile.
+
+    Starting worker processes and writing the template take a second or so each; for a
+    store that does not exist yet they overlap (a thread writes the template), and if the
+    cluster cannot start, the new store is removed again so that bad input writes nothing.
+    An existing store (store.mode=overwrite) is only replaced once the cluster is up.
+    """
+    from concurrent.futures import ThreadPoolExecutor
+
+    from vbi.sweep import cluster as clusters
+    from vbi.sweep.runner import execute, open_or_create
+
+    path = Path(plan.store["path"]).absolute()
+    new_store = found is None and not path.exists()
+    created = path  # the outermost directory this run creates (parents included)
+    while not created.parent.exists():
+        created = created.parent
+    with ThreadPoolExecutor(1, thread_name_prefix="vbi-template") as pool:
+        template = pool.submit(open_or_create, plan, found, full) if new_store else None
+        stack = contextlib.ExitStack()
+        try:
+            client = stack.enter_context(clusters.client_for(cluster_cfg))
+        except BaseException:
+            if template is not None and template.exception() is None:
+                shutil.rmtree(created, ignore_errors=True)
+            raise
+        with stack:
+            if template is not None:
+                pending, status = template.result()
+            elif found is None:
+                pending, status = open_or_create(plan, found, full)
+            return execute(plan, client, pending, status)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of ``vbi-sweep``; returns the exit status (0 done, 1 pending, 2 bad input)."""
     args = list(sys.argv[1:] if argv is None else argv)
@@ -269,7 +307,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     from vbi.errors import ConfigError
     from vbi.sweep import cluster as clusters
     from vbi.sweep.plan import resolved_config
-    from vbi.sweep.runner import execute, open_or_create, prepare_store, read_pending
+    from vbi.sweep.runner import execute, prepare_store, read_pending
 
     plan = None
     try:
@@ -289,10 +327,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         if pending == []:
             summary = execute(plan, None, [], status)
         else:
-            with clusters.client_for(cluster_cfg) as client:
-                if found is None:
-                    pending, status = open_or_create(plan, found, full)
-                summary = execute(plan, client, pending, status)
+            summary = _run(plan, found, full, cluster_cfg, pending, status)
     except (ConfigError, UsageError) as exc:
         _fail(str(exc))
     except OSError as exc:

@@ -112,6 +112,24 @@ def test_a_mismatching_store_is_refused_untouched(workdir, capsys):
     assert {p: p.stat().st_mtime_ns for p in store.rglob("*")} == before
 
 
+def test_overwrite_with_an_unreachable_cluster_keeps_the_store(workdir, capsys):
+    # a new store's template is written while the cluster starts; an existing store is
+    # replaced only once the cluster is up
+    small = ["sweep=smoke", "sweep.axes.vehicle.speed=[60,90]", "sweep.axes.tmd=[none]",
+             "sweep.axes.bridge.n_modes=[1]", "sweep.progress=false"]
+    assert main(small) == 0
+    capsys.readouterr()
+    store = workdir / "results" / "sweep.zarr"
+    before = {p: p.stat().st_mtime_ns for p in store.rglob("*")}
+    with pytest.raises(SystemExit) as exit_:
+        main([*small, "store.mode=overwrite", "cluster=address",
+              "cluster.address=tcp://127.0.0.1:1", "cluster.timeout=2"])
+    assert exit_.value.code == 2
+    assert "cannot connect to the scheduler" in capsys.readouterr().err
+    assert {p: p.stat().st_mtime_ns for p in store.rglob("*")} == before
+    assert [p.name for p in (workdir / "results").iterdir()] == ["sweep.zarr"]
+
+
 def test_dry_run_and_cfg_write_nothing(workdir, capsys):
     assert main(["--dry-run"]) == 0
     out = capsys.readouterr().out

@@ -102,6 +102,7 @@ def client_for(cfg: Mapping[str, Any]) -> Iterator[Any]:
                 memory_limit=cfg.get("memory_limit", "auto"),
                 dashboard_address=cfg.get("dashboard_address"),
                 silence_logs=logging.ERROR,
+                preload=["vbi.sweep.preload"],  # workers load the kernel while starting
             )
             client = Client(cluster)
         elif kind == "address":

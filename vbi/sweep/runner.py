@@ -158,12 +158,17 @@ def execute(plan: Plan, client: Any, pending: list[int], status: np.ndarray | No
     token = f"{store.fingerprint({'spec': plan.spec(), 'path': path})[:8]}-{uuid.uuid4().hex[:8]}"
     bar = _progress(grid.size, done_before, bool(plan.settings.get("progress", True)))
     start = time.perf_counter()
-    futures = [] if not order else [
-        client.submit(run_chunk, grid, path, c, key=f"vbi-chunk-{token}-{c}",
-                      retries=int(plan.settings.get("retries", 2)), priority=len(order) - rank,
-                      pure=False)
-        for rank, c in enumerate(order)
-    ]
+    futures = []
+    if order:
+        # the grid (its axis values: 1 MB for 10^5 speeds) goes to the workers once, not
+        # with every task, so the driver's memory does not grow with chunks x axis size
+        shared = client.scatter(grid, broadcast=True, hash=False)
+        futures = [
+            client.submit(run_chunk, shared, path, c, key=f"vbi-chunk-{token}-{c}",
+                          retries=int(plan.settings.get("retries", 2)),
+                          priority=len(order) - rank, pure=False)
+            for rank, c in enumerate(order)
+        ]
     try:
         for future in _as_completed(futures):
             chunk = None

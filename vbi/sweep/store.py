@@ -14,12 +14,14 @@ This module is the only one that writes the store. Layout (see docs/sweep.md):
 
 The template is written with ``compute=False`` into a temporary directory that is
 then renamed into place, so a store at ``store.path`` always has complete metadata.
-Each task writes whole chunks of its own region (``to_zarr(region=..., mode="r+")``),
+Each task writes whole chunks of its own region (plain Zarr writes into the template's
+arrays, which is what ``to_zarr(region=..., mode="r+")`` does, without its per-call cost),
 ``status`` last; no two tasks ever write one chunk.
 """
 
 from __future__ import annotations
 
+import asyncio
 import datetime as _dt
 import hashlib
 import itertools
@@ -37,6 +39,8 @@ import numpy as np
 import xarray as xr
 import yaml
 import zarr
+import zarr.api.asynchronous as zarr_async
+from zarr.core.sync import sync
 
 from vbi.config import resolve
 from vbi.errors import ConfigError
@@ -354,30 +358,32 @@ def write_region(path: str | os.PathLike, grid: Grid, region: Sequence[slice],
                  arrays: Mapping[str, np.ndarray], status: np.ndarray) -> None:
     """Write one task's region of every variable, then its ``status``.
 
+    The region is a whole chunk (or shard) of each array, so these are plain Zarr writes
+    into the template's arrays: no read-modify-write of a chunk another task owns. Values
+    go in as xarray would encode them (floats as they are, NaN being their fill value).
+
     Parameters
     ----------
     arrays : variable name -> array of the region's shape (plus ``tmd_index`` and
         ``time`` where the variable has them)
     status : int8 array of the region's shape
     """
-    dims = grid.dims
-    extra = {"tmd_index": grid.n_tmd, "time": grid.n_time}
-    data = {}
-    for name, values in arrays.items():
-        names = (*dims, *(d for d, n in extra.items() if _has(name, d, grid)))
-        data[name] = (names, values)
-    where = {d: s for d, s in zip(dims, region, strict=True)}
-    used = {d for names, _ in data.values() for d in names}
-    for d, n in extra.items():
-        if d in used:
-            where[d] = slice(0, n)
-    xr.Dataset(data).to_zarr(str(path), region=where, mode="r+", consolidated=False)
-    status_where = {d: s for d, s in zip(dims, region, strict=True)}
-    xr.Dataset({"status": (dims, status)}).to_zarr(str(path), region=status_where, mode="r+",
-                                                   consolidated=False)
+    sync(_write_region(str(path), tuple(region), arrays, np.asarray(status, dtype=np.int8)))
 
 
-def _has(name: str, dim: str, grid: Grid) -> bool:
-    if dim == "tmd_index":
-        return name in ("tmd_stroke_max", "tmd_disp")
-    return grid.histories and name in HISTORIES
+async def _write_region(path: str, where: tuple[slice, ...], arrays: Mapping[str, np.ndarray],
+                        status: np.ndarray) -> None:
+    # the variables concurrently (one event-loop round trip instead of one per array:
+    # about half the time), then status alone, so a chunk is marked done only once its
+    # data are on disk
+    group = await zarr_async.open_group(store=path, mode="r+", use_consolidated=False)
+
+    async def put(name: str, values: np.ndarray) -> None:
+        target = await group.getitem(name)
+        if target.ndim != values.ndim:
+            raise ValueError(f"{name}: region data has {values.ndim} dims, the store "
+                             f"{target.ndim}")
+        await target.setitem(where + (slice(None),) * (values.ndim - len(where)), values)
+
+    await asyncio.gather(*(put(name, values) for name, values in arrays.items()))
+    await put("status", status)
