@@ -9,7 +9,8 @@ Measures, on one grid (default 1250 speeds x n_modes [1, 2, 4, 8] x tmd [none, p
 - the sweep on ``cluster=local`` (2 worker processes x 1 thread), run as ``vbi-sweep``
   runs it after composing the config: the task phase (submit -> all chunks written) and
   end to end (plan + cluster start with the workers' warm-up, the template written
-  meanwhile + tasks; nothing excluded), as scenarios/s and as a ratio to the baseline;
+  meanwhile + tasks, until the store is complete; the cluster's shutdown after that is
+  reported beside it), as scenarios/s and as a ratio to the baseline;
 - store bytes per scenario;
 - the driver's peak Python memory (tracemalloc) for planning + writing the template of
   10^4, 10^5 and 10^6 scenario grids (template only: no integration), and during the
@@ -94,8 +95,19 @@ def parallel_baseline(cfg: dict, workers: int) -> float:
 def sweep(cfg: dict, n_workers: int = 2, trace: bool = False) -> dict:
     """What ``vbi-sweep`` does after composing the config: plan, check the store, start
     the local cluster (workers warm up while starting) while the template is written,
-    run the tasks. Nothing is excluded from the end-to-end time."""
+    run the tasks. End to end runs until the store is complete (nothing excluded); the
+    cluster's shutdown after that is timed apart. With ``trace`` the driver's peak memory
+    is measured too (tracemalloc slows the driver: not for timing)."""
+    import vbi.sweep.runner as runner
     from pipelines.sweep import _run
+
+    finished = []
+    execute = runner.execute
+
+    def timed_execute(*args, **kwargs):  # when the store is complete, before the shutdown
+        summary = execute(*args, **kwargs)
+        finished.append(time.perf_counter())
+        return summary
 
     if trace:
         tracemalloc.start()
@@ -103,8 +115,12 @@ def sweep(cfg: dict, n_workers: int = 2, trace: bool = False) -> dict:
     plan = build_plan(cfg, LOAD)
     plan, found = prepare_store(plan)
     t_plan = time.perf_counter()
-    summary = _run(plan, found, resolved_config(cfg),
-                   {"kind": "local", "n_workers": n_workers}, None, None)
+    runner.execute = timed_execute
+    try:
+        summary = _run(plan, found, resolved_config(cfg),
+                       {"kind": "local", "n_workers": n_workers}, None, None)
+    finally:
+        runner.execute = execute
     t_done = time.perf_counter()
     peak = math.nan
     if trace:
@@ -113,8 +129,9 @@ def sweep(cfg: dict, n_workers: int = 2, trace: bool = False) -> dict:
     path = Path(cfg["store"]["path"])
     size = sum(p.stat().st_size for p in path.rglob("*") if p.is_file())
     return {"n": summary.scenarios, "done": summary.done, "chunks": plan.grid.n_chunks,
-            "tasks_s": summary.wall, "end_to_end_s": t_done - t0, "plan_s": t_plan - t0,
-            "start_s": t_done - t_plan - summary.wall, "bytes": size, "peak": peak}
+            "tasks_s": summary.wall, "busy_s": summary.busy, "end_to_end_s": finished[0] - t0, "plan_s": t_plan - t0,
+            "start_s": finished[0] - t_plan - summary.wall, "shutdown_s": t_done - finished[0],
+            "bytes": size, "peak": peak}
 
 
 def planning_memory(speeds: int, where: Path) -> tuple[int, float, float]:
@@ -163,8 +180,13 @@ def main() -> None:
             print(f"| {chunk} | {r['chunks']} | {r['tasks_s']:.2f} | {rate:.0f} | "
                   f"{rate / base_rate:.2f} | {rate / par_rate:.2f} | {r['end_to_end_s']:.2f} | "
                   f"{e2e / base_rate:.2f} | {e2e / par_rate:.2f} | {r['bytes'] / n:.0f} |")
-            print(f"|   (plan {r['plan_s']:.2f} s, cluster start with worker warm-up and "
-                  f"the template beside it {r['start_s']:.2f} s) ||||||||||")
+            print(f"|   (tasks busy {r['busy_s']:.2f} s in the workers against {base_s:.2f} s of "
+                  f"baseline run_batch: x{r['busy_s'] / base_s:.2f}; plan {r['plan_s']:.2f} s, "
+                  f"cluster start with worker warm-up and "
+                  f"the template beside it {r['start_s']:.2f} s; then the cluster's shutdown "
+                  f"{r['shutdown_s']:.2f} s, after the store is complete: with it "
+                  f"{n / (r['end_to_end_s'] + r['shutdown_s']) / base_rate:.2f} x baseline) "
+                  "||||||||||")
             shutil.rmtree(where / f"s{chunk}.zarr")
         chunk = int(args.chunk_sizes.split(",")[-1])
         r = sweep(config(args.speeds, where / "mem.zarr", chunk), args.workers, trace=True)

@@ -95,15 +95,20 @@ def client_for(cfg: Mapping[str, Any]) -> Iterator[Any]:
     cluster = None
     try:
         if kind == "local":
-            cluster = LocalCluster(
-                n_workers=cfg.get("n_workers", 2),
-                threads_per_worker=cfg.get("threads_per_worker", 1),
-                processes=True,
-                memory_limit=cfg.get("memory_limit", "auto"),
-                dashboard_address=cfg.get("dashboard_address"),
-                silence_logs=logging.ERROR,
-                preload=["vbi.sweep.preload"],  # workers load the kernel while starting
-            )
+            import dask
+
+            # the workers' statistical profiler samples every 10 ms: CPU that two busy
+            # one-thread workers on two cores take from the integration
+            with dask.config.set({"distributed.worker.profile.enabled": False}):
+                cluster = LocalCluster(
+                    n_workers=cfg.get("n_workers", 2),
+                    threads_per_worker=cfg.get("threads_per_worker", 1),
+                    processes=True,
+                    memory_limit=cfg.get("memory_limit", "auto"),
+                    dashboard_address=cfg.get("dashboard_address"),
+                    silence_logs=logging.ERROR,
+                    preload=["vbi.sweep.preload"],  # workers load the kernel while starting
+                )
             client = Client(cluster)
         elif kind == "address":
             try:

@@ -31,7 +31,9 @@ class Summary:
     """What a sweep run did.
 
     ``scenarios`` is the grid size; ``done``/``failed``/``pending`` count the whole store
-    after the run; ``ran`` the scenarios integrated by this run, in ``chunks_run`` tasks.
+    after the run; ``ran`` the scenarios integrated by this run, in ``chunks_run`` tasks;
+    ``busy`` the tasks' own seconds in their workers (against ``wall`` x workers it says
+    how much of the cluster the tasks kept busy).
     """
 
     path: str
@@ -43,6 +45,7 @@ class Summary:
     chunks_run: int = 0
     chunks_skipped: int = 0
     wall: float = 0.0
+    busy: float = 0.0  # seconds the tasks of this run spent in their workers, summed
     errors: list[str] = field(default_factory=list)
 
     @property
@@ -173,7 +176,7 @@ def execute(plan: Plan, client: Any, pending: list[int], status: np.ndarray | No
         for future in _as_completed(futures):
             chunk = None
             try:
-                chunk, n_done, n_failed, _ = future.result()
+                chunk, n_done, n_failed, seconds = future.result()
             except Exception as exc:  # the task failed after its retries
                 summary.errors.append(f"{type(exc).__name__}: {exc}".splitlines()[0])
             else:
@@ -181,6 +184,7 @@ def execute(plan: Plan, client: Any, pending: list[int], status: np.ndarray | No
                 summary.failed += n_failed
                 summary.ran += n_done + n_failed
                 summary.chunks_run += 1
+                summary.busy += seconds
                 bar.update(n_done + n_failed)
                 if on_chunk is not None:
                     on_chunk(chunk)
