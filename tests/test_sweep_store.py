@@ -55,6 +55,8 @@ def test_store_layout(smoke):
     summary, ds, _ = smoke
     assert summary.done == summary.scenarios == 7 * 2 * 2 * 2
     assert summary.failed == summary.pending == 0
+    # the tasks' own seconds: positive, and no more than two one-thread workers can give
+    assert 0 < summary.busy <= 2 * summary.wall
     assert ds["status"].dims == ("speed", "n_modes", "tmd", "controller")
     assert ds.sizes["mode"] == 2 and ds.sizes["tmd_index"] == 3
     assert ds["mode"].values.tolist() == [1, 2]

@@ -107,7 +107,8 @@ def _columns(scenarios: Sequence[Scenario]) -> dict[str, np.ndarray]:
 def _rates(c: dict[str, np.ndarray], on_span: bool, accuracy: bool = False,
            part: str = "all") -> np.ndarray:
     """Eigenvalue bound per scenario. With ``accuracy`` the tighter estimate
-    max(sqrt(kappa), gamma) per row (exact for one damped oscillator) sets the step;
+    max(sqrt(kappa), gamma) per row (|lambda| of one oscillator when its damping ratio is
+    <= 0.5, within 2x otherwise) sets the step;
     the stability check uses gamma/2 + sqrt(gamma^2/4 + kappa), a strict upper bound.
     ``part`` = ``structure`` (deck modes and TMDs) or ``body`` (body and actuator lag)
     bounds one subsystem only: off the span the two are uncoupled."""
