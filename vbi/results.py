@@ -2,13 +2,15 @@
 
 from __future__ import annotations
 
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
-import xarray as xr
 import yaml
 
 from vbi.engine import BatchResult, Scenario
+
+if TYPE_CHECKING:  # xarray loads lazily: sweep workers need only the names below
+    import xarray as xr
 
 # name: (units, long_name)
 PEAKS: dict[str, tuple[str, str]] = {
@@ -54,6 +56,8 @@ def attrs(name: str) -> dict[str, str]:
 
 def modal_dataset(scenario: Scenario) -> xr.Dataset:
     """frequency(mode) and both critical-speed definitions."""
+    import xarray as xr
+
     br = scenario.bridge
     mode = br.mode_numbers
     return xr.Dataset(
@@ -71,6 +75,8 @@ def modal_dataset(scenario: Scenario) -> xr.Dataset:
 def scenario_dataset(scenario: Scenario, result: BatchResult, index: int,
                      resolved: dict[str, Any] | None = None) -> xr.Dataset:
     """One scenario of a batch result as a Dataset following the contract."""
+    import xarray as xr
+
     ds = modal_dataset(scenario)
     for name in PEAKS:
         ds[name] = xr.DataArray(result.peaks[name][index], attrs=attrs(name))

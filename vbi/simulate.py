@@ -3,13 +3,16 @@
 from __future__ import annotations
 
 from collections.abc import Mapping
+from typing import TYPE_CHECKING
 
 import numpy as np
-import xarray as xr
 
 from vbi.config import resolve, scenario_from_resolved
 from vbi.engine import run_batch
 from vbi.results import attrs, scenario_dataset
+
+if TYPE_CHECKING:  # xarray loads with the first Dataset built: sweep workers never need it
+    import xarray as xr
 
 
 def simulate(config: Mapping | None = None) -> xr.Dataset:

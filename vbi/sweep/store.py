@@ -32,11 +32,9 @@ import subprocess
 import warnings
 from collections.abc import Mapping, Sequence
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-import dask.array as da
 import numpy as np
-import xarray as xr
 import yaml
 import zarr
 import zarr.api.asynchronous as zarr_async
@@ -47,6 +45,9 @@ from vbi.errors import ConfigError
 from vbi.model import Bridge
 from vbi.results import HISTORIES, MODAL, PEAKS, TMD_PEAKS, attrs
 from vbi.sweep.grid import Grid
+
+if TYPE_CHECKING:  # xarray and dask.array load lazily: workers only write with zarr
+    import xarray as xr
 
 STATUS_PENDING, STATUS_DONE, STATUS_FAILED = 0, 1, 2
 STATUS_ATTRS = {"units": "1", "long_name": "scenario status",
@@ -220,6 +221,9 @@ def _tmd_span_fraction(grid: Grid) -> dict[str, Any]:
 
 def template(grid: Grid, root_attrs: Mapping[str, Any]) -> tuple[xr.Dataset, dict[str, Any]]:
     """The store's Dataset (lazy per-scenario variables) and its Zarr encoding."""
+    import dask.array as da
+    import xarray as xr
+
     dims, chunks, shape = grid.dims, grid.chunks, grid.shape
     ds = xr.Dataset(coords=_sweep_coords(grid))
     ds = ds.assign_coords(_tmd_span_fraction(grid))
