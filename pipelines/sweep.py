@@ -262,7 +262,8 @@ def _run(plan: Any, found: Any, full: Mapping[str, Any], cluster_cfg: Mapping[st
 
     Starting worker processes and writing the template take a second or so each; for a
     store that does not exist yet they overlap (a thread writes the template), and if the
-    cluster cannot start, the new store is removed again so that bad input writes nothing.
+    cluster cannot start, the new store (and any parent directory it created, if empty)
+    is removed again so that bad input writes nothing.
     An existing store (store.mode=overwrite) is only replaced once the cluster is up.
     """
     from concurrent.futures import ThreadPoolExecutor
@@ -272,17 +273,23 @@ def _run(plan: Any, found: Any, full: Mapping[str, Any], cluster_cfg: Mapping[st
 
     path = Path(plan.store["path"]).absolute()
     new_store = found is None and not path.exists()
-    created = path  # the outermost directory this run creates (parents included)
-    while not created.parent.exists():
-        created = created.parent
+    parents = []  # the store's parent directories this run creates, innermost first
+    parent = path.parent
+    while not parent.exists():
+        parents.append(parent)
+        parent = parent.parent
     with ThreadPoolExecutor(1, thread_name_prefix="vbi-template") as pool:
         template = pool.submit(open_or_create, plan, found, full) if new_store else None
         stack = contextlib.ExitStack()
         try:
             client = stack.enter_context(clusters.client_for(cluster_cfg))
         except BaseException:
-            if template is not None and template.exception() is None:
-                shutil.rmtree(created, ignore_errors=True)
+            if template is not None:
+                template.exception()  # wait for it
+                shutil.rmtree(path, ignore_errors=True)
+                for directory in parents:  # only while empty: a job's logs may be there
+                    with contextlib.suppress(OSError):
+                        directory.rmdir()
             raise
         with stack:
             if template is not None:

@@ -118,3 +118,38 @@ def test_rk4_fallback_agrees_with_exact(monkeypatch, controller):
     for name in ("midspan_disp_max", "body_disp_max", "midspan_acc_max", "body_acc_max"):
         np.testing.assert_allclose(rk4.peaks[name], exact.peaks[name], rtol=1e-4)
     np.testing.assert_allclose(rk4.tmd_stroke_max, exact.tmd_stroke_max, rtol=1e-4)
+
+
+def _propagators(scenarios):
+    asm = assemble(scenarios)
+    return free.free_propagators(asm.arrays, asm.n, asm.m, asm.steps.dt_free, asm.steps.n_sub)
+
+
+def test_mixed_batch_exact_real_and_defective():
+    # undamped (complex pairs), overdamped (real eigenvalues) and a critically damped TMD
+    # on the support (uncoupled: an exactly defective pair, which keeps RK4), one batch
+    devices = [{"span_fraction": 0.5, "mass": 1e4, "stiffness": 17525.08, "damping": 0.0},
+               {"span_fraction": 0.5, "mass": 1e4, "stiffness": 17525.08, "damping": 5e6},
+               {"span_fraction": 0.0, "mass": 1e4, "stiffness": 1e4, "damping": 2e4}]
+    scenarios = [_scenario(90.0, [d], solver={"free_vibration": 3.0}) for d in devices]
+    fp = _propagators(scenarios)
+    assert fp.exact[fp.index].tolist() == [True, True, False]
+    together = run_batch(scenarios)
+    for b, s in enumerate(scenarios):
+        np.testing.assert_array_equal(together.final_state[b], run_batch([s]).final_state[0])
+        ref = reference_solve(s, samples_per_second=4000)
+        np.testing.assert_allclose(together.peaks["midspan_disp_max"][b],
+                                   ref.peaks["midspan_disp_max"], rtol=1e-4)
+        np.testing.assert_allclose(together.tmd_stroke_max[b], np.abs(ref.tmd_stroke).max(axis=1),
+                                   rtol=1e-4)
+
+
+def test_condition_is_scale_free_and_speeds_share_one_decomposition():
+    # a short stiff bridge with many modes: raw eigenvectors look ill-conditioned (units),
+    # the balanced ones do not, so it stays on the exact path
+    stiff = _scenario(50.0, [], bridge={"length": 10.0, "n_modes": 30})
+    assert _propagators([stiff]).exact.all()
+    speeds = [_scenario(v) for v in np.linspace(20.0, 200.0, 20)]
+    fp = _propagators(speeds)
+    assert fp.exact.shape == (1,) and fp.vinv.shape[0] == 1  # one copy for 20 speeds
+    assert np.all(fp.index == 0) and fp.body.shape[0] == 20

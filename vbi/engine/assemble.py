@@ -17,7 +17,10 @@ CONTROLLER_CODES = {"passive": kernel.PASSIVE, "skyhook": kernel.SKYHOOK, "pd": 
 # RK4's stability boundary is 2*sqrt(2) on the imaginary axis and 2.785 on the real
 # axis; refuse explicit steps beyond this fraction of it (the rate is an upper bound).
 STABILITY_LIMIT = 2.5
+# read-only like the fuzzy laws' cached tables: numba compiles one specialisation of the
+# kernel per array type, and a writable table here would double the compile (~20 s)
 _EMPTY_TABLE = np.zeros((2, 2))
+_EMPTY_TABLE.flags.writeable = False
 
 
 @dataclass(frozen=True)
@@ -253,7 +256,15 @@ def assemble(scenarios: Sequence[Scenario]) -> Assembled:
     ckind = CONTROLLER_CODES[getattr(first.controller, "kind", "passive")]
     table = first.controller.surface_table() if ckind == kernel.FUZZY else _EMPTY_TABLE
     return Assembled(n, m, first.vehicle.has_body, first.solver.convective, ckind,
-                     np.ascontiguousarray(table, dtype=float), a, choose_steps(scenarios, c))
+                     _read_only(table), a, choose_steps(scenarios, c))
+
+
+def _read_only(table: np.ndarray) -> np.ndarray:
+    table = np.ascontiguousarray(table, dtype=float)
+    if table.flags.writeable:
+        table = table.copy()
+        table.flags.writeable = False
+    return table
 
 
 def controller_params(controller: object) -> np.ndarray:

@@ -63,7 +63,7 @@ def run_batch(scenarios: Sequence[Scenario], histories: bool = False) -> BatchRe
         a["inv_n"], a["cm"], a["km"], a["beta"], a["speed"], a["mv"], a["kv"], a["cv"],
         a["weight"], a["phi_t"], a["mt"], a["kt"], a["ct"], a["phi_mid"], a["cparams"],
         st.dt_on, st.n_on, st.dt_free, st.n_free, st.n_sub,
-        fp.exact, fp.n_keep, fp.mu, fp.vinv, fp.vw, fp.gain, fp.body,
+        fp.index, fp.exact, fp.n_keep, fp.mu, fp.vinv, fp.vw, fp.gain, fp.body,
         peaks, tmd_peaks, rms, final, histories, hist_t, hist, hist_tmd,
     )
     ok = np.isfinite(peaks).all(axis=1) & np.isfinite(final).all(axis=1) & np.isfinite(rms)

@@ -8,8 +8,9 @@ kernel then samples the peaks at the free step without integrating anything, whi
 of the work of a fast crossing. A passive body is linear too and advances by its 2x2
 matrix exponential.
 
-A defective or nearly defective A (an ill-conditioned eigenvector matrix) keeps the RK4
-path for that scenario: ``exact`` is False there.
+A defective or nearly defective A (an ill-conditioned eigenvector matrix, measured in the
+balanced state where every coordinate is a velocity) keeps the RK4 path for that
+scenario: ``exact`` is False there.
 
 Structure state s = [eta(n), eta'(n), z(m), z'(m)], the kernel's state without the body.
 Output rows (channels): mid-span displacement, velocity and acceleration, then the m TMD
@@ -30,14 +31,16 @@ COND_LIMIT = 1e6
 
 @dataclass(frozen=True)
 class FreePropagators:
-    """Per-scenario kernel inputs for the exact free phase (P = kept eigenvalues <= N)."""
+    """Kernel inputs for the exact free phase: U distinct structures of a batch of B
+    scenarios (P = kept eigenvalues <= N)."""
 
-    exact: np.ndarray  # (B,) bool
-    n_keep: np.ndarray  # (B,) int64: P
-    mu: np.ndarray  # (B, N) complex: exp(lambda h_free), kept entries first
-    vinv: np.ndarray  # (B, N, N) complex: rows of V^-1 for the kept eigenvalues
-    vw: np.ndarray  # (B, N, N) complex: w_k V[:, k] for the kept eigenvalues
-    gain: np.ndarray  # (B, 3 + 3m, N) complex: w_k (C V)[:, k], the output channels
+    index: np.ndarray  # (B,) int64: each scenario's structure row
+    exact: np.ndarray  # (U,) bool
+    n_keep: np.ndarray  # (U,) int64: P
+    mu: np.ndarray  # (U, N) complex: exp(lambda h_free), kept entries first
+    vinv: np.ndarray  # (U, N, N) complex: rows of V^-1 for the kept eigenvalues
+    vw: np.ndarray  # (U, N, N) complex: w_k V[:, k] for the kept eigenvalues
+    gain: np.ndarray  # (U, 3 + 3m, N) complex: w_k (C V)[:, k], the output channels
     body: np.ndarray  # (B, 2, 2): expm of the passive body over one sub-step
 
 
@@ -100,22 +103,55 @@ def _inverse(vec: np.ndarray) -> np.ndarray:
         return out
 
 
+def _eig(mat: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Batched eigen-decomposition; a matrix LAPACK cannot decompose gives NaN (keeps RK4)."""
+    try:
+        return np.linalg.eig(mat)
+    except np.linalg.LinAlgError:
+        lam = np.full(mat.shape[:2], np.nan, dtype=complex)
+        vec = np.full(mat.shape, np.nan, dtype=complex)
+        for i, one in enumerate(mat):
+            try:
+                lam[i], vec[i] = np.linalg.eig(one)
+            except np.linalg.LinAlgError:
+                pass
+        return lam, vec
+
+
+def _condition(vec: np.ndarray, vinv: np.ndarray, a: dict[str, np.ndarray], n: int,
+               m: int) -> np.ndarray:
+    """||W|| ||W^-1|| of the eigenvectors in the balanced state (displacements times their
+    own frequency, so every coordinate is a velocity) with unit columns: how close A is to
+    defective, independent of the units and of the stiffest mode's frequency."""
+    scale = np.concatenate([np.sqrt(a["km"] * a["inv_n"]), np.ones((len(vec), n)),
+                            np.sqrt(a["kt"] / a["mt"]), np.ones((len(vec), m))], axis=1)
+    w = vec * scale[:, :, None]
+    norms = np.linalg.norm(w, axis=1)  # (U, N) column norms
+    w = w / norms[:, None, :]
+    winv = vinv * norms[:, :, None] / scale[:, None, :]
+    return np.linalg.norm(w, axis=(1, 2)) * np.linalg.norm(winv, axis=(1, 2))
+
+
 def free_propagators(a: dict[str, np.ndarray], n: int, m: int, dt_free: np.ndarray,
                      n_sub: np.ndarray) -> FreePropagators:
-    """Eigen-decompose each distinct free phase of a batch once (a sweep's speeds share it)."""
+    """Eigen-decompose each distinct free phase of a batch once (a sweep's speeds share it).
+
+    The eigen arrays are per distinct structure (``index`` maps each scenario to its
+    row), so a chunk of 2,000 speeds holds one copy; the body's 2x2 propagator is per
+    scenario.
+    """
     nb = dt_free.shape[0]
     keys = np.concatenate(
         [a[k].reshape(nb, -1) for k in ("inv_n", "cm", "km", "phi_t", "mt", "kt", "ct",
-                                        "phi_mid", "mv", "kv", "cv")]
-        + [dt_free[:, None], n_sub[:, None].astype(float)], axis=1)
-    _, first, inverse = np.unique(keys, axis=0, return_index=True, return_inverse=True)
-    inverse = inverse.reshape(-1)
+                                        "phi_mid")] + [dt_free[:, None]], axis=1)
+    _, first, index = np.unique(keys, axis=0, return_index=True, return_inverse=True)
+    index = index.reshape(-1).astype(np.int64)
     u = {k: v[first] for k, v in a.items()}
     mat = structure_matrix(u, n, m)
-    lam, vec = np.linalg.eig(mat)
+    lam, vec = _eig(mat)
     with np.errstate(all="ignore"):
         vinv = _inverse(vec)
-        cond = np.linalg.norm(vec, axis=(1, 2)) * np.linalg.norm(vinv, axis=(1, 2))
+        cond = _condition(vec, vinv, u, n, m)
     exact = np.isfinite(cond) & (cond < COND_LIMIT) & np.all(np.isfinite(lam), axis=1)
     # one of each conjugate pair (dgeev returns them exactly conjugate) and the real ones
     order = np.argsort(np.where(lam.imag >= 0.0, 0, 1), axis=1, kind="stable")
@@ -126,19 +162,21 @@ def free_propagators(a: dict[str, np.ndarray], n: int, m: int, dt_free: np.ndarr
     weight = np.where(lam.imag > 0.0, 2.0, 1.0) * keep
     n_keep = keep.sum(axis=1).astype(np.int64)
     h = dt_free[first][:, None]
-    mu = np.where(keep, np.exp(lam * h), 0.0)
-    vw = vec * weight[:, None, :]
-    gain = output_matrix(mat, u["phi_mid"], u["phi_t"], n, m).astype(complex) @ vw
+    with np.errstate(all="ignore"):
+        mu = np.where(keep, np.exp(lam * h), 0.0)
+        vw = vec * weight[:, None, :]
+        gain = output_matrix(mat, u["phi_mid"], u["phi_t"], n, m).astype(complex) @ vw
     vinv = np.where(exact[:, None, None], vinv * keep[:, :, None], 0.0)
-    h_sub = dt_free[first] / np.maximum(n_sub[first], 1)
-    body = np.zeros((len(first), 2, 2))
+    h_sub = dt_free / np.maximum(n_sub, 1)
+    body = np.zeros((nb, 2, 2))
     body[:, 0, 1] = 1.0
-    body[:, 1, 0] = -u["kv"] / u["mv"]
-    body[:, 1, 1] = -u["cv"] / u["mv"]
-    body = expm(body * h_sub[:, None, None])
+    body[:, 1, 0] = -a["kv"] / a["mv"]
+    body[:, 1, 1] = -a["cv"] / a["mv"]
+    bkeys = np.concatenate([body.reshape(nb, -1), h_sub[:, None]], axis=1)
+    _, bfirst, bindex = np.unique(bkeys, axis=0, return_index=True, return_inverse=True)
+    body = expm(body[bfirst] * h_sub[bfirst, None, None])[bindex.reshape(-1)]
     return FreePropagators(
-        exact=exact[inverse], n_keep=n_keep[inverse],
-        mu=np.ascontiguousarray(mu[inverse]), vinv=np.ascontiguousarray(vinv[inverse]),
-        vw=np.ascontiguousarray(vw[inverse]), gain=np.ascontiguousarray(gain[inverse]),
-        body=np.ascontiguousarray(body[inverse]),
+        index=index, exact=exact, n_keep=n_keep, mu=np.ascontiguousarray(mu),
+        vinv=np.ascontiguousarray(vinv), vw=np.ascontiguousarray(vw),
+        gain=np.ascontiguousarray(gain), body=np.ascontiguousarray(body),
     )

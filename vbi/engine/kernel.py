@@ -281,7 +281,10 @@ def _body_substeps(yb, ydb, uab, acc, dua, t, h, n_sub, exp_body, phib, mv, kv, 
             ydb += h / 6.0 * (b1 + 2.0 * b2 + 2.0 * b3 + b4)
             uab += h / 6.0 * (c1 + 2.0 * c2 + 2.0 * c3 + c4)
         ts = t + (q + 1) * h
-        _, acc, dua, u_s = _body_rhs(yb, ydb, uab, mv, kv, cv, ckind, cp, table)
+        if exp_body:
+            acc = -(kv * yb + cv * ydb) / mv  # passive: no actuator force
+        else:
+            _, acc, dua, u_s = _body_rhs(yb, ydb, uab, mv, kv, cv, ckind, cp, table)
         _track_smooth(P_BODY_DISP, yb, ydb, ts, peak, prev_s, prev_t, count)
         _track(P_BODY_ACC, acc, ts, peak, prev_s, prev_t, count)
         _track(P_FORCE, u_s, ts, peak, prev_s, prev_t, count)
@@ -289,19 +292,20 @@ def _body_substeps(yb, ydb, uab, acc, dua, t, h, n_sub, exp_body, phib, mv, kv, 
 
 
 @njit(cache=True)
-def _free_exact(b, x, t0, n, m, has_body, ckind, cp, table, mv, kv, cv, dt, n_free, n_sub,
+def _free_exact(b, f, x, t0, n, m, has_body, ckind, cp, table, mv, kv, cv, dt, n_free, n_sub,
                 n_keep, mu, vinv, vw, gain, phib, peak, prev_s, prev_t, count,
                 record, row0, hist_t, hist, hist_tmd):
-    """The free phase of scenario b from its exit state x at t0, propagated exactly in the
-    eigenbasis (vbi.engine.free); leaves the final state in x."""
+    """The free phase of scenario b (structure row f of the eigen arrays) from its exit
+    state x at t0, propagated exactly in the eigenbasis (vbi.engine.free); leaves the
+    final state in x."""
     ns = x.shape[0]
     size = 2 * n + 2 * m
-    nk = n_keep[b]
+    nk = n_keep[f]
     q = np.empty(nk, dtype=np.complex128)
     for k in range(nk):
         acc = 0.0j
         for i in range(size):
-            acc += vinv[b, k, i] * x[i if i < 2 * n else i + 2]
+            acc += vinv[f, k, i] * x[i if i < 2 * n else i + 2]
         q[k] = acc
     yb = x[2 * n]
     ydb = x[2 * n + 1]
@@ -321,9 +325,9 @@ def _free_exact(b, x, t0, n, m, has_body, ckind, cp, table, mv, kv, cv, dt, n_fr
         for k in range(nk):
             qr = q[k].real
             qi = q[k].imag
-            mid_d += gain[b, 0, k].real * qr - gain[b, 0, k].imag * qi
-            mid_v += gain[b, 1, k].real * qr - gain[b, 1, k].imag * qi
-            mid_a += gain[b, 2, k].real * qr - gain[b, 2, k].imag * qi
+            mid_d += gain[f, 0, k].real * qr - gain[f, 0, k].imag * qi
+            mid_v += gain[f, 1, k].real * qr - gain[f, 1, k].imag * qi
+            mid_a += gain[f, 2, k].real * qr - gain[f, 2, k].imag * qi
         _track_smooth(P_MID_DISP, mid_d, mid_v, t, peak, prev_s, prev_t, count)
         _track(P_MID_ACC, mid_a, t, peak, prev_s, prev_t, count)
         for j in range(m):
@@ -332,8 +336,8 @@ def _free_exact(b, x, t0, n, m, has_body, ckind, cp, table, mv, kv, cv, dt, n_fr
             for k in range(nk):
                 qr = q[k].real
                 qi = q[k].imag
-                st += gain[b, 3 + j, k].real * qr - gain[b, 3 + j, k].imag * qi
-                sr += gain[b, 3 + m + j, k].real * qr - gain[b, 3 + m + j, k].imag * qi
+                st += gain[f, 3 + j, k].real * qr - gain[f, 3 + j, k].imag * qi
+                sr += gain[f, 3 + m + j, k].real * qr - gain[f, 3 + m + j, k].imag * qi
             _track_smooth(N_PEAK + j, st, sr, t, peak, prev_s, prev_t, count)
         if has_body and step == 0:
             _track_smooth(P_BODY_DISP, yb, ydb, t, peak, prev_s, prev_t, count)
@@ -351,13 +355,13 @@ def _free_exact(b, x, t0, n, m, has_body, ckind, cp, table, mv, kv, cv, dt, n_fr
             for j in range(m):
                 zj = 0.0
                 for k in range(nk):
-                    zj += (gain[b, 3 + 2 * m + j, k].real * q[k].real
-                           - gain[b, 3 + 2 * m + j, k].imag * q[k].imag)
+                    zj += (gain[f, 3 + 2 * m + j, k].real * q[k].real
+                           - gain[f, 3 + 2 * m + j, k].imag * q[k].imag)
                 hist_tmd[b, r, j] = zj
         if step == n_free:
             break
         for k in range(nk):
-            q[k] = q[k] * mu[b, k]
+            q[k] = q[k] * mu[f, k]
         if has_body:
             yb, ydb, uab, acc_b, dua_b, u_b = _body_substeps(
                 yb, ydb, uab, acc_b, dua_b, t, h, n_sub, exp_body, phib[b], mv, kv, cv, ckind,
@@ -365,7 +369,7 @@ def _free_exact(b, x, t0, n, m, has_body, ckind, cp, table, mv, kv, cv, dt, n_fr
     for i in range(size):
         acc = 0.0
         for k in range(nk):
-            acc += vw[b, i, k].real * q[k].real - vw[b, i, k].imag * q[k].imag
+            acc += vw[f, i, k].real * q[k].real - vw[f, i, k].imag * q[k].imag
         x[i if i < 2 * n else i + 2] = acc
     if has_body:
         x[2 * n] = yb
@@ -378,7 +382,7 @@ def integrate_batch(n, m, has_body, convective, ckind, table,
                     inv_n, cm, km, beta, speed, mv, kv, cv, weight,
                     phi_t, mt, kt, ct, phi_mid, cparams,
                     dt_on, n_on, dt_free, n_free, n_sub,
-                    exact, n_keep, mu, vinv, vw, gain, phib,
+                    free_index, exact, n_keep, mu, vinv, vw, gain, phib,
                     peaks, tmd_peaks, body_acc_rms, final_state,
                     record, hist_t, hist, hist_tmd):
     """Integrate every scenario of a batch; fills peaks, rms, final state and histories.
@@ -463,12 +467,12 @@ def integrate_batch(n, m, has_body, convective, ckind, table,
                     # body acceleration and force may jump at the exit: new segments
                     count[P_BODY_ACC] = 0
                     count[P_FORCE] = 0
-                if exact[b]:
+                if exact[free_index[b]]:
                     # the free phase is linear: propagate it exactly (vbi.engine.free)
-                    _free_exact(b, x, t, n, m, has_body, ckind, cpb, table, mvb, kvb, cvb,
-                                dt_free[b], n_free[b], n_sub[b], n_keep, mu, vinv, vw, gain,
-                                phib, peak, prev_s, prev_t, count, record, step, hist_t, hist,
-                                hist_tmd)
+                    _free_exact(b, free_index[b], x, t, n, m, has_body, ckind, cpb, table,
+                                mvb, kvb, cvb, dt_free[b], n_free[b], n_sub[b], n_keep, mu,
+                                vinv, vw, gain, phib, peak, prev_s, prev_t, count, record,
+                                step, hist_t, hist, hist_tmd)
                     break
             mid_d = 0.0
             mid_v = 0.0

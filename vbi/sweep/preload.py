@@ -13,7 +13,7 @@ from typing import Any
 
 def warm_up() -> None:
     """Import the task's modules and run one tiny scenario (loads numba's cache)."""
-    import vbi.sweep.runner  # noqa: F401  (zarr, xarray, the store code)
+    import vbi.sweep.runner  # noqa: F401  (zarr and the store code)
     from vbi.config import scenario_from_config
     from vbi.engine import run_batch
 

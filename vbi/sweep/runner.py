@@ -111,6 +111,11 @@ def _histories(grid: Grid, result: Any, shape: tuple[int, ...]) -> dict[str, np.
     return arrays
 
 
+def _share(grid: Grid) -> Grid:
+    """The grid as a task result, which the chunks of a run depend on."""
+    return grid
+
+
 def run_chunk(grid: Grid, path: str, chunk: int) -> tuple[int, int, int, float]:
     """One Dask task: integrate chunk ``chunk`` and write it; returns (chunk, done, failed, s)."""
     start = time.perf_counter()
@@ -163,9 +168,11 @@ def execute(plan: Plan, client: Any, pending: list[int], status: np.ndarray | No
     start = time.perf_counter()
     futures = []
     if order:
-        # the grid (its axis values: 1 MB for 10^5 speeds) goes to the workers once, not
-        # with every task, so the driver's memory does not grow with chunks x axis size
-        shared = client.scatter(grid, broadcast=True, hash=False)
+        # the grid (its axis values: 1 MB for 10^5 speeds) goes to the cluster once, as a
+        # task of its own, not with every chunk, so the driver's memory does not grow with
+        # chunks x axis size; unlike scattered data a task result is recomputed if the
+        # worker holding it dies, and it waits for workers instead of needing one now
+        shared = client.submit(_share, grid, key=f"vbi-grid-{token}", pure=False)
         futures = [
             client.submit(run_chunk, shared, path, c, key=f"vbi-chunk-{token}-{c}",
                           retries=int(plan.settings.get("retries", 2)),

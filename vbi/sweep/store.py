@@ -38,7 +38,11 @@ import numpy as np
 import yaml
 import zarr
 import zarr.api.asynchronous as zarr_async
-from zarr.core.sync import sync
+
+try:  # zarr's own event loop, as its synchronous API uses it (zarr 3.0-3.1)
+    from zarr.core.sync import sync
+except ImportError:  # pragma: no cover - a later zarr that moves it
+    sync = asyncio.run
 
 from vbi.config import resolve
 from vbi.errors import ConfigError
@@ -389,5 +393,11 @@ async def _write_region(path: str, where: tuple[slice, ...], arrays: Mapping[str
                              f"{target.ndim}")
         await target.setitem(where + (slice(None),) * (values.ndim - len(where)), values)
 
-    await asyncio.gather(*(put(name, values) for name, values in arrays.items()))
+    # every write settles before an error propagates (a retried task must not race
+    # with its own leftovers)
+    results = await asyncio.gather(*(put(name, values) for name, values in arrays.items()),
+                                   return_exceptions=True)
+    for result in results:
+        if isinstance(result, BaseException):
+            raise result
     await put("status", status)
