@@ -1,6 +1,6 @@
 """Controller cost: scenarios/s of the paper's case (2 modes, 3 TMDs, 2,000 speeds over
 10-200 m/s, one batch, one core) for every controller, as ratios against `passive`
-measured in the same run; and one scikit-fuzzy ControlSystemSimulation.compute() call
+measured in the same run (the laws take turns, best of 5 rounds each); and one scikit-fuzzy ControlSystemSimulation.compute() call
 for comparison (what a naive time loop would pay per step).
 
     python benchmarks/bench_control.py
@@ -37,19 +37,35 @@ def rate(scenarios, repeat=3):
     return len(scenarios) / best
 
 
+def interleaved_rates(batches: dict, rounds: int = 5) -> dict:
+    """Best-of-``rounds`` scenarios/s of each batch, the batches taking turns in every
+    round, so that a slow spell of a shared machine does not fall on one law only."""
+    for sc in batches.values():
+        run_batch(sc[:2])
+    best = {name: np.inf for name in batches}
+    for _ in range(rounds):
+        for name, sc in batches.items():
+            t0 = time.perf_counter()
+            run_batch(sc)
+            best[name] = min(best[name], time.perf_counter() - t0)
+    return {name: len(batches[name]) / best[name] for name in batches}
+
+
 def main() -> None:
+    from vbi.engine.assemble import choose_steps
+
     speeds = np.linspace(10.0, 200.0, 2000)
-    base = None
+    batches = {name: [scenario_from_config({"controller": ctrl, "vehicle": {"speed": float(v)},
+                                            "tmd": {"devices": PAPER_TMD_DEVICES}})
+                      for v in speeds]
+               for name, ctrl in CONTROLLERS.items()}
+    rates = interleaved_rates(batches)
+    base = rates["passive"]
     print("| controller | scenarios/s | cost vs passive | mean steps |")
     print("|---|---|---|---|")
-    for name, ctrl in CONTROLLERS.items():
-        sc = [scenario_from_config({"controller": ctrl, "vehicle": {"speed": float(v)},
-                                    "tmd": {"devices": PAPER_TMD_DEVICES}}) for v in speeds]
-        from vbi.engine.assemble import choose_steps
-
+    for name, sc in batches.items():
         st = choose_steps(sc)
-        r = rate(sc)
-        base = base or r
+        r = rates[name]
         print(f"| {name} | {r:.0f} | {base / r:.2f}x | {(st.n_on + st.n_free).mean():.0f} |")
     print("\nSame explicit step for all (solver.dt = 0.005 s): the per-step cost of each law")
     base = None

@@ -282,7 +282,7 @@ def controller_params(controller: object) -> np.ndarray:
         p[kernel.C_G1] = controller.kp
         p[kernel.C_G2] = controller.kd
     elif kind == "fuzzy":
-        p[kernel.C_ESCALE] = controller.error_scale
-        p[kernel.C_DESCALE] = controller.rate_scale
+        p[kernel.C_INV_ESCALE] = 1.0 / controller.error_scale
+        p[kernel.C_INV_DESCALE] = 1.0 / controller.rate_scale
         p[kernel.C_USCALE] = controller.force_scale
     return p

@@ -21,7 +21,8 @@ from numba import njit
 # controller kinds (the order of vbi.engine.assemble.CONTROLLER_CODES)
 PASSIVE, SKYHOOK, PD, FUZZY = 0, 1, 2, 3
 # controller parameter columns
-C_LIMIT, C_TAU, C_SIGNAL, C_G1, C_G2, C_ESCALE, C_DESCALE, C_USCALE = range(8)
+# (the fuzzy input scales are stored as their reciprocals: multiplications in the loop)
+C_LIMIT, C_TAU, C_SIGNAL, C_G1, C_G2, C_INV_ESCALE, C_INV_DESCALE, C_USCALE = range(8)
 N_CTRL = 8
 # peak channels
 P_MID_DISP, P_MID_ACC, P_BODY_DISP, P_BODY_ACC, P_STROKE, P_FORCE = range(6)
@@ -73,7 +74,7 @@ def _command(kind, p, table, r, rd, y, yd):
     elif kind == PD:
         u = p[C_G1] * e + p[C_G2] * de
     else:
-        u = p[C_USCALE] * surface_lookup(table, e / p[C_ESCALE], de / p[C_DESCALE])
+        u = p[C_USCALE] * surface_lookup(table, e * p[C_INV_ESCALE], de * p[C_INV_DESCALE])
     lim = p[C_LIMIT]
     return _clip(u, -lim, lim)
 
@@ -168,8 +169,8 @@ def _deriv(x, dx, on, psi, dpsi, v, n, m, inv_n, cm, km, has_body, mv, kv, cv, w
 
 
 @njit(cache=True, inline="always")
-def _body_rhs(y, yd, ua, mv, kv, cv, ckind, cp, table):
-    """The body alone on the rigid road (off the span): (y', y'', u_a', U)."""
+def _body_rhs(y, yd, ua, inv_mv, kv, cv, ckind, cp, table):
+    """The body alone on the rigid road (off the span): (y', y'', u_a', U); inv_mv = 1/m."""
     u = 0.0
     dua = 0.0
     if ckind != PASSIVE:
@@ -179,7 +180,7 @@ def _body_rhs(y, yd, ua, mv, kv, cv, ckind, cp, table):
             dua = (_command(ckind, cp, table, y, yd, y, yd) - ua) / tau
         else:
             u = _command(ckind, cp, table, y, yd, y, yd)
-    return yd, -(kv * y + cv * yd - u) / mv, dua, u
+    return yd, -(kv * y + cv * yd - u) * inv_mv, dua, u
 
 
 @njit(cache=True, inline="always")
@@ -255,7 +256,7 @@ def _track_smooth(c, s, ds, t, peak, prev_s, prev_t, count):
     count[c] += 1
 
 @njit(cache=True, inline="always")
-def _body_substeps(yb, ydb, uab, acc, dua, t, h, n_sub, exp_body, phib, mv, kv, cv, ckind, cp,
+def _body_substeps(yb, ydb, uab, acc, dua, t, h, n_sub, exp_body, phib, inv_mv, kv, cv, ckind, cp,
                    table, peak, prev_s, prev_t, count):
     """Advance the body alone (off the span) by n_sub sub-steps of h, tracking its peaks at
     each; a passive body by its exact 2x2 propagator phib when ``exp_body``, else RK4.
@@ -272,19 +273,19 @@ def _body_substeps(yb, ydb, uab, acc, dua, t, h, n_sub, exp_body, phib, mv, kv, 
             b1 = acc
             c1 = dua
             a2, b2, c2, _ = _body_rhs(yb + 0.5 * h * a1, ydb + 0.5 * h * b1,
-                                      uab + 0.5 * h * c1, mv, kv, cv, ckind, cp, table)
+                                      uab + 0.5 * h * c1, inv_mv, kv, cv, ckind, cp, table)
             a3, b3, c3, _ = _body_rhs(yb + 0.5 * h * a2, ydb + 0.5 * h * b2,
-                                      uab + 0.5 * h * c2, mv, kv, cv, ckind, cp, table)
-            a4, b4, c4, _ = _body_rhs(yb + h * a3, ydb + h * b3, uab + h * c3, mv, kv, cv,
+                                      uab + 0.5 * h * c2, inv_mv, kv, cv, ckind, cp, table)
+            a4, b4, c4, _ = _body_rhs(yb + h * a3, ydb + h * b3, uab + h * c3, inv_mv, kv, cv,
                                       ckind, cp, table)
             yb += h / 6.0 * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
             ydb += h / 6.0 * (b1 + 2.0 * b2 + 2.0 * b3 + b4)
             uab += h / 6.0 * (c1 + 2.0 * c2 + 2.0 * c3 + c4)
         ts = t + (q + 1) * h
         if exp_body:
-            acc = -(kv * yb + cv * ydb) / mv  # passive: no actuator force
+            acc = -(kv * yb + cv * ydb) * inv_mv  # passive: no actuator force
         else:
-            _, acc, dua, u_s = _body_rhs(yb, ydb, uab, mv, kv, cv, ckind, cp, table)
+            _, acc, dua, u_s = _body_rhs(yb, ydb, uab, inv_mv, kv, cv, ckind, cp, table)
         _track_smooth(P_BODY_DISP, yb, ydb, ts, peak, prev_s, prev_t, count)
         _track(P_BODY_ACC, acc, ts, peak, prev_s, prev_t, count)
         _track(P_FORCE, u_s, ts, peak, prev_s, prev_t, count)
@@ -292,7 +293,7 @@ def _body_substeps(yb, ydb, uab, acc, dua, t, h, n_sub, exp_body, phib, mv, kv, 
 
 
 @njit(cache=True)
-def _free_exact(b, f, x, t0, n, m, has_body, ckind, cp, table, mv, kv, cv, dt, n_free, n_sub,
+def _free_exact(b, f, x, t0, n, m, has_body, ckind, cp, table, inv_mv, kv, cv, dt, n_free, n_sub,
                 n_keep, mu, vinv, vw, gain, phib, peak, prev_s, prev_t, count,
                 record, row0, hist_t, hist, hist_tmd):
     """The free phase of scenario b (structure row f of the eigen arrays) from its exit
@@ -316,7 +317,7 @@ def _free_exact(b, f, x, t0, n, m, has_body, ckind, cp, table, mv, kv, cv, dt, n
     dua_b = 0.0
     u_b = 0.0
     if has_body:
-        _, acc_b, dua_b, u_b = _body_rhs(yb, ydb, uab, mv, kv, cv, ckind, cp, table)
+        _, acc_b, dua_b, u_b = _body_rhs(yb, ydb, uab, inv_mv, kv, cv, ckind, cp, table)
     for step in range(n_free + 1):
         t = t0 + step * dt
         mid_d = 0.0
@@ -364,7 +365,7 @@ def _free_exact(b, f, x, t0, n, m, has_body, ckind, cp, table, mv, kv, cv, dt, n
             q[k] = q[k] * mu[f, k]
         if has_body:
             yb, ydb, uab, acc_b, dua_b, u_b = _body_substeps(
-                yb, ydb, uab, acc_b, dua_b, t, h, n_sub, exp_body, phib[b], mv, kv, cv, ckind,
+                yb, ydb, uab, acc_b, dua_b, t, h, n_sub, exp_body, phib[b], inv_mv, kv, cv, ckind,
                 cp, table, peak, prev_s, prev_t, count)
     for i in range(size):
         acc = 0.0
@@ -428,6 +429,7 @@ def integrate_batch(n, m, has_body, convective, ckind, table,
         ctb = ct[b]
         cpb = cparams[b]
         mvb = mv[b]
+        inv_mvb = 1.0 / mvb
         kvb = kv[b]
         cvb = cv[b]
         wb = weight[b]
@@ -470,7 +472,7 @@ def integrate_batch(n, m, has_body, convective, ckind, table,
                 if exact[free_index[b]]:
                     # the free phase is linear: propagate it exactly (vbi.engine.free)
                     _free_exact(b, free_index[b], x, t, n, m, has_body, ckind, cpb, table,
-                                mvb, kvb, cvb, dt_free[b], n_free[b], n_sub[b], n_keep, mu,
+                                inv_mvb, kvb, cvb, dt_free[b], n_free[b], n_sub[b], n_keep, mu,
                                 vinv, vw, gain, phib, peak, prev_s, prev_t, count, record,
                                 step, hist_t, hist, hist_tmd)
                     break
@@ -542,9 +544,9 @@ def integrate_batch(n, m, has_body, convective, ckind, table,
                 x[i] += dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
             if has_body and not on and n_sub[b] > 1:
                 # uncoupled body: redo its part of the step with n_sub RK4 sub-steps
-                _, acc0, dua0, _ = _body_rhs(y0, yd0, ua0, mvb, kvb, cvb, ckind, cpb, table)
+                _, acc0, dua0, _ = _body_rhs(y0, yd0, ua0, inv_mvb, kvb, cvb, ckind, cpb, table)
                 x[iy], x[iy + 1], x[iu], _, _, _ = _body_substeps(
-                    y0, yd0, ua0, acc0, dua0, t, dt / n_sub[b], n_sub[b], False, phib[b], mvb,
+                    y0, yd0, ua0, acc0, dua0, t, dt / n_sub[b], n_sub[b], False, phib[b], inv_mvb,
                     kvb, cvb, ckind, cpb, table, peak, prev_s, prev_t, count)
             if on:
                 psi[:] = psi_e
