@@ -21,6 +21,13 @@ KEYS: dict[str, set[str]] = {
               "job_script_prologue", "wait_timeout", "dashboard_address"},
 }
 KEYS["pbs"] = KEYS["slurm"] | {"resource_spec"}
+#: Dask settings of cluster=local (see client_for)
+LOCAL_QUIET = {
+    "distributed.worker.profile.enabled": False,
+    "distributed.admin.tick.interval": "1s",
+    "distributed.worker.memory.monitor-interval": "1s",
+    "distributed.admin.system-monitor.interval": "2s",
+}
 #: cluster config key -> dask-jobqueue keyword
 JOBQUEUE_KEYS = ("cores", "processes", "memory", "walltime", "queue", "account", "interface",
                  "local_directory", "log_directory", "job_extra_directives",
@@ -97,9 +104,10 @@ def client_for(cfg: Mapping[str, Any]) -> Iterator[Any]:
         if kind == "local":
             import dask
 
-            # the workers' statistical profiler samples every 10 ms: CPU that two busy
-            # one-thread workers on two cores take from the integration
-            with dask.config.set({"distributed.worker.profile.enabled": False}):
+            # Housekeeping that wakes every 10-100 ms (the workers' statistical profiler,
+            # the event-loop tick watch, the nannies' memory polls in this process) takes
+            # CPU from two busy one-thread workers on two cores; tasks last seconds.
+            with dask.config.set(LOCAL_QUIET):
                 cluster = LocalCluster(
                     n_workers=cfg.get("n_workers", 2),
                     threads_per_worker=cfg.get("threads_per_worker", 1),
