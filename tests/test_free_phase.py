@@ -111,8 +111,7 @@ def test_rk4_fallback_agrees_with_exact(monkeypatch, controller):
     scenarios = [_scenario(v, controller=controller) for v in (60.0, 120.0, 200.0)]
     exact = run_batch(scenarios)
     monkeypatch.setattr(free, "COND_LIMIT", 0.0)  # every eigenbasis "ill-conditioned"
-    assert not free.free_propagators(assemble(scenarios).arrays, 2, 3,
-                                     np.full(3, 0.03), np.ones(3, dtype=np.int64)).exact.any()
+    assert not _propagators(scenarios).exact.any()
     rk4 = run_batch(scenarios)
     assert not np.array_equal(exact.final_state, rk4.final_state)
     for name in ("midspan_disp_max", "body_disp_max", "midspan_acc_max", "body_acc_max"):

@@ -89,33 +89,31 @@ def output_matrix(mat: np.ndarray, phi_mid: np.ndarray, phi_t: np.ndarray, n: in
     return out
 
 
-def _inverse(vec: np.ndarray) -> np.ndarray:
-    """Batched inverse; a singular matrix gives NaN (and so keeps RK4) instead of raising."""
+def _decompose(mat: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(lambda, V, V^-1) of a stack of matrices. One that LAPACK cannot decompose or
+    invert gives NaN (and so keeps RK4) instead of failing the whole batch."""
     try:
-        return np.linalg.inv(vec)
-    except np.linalg.LinAlgError:
-        out = np.full_like(vec, np.nan)
-        for i, v in enumerate(vec):
-            try:
-                out[i] = np.linalg.inv(v)
-            except np.linalg.LinAlgError:
-                pass
-        return out
-
-
-def _eig(mat: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Batched eigen-decomposition; a matrix LAPACK cannot decompose gives NaN (keeps RK4)."""
-    try:
-        return np.linalg.eig(mat)
+        lam, vec = np.linalg.eig(mat)
+        return lam, vec, np.linalg.inv(vec)
     except np.linalg.LinAlgError:
         lam = np.full(mat.shape[:2], np.nan, dtype=complex)
         vec = np.full(mat.shape, np.nan, dtype=complex)
+        vinv = np.full(mat.shape, np.nan, dtype=complex)
         for i, one in enumerate(mat):
             try:
-                lam[i], vec[i] = np.linalg.eig(one)
+                lam_i, vec_i = np.linalg.eig(one)
+                vinv[i] = np.linalg.inv(vec_i)
             except np.linalg.LinAlgError:
-                pass
-        return lam, vec
+                continue
+            lam[i], vec[i] = lam_i, vec_i
+        return lam, vec, vinv
+
+
+def _unique_rows(keys: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(first, index): one representative row of each distinct key row, and each row's
+    representative, so that work is done once per distinct row."""
+    _, first, index = np.unique(keys, axis=0, return_index=True, return_inverse=True)
+    return first, index.reshape(-1).astype(np.int64)
 
 
 def _condition(vec: np.ndarray, vinv: np.ndarray, a: dict[str, np.ndarray], n: int,
@@ -144,13 +142,11 @@ def free_propagators(a: dict[str, np.ndarray], n: int, m: int, dt_free: np.ndarr
     keys = np.concatenate(
         [a[k].reshape(nb, -1) for k in ("inv_n", "cm", "km", "phi_t", "mt", "kt", "ct",
                                         "phi_mid")] + [dt_free[:, None]], axis=1)
-    _, first, index = np.unique(keys, axis=0, return_index=True, return_inverse=True)
-    index = index.reshape(-1).astype(np.int64)
+    first, index = _unique_rows(keys)
     u = {k: v[first] for k, v in a.items()}
     mat = structure_matrix(u, n, m)
-    lam, vec = _eig(mat)
+    lam, vec, vinv = _decompose(mat)
     with np.errstate(all="ignore"):
-        vinv = _inverse(vec)
         cond = _condition(vec, vinv, u, n, m)
     exact = np.isfinite(cond) & (cond < COND_LIMIT) & np.all(np.isfinite(lam), axis=1)
     # one of each conjugate pair (dgeev returns them exactly conjugate) and the real ones
@@ -173,8 +169,8 @@ def free_propagators(a: dict[str, np.ndarray], n: int, m: int, dt_free: np.ndarr
     body[:, 1, 0] = -a["kv"] / a["mv"]
     body[:, 1, 1] = -a["cv"] / a["mv"]
     bkeys = np.concatenate([body.reshape(nb, -1), h_sub[:, None]], axis=1)
-    _, bfirst, bindex = np.unique(bkeys, axis=0, return_index=True, return_inverse=True)
-    body = expm(body[bfirst] * h_sub[bfirst, None, None])[bindex.reshape(-1)]
+    bfirst, bindex = _unique_rows(bkeys)
+    body = expm(body[bfirst] * h_sub[bfirst, None, None])[bindex]
     return FreePropagators(
         index=index, exact=exact, n_keep=n_keep, mu=np.ascontiguousarray(mu),
         vinv=np.ascontiguousarray(vinv), vw=np.ascontiguousarray(vw),

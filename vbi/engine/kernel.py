@@ -282,14 +282,20 @@ def _body_substeps(yb, ydb, uab, acc, dua, t, h, n_sub, exp_body, phib, inv_mv, 
             ydb += h / 6.0 * (b1 + 2.0 * b2 + 2.0 * b3 + b4)
             uab += h / 6.0 * (c1 + 2.0 * c2 + 2.0 * c3 + c4)
         ts = t + (q + 1) * h
-        if exp_body:
-            acc = -(kv * yb + cv * ydb) * inv_mv  # passive: no actuator force
-        else:
-            _, acc, dua, u_s = _body_rhs(yb, ydb, uab, inv_mv, kv, cv, ckind, cp, table)
+        _, acc, dua, u_s = _body_rhs(yb, ydb, uab, inv_mv, kv, cv, ckind, cp, table)
         _track_smooth(P_BODY_DISP, yb, ydb, ts, peak, prev_s, prev_t, count)
         _track(P_BODY_ACC, acc, ts, peak, prev_s, prev_t, count)
         _track(P_FORCE, u_s, ts, peak, prev_s, prev_t, count)
     return yb, ydb, uab, acc, dua, u_s
+
+
+@njit(cache=True, inline="always")
+def _channel(gain, f, c, q, nk):
+    """Output channel c of structure f: Re(sum_k gain[f, c, k] q_k) (weights folded in)."""
+    acc = 0.0
+    for k in range(nk):
+        acc += gain[f, c, k].real * q[k].real - gain[f, c, k].imag * q[k].imag
+    return acc
 
 
 @njit(cache=True)
@@ -320,26 +326,14 @@ def _free_exact(b, f, x, t0, n, m, has_body, ckind, cp, table, inv_mv, kv, cv, d
         _, acc_b, dua_b, u_b = _body_rhs(yb, ydb, uab, inv_mv, kv, cv, ckind, cp, table)
     for step in range(n_free + 1):
         t = t0 + step * dt
-        mid_d = 0.0
-        mid_v = 0.0
-        mid_a = 0.0
-        for k in range(nk):
-            qr = q[k].real
-            qi = q[k].imag
-            mid_d += gain[f, 0, k].real * qr - gain[f, 0, k].imag * qi
-            mid_v += gain[f, 1, k].real * qr - gain[f, 1, k].imag * qi
-            mid_a += gain[f, 2, k].real * qr - gain[f, 2, k].imag * qi
-        _track_smooth(P_MID_DISP, mid_d, mid_v, t, peak, prev_s, prev_t, count)
+        mid_d = _channel(gain, f, 0, q, nk)
+        mid_a = _channel(gain, f, 2, q, nk)
+        _track_smooth(P_MID_DISP, mid_d, _channel(gain, f, 1, q, nk), t, peak, prev_s, prev_t,
+                      count)
         _track(P_MID_ACC, mid_a, t, peak, prev_s, prev_t, count)
         for j in range(m):
-            st = 0.0
-            sr = 0.0
-            for k in range(nk):
-                qr = q[k].real
-                qi = q[k].imag
-                st += gain[f, 3 + j, k].real * qr - gain[f, 3 + j, k].imag * qi
-                sr += gain[f, 3 + m + j, k].real * qr - gain[f, 3 + m + j, k].imag * qi
-            _track_smooth(N_PEAK + j, st, sr, t, peak, prev_s, prev_t, count)
+            _track_smooth(N_PEAK + j, _channel(gain, f, 3 + j, q, nk),
+                          _channel(gain, f, 3 + m + j, q, nk), t, peak, prev_s, prev_t, count)
         if has_body and step == 0:
             _track_smooth(P_BODY_DISP, yb, ydb, t, peak, prev_s, prev_t, count)
             _track(P_BODY_ACC, acc_b, t, peak, prev_s, prev_t, count)
@@ -354,11 +348,7 @@ def _free_exact(b, f, x, t0, n, m, has_body, ckind, cp, table, inv_mv, kv, cv, d
             hist[b, r, H_CONTACT] = 0.0
             hist[b, r, H_FORCE] = u_b
             for j in range(m):
-                zj = 0.0
-                for k in range(nk):
-                    zj += (gain[f, 3 + 2 * m + j, k].real * q[k].real
-                           - gain[f, 3 + 2 * m + j, k].imag * q[k].imag)
-                hist_tmd[b, r, j] = zj
+                hist_tmd[b, r, j] = _channel(gain, f, 3 + 2 * m + j, q, nk)
         if step == n_free:
             break
         for k in range(nk):
