@@ -12,7 +12,7 @@ from typing import Any
 
 from vbi.control.laws import PD, Passive, Skyhook
 from vbi.engine.scenario import Scenario, Solver
-from vbi.errors import ConfigError, check_number
+from vbi.errors import ConfigError, check_keys, check_number
 from vbi.model import TMD, Bridge, Vehicle
 
 DEFAULTS: dict[str, Any] = {
@@ -111,9 +111,8 @@ def resolve(config: Mapping | None = None) -> dict[str, Any]:
     for i, dev in enumerate(devices):
         if not isinstance(dev, Mapping):
             raise ConfigError(f"tmd.devices[{i}]", dev, "must be a mapping")
-        for key in dev:
-            if key not in TMD_DEVICE_KEYS:
-                raise ConfigError(f"tmd.devices[{i}].{key}", dev[key], f"unknown key; known: {list(TMD_DEVICE_KEYS)}")
+        check_keys(f"tmd.devices[{i}]", dev, TMD_DEVICE_KEYS,
+                   f"unknown key; known: {list(TMD_DEVICE_KEYS)}")
         for key in ("span_fraction", "mass", "stiffness"):
             if key not in dev:
                 raise ConfigError(f"tmd.devices[{i}].{key}", None, "is required")

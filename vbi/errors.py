@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 import numbers
+from collections.abc import Collection, Mapping
 
 
 class ConfigError(ValueError):
@@ -18,6 +19,16 @@ class ConfigError(ValueError):
         self.value = value
         self.reason = reason
         super().__init__(f"{key}={value!r}: {reason}")
+
+
+def check_keys(prefix: str, mapping: Mapping, known: Collection[str],
+               reason: str | None = None) -> None:
+    """Refuse the first key of ``mapping`` not in ``known``, naming ``prefix.key`` and its
+    value; ``reason`` defaults to "unknown key; known: [sorted keys]"."""
+    for key in mapping:
+        if key not in known:
+            raise ConfigError(f"{prefix}.{key}", mapping[key],
+                              reason or f"unknown key; known: {sorted(known)}")
 
 
 def check_number(key: str, value: object, *, minimum: float = 0.0, strict: bool = True,

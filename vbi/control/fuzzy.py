@@ -28,7 +28,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from vbi.errors import ConfigError
+from vbi.errors import ConfigError, check_keys
 
 if TYPE_CHECKING:  # skfuzzy is imported lazily: the fast path does not need it
     from skfuzzy.control import ControlSystem
@@ -206,13 +206,8 @@ class FuzzyMembership:
             mapping = {}
         if not isinstance(mapping, Mapping):
             raise ConfigError(prefix, mapping, "must be a mapping of variable -> {term: [a, b, c]}")
-        for var in mapping:
-            if var not in _VARIABLES:
-                raise ConfigError(
-                    f"{prefix}.{var}",
-                    mapping[var],
-                    f"unknown variable; expected one of {list(_VARIABLES)}",
-                )
+        check_keys(prefix, mapping, _VARIABLES,
+                   f"unknown variable; expected one of {list(_VARIABLES)}")
         fields: dict[str, tuple[Triple, ...]] = {}
         for var, names in _VARIABLES.items():
             given = mapping.get(var, {})
@@ -221,13 +216,7 @@ class FuzzyMembership:
                 given = {}
             if not isinstance(given, Mapping):
                 raise ConfigError(key, given, "must be a mapping of term -> [a, b, c]")
-            for name in given:
-                if name not in names:
-                    raise ConfigError(
-                        f"{key}.{name}",
-                        given[name],
-                        f"unknown MF name; expected one of {list(names)}",
-                    )
+            check_keys(key, given, names, f"unknown MF name; expected one of {list(names)}")
             fields[var] = tuple(
                 _check_triple(f"{key}.{n}", given[n]) if n in given else d
                 for n, d in zip(names, _DEFAULTS[var], strict=True)

@@ -11,7 +11,7 @@ import logging
 from collections.abc import Iterator, Mapping
 from typing import Any
 
-from vbi.errors import ConfigError
+from vbi.errors import ConfigError, check_keys
 
 KEYS: dict[str, set[str]] = {
     "local": {"kind", "n_workers", "threads_per_worker", "memory_limit", "dashboard_address"},
@@ -41,10 +41,8 @@ def check(cfg: Mapping[str, Any]) -> dict[str, Any]:
     if kind not in KEYS:
         raise ConfigError("cluster.kind", kind, f"must be one of {sorted(KEYS)} "
                           "(choose with cluster=local|address|slurm|pbs)")
-    for key in cfg:
-        if key not in KEYS[kind]:
-            raise ConfigError(f"cluster.{key}", cfg[key],
-                              f"unknown key for cluster={kind}; known: {sorted(KEYS[kind])}")
+    check_keys("cluster", cfg, KEYS[kind],
+               f"unknown key for cluster={kind}; known: {sorted(KEYS[kind])}")
     positive = {"local": ("n_workers", "threads_per_worker"), "address": (),
                 "slurm": ("jobs", "cores", "processes"), "pbs": ("jobs", "cores", "processes")}
     for key in positive[kind]:

@@ -30,7 +30,7 @@ import numpy as np
 from vbi.config import resolve
 from vbi.engine import Scenario
 from vbi.engine.assemble import choose_steps
-from vbi.errors import ConfigError, check_number
+from vbi.errors import ConfigError, check_keys, check_number
 from vbi.sweep.grid import Grid, OptionLoader, collect_axes, plan_chunks, split_base
 
 #: Corners per structural combination are enumerated up to 2**MAX_CORNER_AXES.
@@ -92,9 +92,7 @@ def _int_setting(key: str, value: Any, minimum: int) -> int:
 def check_settings(config: Mapping[str, Any]) -> tuple[dict[str, Any], dict[str, Any]]:
     """Validated ``sweep`` (without axes) and ``store`` sections."""
     sweep = dict(config.get("sweep") or {})
-    for key in sweep:
-        if key not in SWEEP_KEYS:
-            raise ConfigError(f"sweep.{key}", sweep[key], f"unknown key; known: {sorted(SWEEP_KEYS)}")
+    check_keys("sweep", sweep, SWEEP_KEYS)
     settings = {
         "chunk_size": _int_setting("sweep.chunk_size", sweep.get("chunk_size", 2000), 1),
         "retries": _int_setting("sweep.retries", sweep.get("retries", 2), 0),
@@ -103,9 +101,7 @@ def check_settings(config: Mapping[str, Any]) -> tuple[dict[str, Any], dict[str,
     if not isinstance(settings["progress"], bool):
         raise ConfigError("sweep.progress", settings["progress"], "must be true or false")
     store = dict(config.get("store") or {})
-    for key in store:
-        if key not in STORE_KEYS:
-            raise ConfigError(f"store.{key}", store[key], f"unknown key; known: {sorted(STORE_KEYS)}")
+    check_keys("store", store, STORE_KEYS)
     path = store.get("path", "results/sweep.zarr")
     if not isinstance(path, str) or not path.strip():
         raise ConfigError("store.path", path, "must be a non-empty path")
