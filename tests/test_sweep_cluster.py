@@ -175,3 +175,27 @@ def test_bad_cluster_settings(cfg, key):
     with pytest.raises(ConfigError) as err:
         check(cfg)
     assert err.value.key == key
+
+
+def test_worker_heartbeat_failure_is_a_warning_not_a_traceback():
+    import io
+    import logging
+
+    from vbi.sweep.preload import _HeartbeatAsWarning
+
+    log = logging.getLogger("test.vbi.heartbeat")
+    out = io.StringIO()
+    handler = logging.StreamHandler(out)
+    handler.setLevel(logging.ERROR)  # what cluster=local's silence_logs keeps
+    log.addHandler(handler)
+    log.addFilter(_HeartbeatAsWarning())
+    try:
+        try:
+            raise OSError("stream closed")
+        except OSError:
+            log.exception("Failed to communicate with scheduler during heartbeat.")
+            log.exception("Some other worker error")
+    finally:
+        log.removeHandler(handler)
+    assert "Failed to communicate" not in out.getvalue()
+    assert out.getvalue().startswith("Some other worker error\nTraceback")

@@ -8,7 +8,25 @@ start, so that the first chunk does not pay about a second for it.
 
 from __future__ import annotations
 
+import logging
 from typing import Any
+
+HEARTBEAT_FAILED = "Failed to communicate with scheduler during heartbeat"
+
+
+class _HeartbeatAsWarning(logging.Filter):
+    """A failed heartbeat is transient (distributed retries it, and a worker that stays
+    unreachable is removed and its tasks resubmitted), but distributed logs it as an
+    error with a traceback. It happens when the scheduler closes at the end of a run,
+    just before this worker is told to: a traceback after a successful sweep. Logged as a
+    warning instead, it falls under the cluster's silenced level like every other
+    distributed warning."""
+
+    def filter(self, record: logging.LogRecord) -> bool:
+        if record.levelno >= logging.ERROR and str(record.msg).startswith(HEARTBEAT_FAILED):
+            record.levelno, record.levelname = logging.WARNING, "WARNING"
+            record.exc_info = record.exc_text = None
+        return True
 
 
 def warm_up() -> None:
@@ -23,4 +41,5 @@ def warm_up() -> None:
 
 def dask_setup(worker: Any) -> None:
     """Called by distributed when the worker starts."""
+    logging.getLogger("distributed.worker").addFilter(_HeartbeatAsWarning())
     warm_up()
