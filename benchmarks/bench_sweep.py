@@ -109,7 +109,7 @@ def sweep(cfg: dict, n_workers: int = 2, trace: bool = False, checks: bool = Tru
     import contextlib
 
     import vbi.sweep.runner as runner
-    from pipelines.sweep import _run
+    from vbi.cli.sweep import _run
 
     finished = []
     execute = runner.execute

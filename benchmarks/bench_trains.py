@@ -34,7 +34,7 @@ from scipy.integrate import solve_ivp
 
 from vbi.engine.moving_force import default_band, output_step, run_force_trains
 
-CONF = Path(__file__).resolve().parents[1] / "conf" / "vehicle"
+CONF = Path(__file__).resolve().parents[1] / "vbi" / "conf" / "vehicle"
 SPAN, EI, MU, ZETA, N_MODES = 20.0, 2.4e10, 15000.0, 0.01, 3
 
 

@@ -75,7 +75,7 @@ def scaling(modes: tuple[int, ...] = (2, 4, 8, 16, 32), count: int = 10) -> None
     from vbi.engine import run_batch
     from vbi.engine.assemble import choose_steps
 
-    vehicle = yaml.safe_load((HERE / "conf" / "vehicle" / "half_car.yaml").read_text())
+    vehicle = yaml.safe_load((HERE / "vbi" / "conf" / "vehicle" / "half_car.yaml").read_text())
     base = None
     print("| modes | crossing step [ms] | steps | s per scenario | cost vs 2 modes |")
     print("|---|---|---|---|---|")

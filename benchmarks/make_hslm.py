@@ -42,7 +42,7 @@ def hslm_axles(n: int, coach: float, spacing: float) -> list[float]:
 
 
 def main() -> None:
-    root = Path(__file__).resolve().parents[1] / "conf" / "vehicle"
+    root = Path(__file__).resolve().parents[1] / "vbi" / "conf" / "vehicle"
     root.mkdir(parents=True, exist_ok=True)
     for k, (n, coach, spacing, load_kn) in HSLM_A.items():
         axles = hslm_axles(n, coach, spacing)

@@ -22,7 +22,7 @@ from vbi.model import paper_tmds
 from vbi.sweep.grid import split_base
 from vbi.sweep.plan import build_plan
 
-CONF = Path(__file__).resolve().parents[1] / "conf"
+CONF = Path(__file__).resolve().parents[1] / "vbi" / "conf"
 GROUPS = {"tmd", "controller", "sweep", "cluster", "vehicle", "road"}
 
 

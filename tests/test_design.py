@@ -27,7 +27,7 @@ import xarray as xr
 import yaml
 
 import vbi
-from pipelines.tune import main as tune_main
+from vbi.cli.tune import main as tune_main
 from vbi.config import resolve, scenario_from_resolved
 from vbi.design import (
     EngineEnvelope,
@@ -41,7 +41,7 @@ from vbi.design import (
 from vbi.errors import ConfigError
 from vbi.tuning import den_hartog, den_hartog_peak
 
-CONF = Path(__file__).resolve().parent.parent / "conf" / "tmd"
+CONF = Path(__file__).resolve().parent.parent / "vbi" / "conf" / "tmd"
 SINGLE_MODE = {"bridge": {"n_modes": 1, "damping": 0.0}}
 
 

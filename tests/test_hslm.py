@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 import yaml
 
-CONF = Path(__file__).resolve().parents[1] / "conf" / "vehicle"
+CONF = Path(__file__).resolve().parents[1] / "vbi" / "conf" / "vehicle"
 # EN 1991-2:2003 Table E.1: train: (N, D [m], d [m], P [kN])
 TABLE_E1 = {
     1: (18, 18, 2.0, 170), 2: (17, 19, 3.5, 200), 3: (16, 20, 2.0, 180), 4: (15, 21, 3.0, 190),

@@ -35,7 +35,7 @@ from vbi.engine.moving_force import run_force_trains
 from vbi.errors import ConfigError
 from vbi.model import GRAVITY, Bridge
 
-CONF = Path(__file__).resolve().parents[1] / "conf" / "vehicle"
+CONF = Path(__file__).resolve().parents[1] / "vbi" / "conf" / "vehicle"
 # a 20 m simply supported railway deck (f_1 = 4.97 Hz), as in benchmarks/bench_trains.py
 SPAN, EI, MU = 20.0, 2.4e10, 15000.0
 

@@ -14,7 +14,7 @@ import pandas as pd
 import pytest
 from nbclient import NotebookClient
 
-from pipelines.report import main as report_main
+from vbi.cli.report import main as report_main
 from vbi.analysis.locate import default_store
 
 ROOT = Path(__file__).resolve().parents[1]

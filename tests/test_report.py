@@ -1,4 +1,4 @@
-"""Tests for the vbi-report CLI (pipelines.report) on synthetic Zarr stores.
+"""Tests for the vbi-report CLI (vbi.cli.report) on synthetic Zarr stores.
 
 Validates: a full report (curve, envelope, convergence, peak-map and change PNGs,
 summary.md with the critical-speed table and figure list, critical_speeds.csv,
@@ -19,7 +19,7 @@ import pandas as pd
 import pytest
 import xarray as xr
 
-from pipelines.report import default_out_dir, main
+from vbi.cli.report import default_out_dir, main
 
 pytestmark = pytest.mark.filterwarnings(
     "ignore::zarr.errors.UnstableSpecificationWarning", "ignore::zarr.errors.ZarrUserWarning"
@@ -211,7 +211,7 @@ def test_missing_main_variables(tmp_path, capsys):
 
 def test_subprocess_error_is_one_line_without_traceback(tmp_path):
     proc = subprocess.run(
-        [sys.executable, "-m", "pipelines.report", str(tmp_path / "x.zarr")],
+        [sys.executable, "-m", "vbi.cli.report", str(tmp_path / "x.zarr")],
         capture_output=True,
         text=True,
         check=False,

@@ -17,7 +17,7 @@ import numpy as np
 import pytest
 from test_report_figures import build_store
 
-from pipelines import report
+from vbi.cli import report
 
 pytestmark = pytest.mark.filterwarnings(
     "ignore::zarr.errors.UnstableSpecificationWarning", "ignore::zarr.errors.ZarrUserWarning"

@@ -21,7 +21,7 @@ import numpy as np
 import pytest
 import xarray as xr
 
-from pipelines import report
+from vbi.cli import report
 
 pytestmark = pytest.mark.filterwarnings(
     "ignore::zarr.errors.UnstableSpecificationWarning", "ignore::zarr.errors.ZarrUserWarning"

@@ -5,7 +5,7 @@ import pandas as pd
 import pytest
 
 import vbi
-from pipelines.reproduce import main
+from vbi.cli.reproduce import main
 from vbi.analysis.paper import PAPER_REPORTED, case_config
 
 

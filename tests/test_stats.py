@@ -81,7 +81,7 @@ def test_plot_band_draws_mean_and_band(store):
 def test_vbi_report_draws_the_band_of_a_seed_sweep(tmp_path):
     """A speed x seed store: vbi-report draws mean and 95 % band of the body and the deck
     acceleration against speed, and no speed x seed map."""
-    from pipelines.report import main
+    from vbi.cli.report import main
 
     rng = np.random.default_rng(2)
     speeds, seeds = np.linspace(20.0, 120.0, 11), np.arange(30)

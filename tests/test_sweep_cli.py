@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 import xarray as xr
 
-from pipelines.sweep import main, rewrite_overrides
+from vbi.cli.sweep import main, rewrite_overrides
 
 SWEEP = Path(sys.executable).with_name("vbi-sweep")
 

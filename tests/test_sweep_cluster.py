@@ -70,7 +70,7 @@ def _expected(args):
     from hydra import compose, initialize_config_dir
     from omegaconf import OmegaConf
 
-    from pipelines.sweep import CONF_DIR, rewrite_overrides
+    from vbi.cli.sweep import CONF_DIR, rewrite_overrides
 
     with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
         cfg = OmegaConf.to_container(compose("config", overrides=rewrite_overrides(

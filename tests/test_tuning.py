@@ -26,7 +26,7 @@ import pytest
 from scipy.optimize import minimize
 
 import vbi
-from pipelines.sweep import main as sweep_main
+from vbi.cli.sweep import main as sweep_main
 from vbi.config import resolve, scenario_from_config, scenario_from_resolved
 from vbi.design import HarmonicEnvelope
 from vbi.errors import ConfigError

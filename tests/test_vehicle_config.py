@@ -13,13 +13,13 @@ from hydra import compose, initialize_config_dir
 from omegaconf import OmegaConf
 
 import vbi
-from pipelines.sweep import main
+from vbi.cli.sweep import main
 from vbi.config import resolve, scenario_from_resolved
 from vbi.errors import ConfigError
 from vbi.sweep.plan import build_plan
 from vbi.vehicle import GRAVITY
 
-CONF = Path(__file__).resolve().parents[1] / "conf"
+CONF = Path(__file__).resolve().parents[1] / "vbi" / "conf"
 SUSP = {"stiffness": 1e6, "damping": 1e4}
 
 

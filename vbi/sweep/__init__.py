@@ -7,7 +7,7 @@
 - :mod:`vbi.sweep.runner` - one Dask task per chunk, progress and summary
 - :mod:`vbi.sweep.cluster` - local / address / slurm / pbs clusters
 
-The command line is ``vbi-sweep`` (:mod:`pipelines.sweep`); see docs/sweep.md.
+The command line is ``vbi-sweep`` (:mod:`vbi.cli.sweep`); see docs/sweep.md.
 """
 
 from vbi.sweep.grid import Axis, Grid

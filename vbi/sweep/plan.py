@@ -472,7 +472,7 @@ def file_option_loader(conf_dir: str | None = None) -> OptionLoader:
 
     from omegaconf import OmegaConf
 
-    root = Path(conf_dir) if conf_dir else Path(__file__).resolve().parents[2] / "conf"
+    root = Path(conf_dir) if conf_dir else Path(__file__).resolve().parents[1] / "conf"
 
     def load(group: str, option: str) -> dict[str, Any]:
         folder = root / group

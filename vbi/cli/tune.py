@@ -79,7 +79,7 @@ def _compose(args: argparse.Namespace) -> tuple[dict[str, Any], list[dict[str, A
     from hydra import initialize_config_dir
     from omegaconf import OmegaConf
 
-    from pipelines.sweep import CONF_DIR, compose_config, option_loader
+    from vbi.cli.sweep import CONF_DIR, compose_config, option_loader
     from vbi.errors import ConfigError
 
     with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3", job_name=PROG):
@@ -118,7 +118,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     from vbi.errors import ConfigError
 
     try:
-        from pipelines.sweep import UsageError
+        from vbi.cli.sweep import UsageError
 
         out = Path(args.out)
         if out.exists() and not out.is_dir():
