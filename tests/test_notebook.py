@@ -14,8 +14,8 @@ import pandas as pd
 import pytest
 from nbclient import NotebookClient
 
-from vbi.cli.report import main as report_main
 from vbi.analysis.locate import default_store
+from vbi.cli.report import main as report_main
 
 ROOT = Path(__file__).resolve().parents[1]
 SWEEP = Path(sys.executable).with_name("vbi-sweep")

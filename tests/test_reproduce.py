@@ -5,8 +5,8 @@ import pandas as pd
 import pytest
 
 import vbi
-from vbi.cli.reproduce import main
 from vbi.analysis.paper import PAPER_REPORTED, case_config
+from vbi.cli.reproduce import main
 
 
 @pytest.fixture(scope="module")

@@ -20,9 +20,9 @@ import xarray as xr
 import yaml
 from distributed import Client, LocalCluster
 
+from vbi.analysis.store import StoreError, open_store
 from vbi.cli.report import main as report
 from vbi.cli.sweep import main as sweep_cli
-from vbi.analysis.store import StoreError, open_store
 from vbi.sweep import build_plan, resolved_config, run
 from vbi.sweep.plan import file_option_loader
 
