@@ -182,6 +182,9 @@ class Vehicle:
         object.__setattr__(self, "bodies", tuple(self.bodies))
         _check(self)
         object.__setattr__(self, "_matrices", _matrices(self))
+        # asked once per scenario by every batch (its structure check, its static load)
+        object.__setattr__(self, "_structure", _structure(self._matrices, len(self.axles)))
+        object.__setattr__(self, "_weight", float(self._matrices.load.sum()))
 
     # -- the first wave's models ------------------------------------------------------
     @classmethod
@@ -226,7 +229,7 @@ class Vehicle:
     @property
     def weight(self) -> float:
         """Total static load [N]."""
-        return float(self.loads.sum())
+        return self._weight  # type: ignore[attr-defined]
 
     @property
     def mass(self) -> float:
@@ -273,10 +276,13 @@ class Vehicle:
 
     def structure(self) -> tuple:
         """What scenarios of one batch must share (the kernel's array shapes and flags)."""
-        return (self.n_axles, self.matrices.n_dofs,
-                tuple(self.matrices.lower_is_contact.tolist()),
-                tuple(map(tuple, self.matrices.body_dofs.tolist())),
-                tuple(self.matrices.suspension_axle.tolist()))
+        return self._structure  # type: ignore[attr-defined]
+
+
+def _structure(mat: VehicleMatrices, n_axles: int) -> tuple:
+    """(axles, dofs, lower_is_contact, body_dofs, suspension_axle) as hashable tuples."""
+    return (n_axles, mat.n_dofs, tuple(mat.lower_is_contact.tolist()),
+            tuple(map(tuple, mat.body_dofs.tolist())), tuple(mat.suspension_axle.tolist()))
 
 
 def _check(v: Vehicle) -> None:

@@ -1,7 +1,11 @@
 """Compiled inner loop: classical RK4 over a batch of scenarios that share a structure.
 
-Everything here is numba ``njit`` on flat arrays grouped in named tuples (:mod:`vbi.engine.
-assemble` builds them from the model). The vehicle is generic (vbi.vehicle): D degrees of
+Everything here is numba ``njit``. :mod:`vbi.engine.assemble` builds the batch's arrays
+(named tuples :class:`Deck`, :class:`Car`, ...); ``integrate_batch`` packs each scenario's
+parameters once into one flat row (offsets in :class:`Layout`'s ``row``) and hands the
+stage functions a :class:`Model` (layout, row, integer structure, fuzzy table), so that
+a right-hand side evaluation reads one small array and takes no references (the stage
+functions are compiled without numba's reference counting, see ``_BORROWING``). The vehicle is generic (vbi.vehicle): D degrees of
 freedom with a diagonal mass, internal stiffness and damping, and per axle a contact
 element joining the vehicle point l_a . q to the deck under the axle while that axle is on
 the span (to the rigid road before and after). One call integrates a whole batch, scenario
@@ -17,6 +21,9 @@ three-point parabola otherwise), so a sampled peak does not under-read the signa
 State layout per scenario (:class:`Layout`): [eta(n), eta'(n), q(D), q'(D), z(m), z'(m),
 u_a(S)] with S suspensions (one actuator state each); for the quarter car (D = S = 1) this
 is the first wave's [eta, eta', y, y', z, z', u_a].
+
+Where the vehicle meets what it rides on is one function, :func:`axle_contact` (the deck
+under each axle on the span, the rigid road before and after).
 """
 
 from __future__ import annotations
@@ -40,10 +47,73 @@ N_HIST = 6
 DENSE_SCAN = 2
 DENSE_ITERATIONS = 14
 DENSE_FRACTION = 0.95
+# The stage functions allocate nothing and only borrow arrays that integrate_batch owns, so
+# they are compiled without numba's reference counting: with it, every array taken out of
+# a named tuple (Model, Trackers, ...) costs an atomic incref/decref pair per call, which
+# was most of a stage's time (measured: _vehicle made 24 such calls per evaluation).
+_BORROWING = {"cache": True, "_nrt": False}
+
+
+class RowOffsets(NamedTuple):
+    """Where each per-scenario parameter starts in the scenario's flat row (``_pack_rows``).
+
+    The fields are those of :class:`Deck` and :class:`Car` (flattened row-major) and the
+    controller's parameter row ``ctrl`` (N_CTRL columns); ``size`` is the row's length.
+    The kernel reads one flat row per scenario: a namedtuple of arrays costs a reference
+    count per field access in compiled code, which was most of a stage's time.
+    """
+
+    inv_n: int
+    cm: int
+    km: int
+    beta: int
+    phi_pts: int
+    phi_t: int
+    mt: int
+    kt: int
+    ct: int
+    speed: int
+    inv_mass: int
+    k_int: int
+    c_int: int
+    kc: int
+    cc: int
+    contact: int
+    load: int
+    offset: int
+    upper: int
+    lower: int
+    ctrl: int
+    size: int
+
+
+class IntOffsets(NamedTuple):
+    """The vehicle's integer structure in one int64 array: each suspension's axle, whether
+    its lower end is the contact (0/1), each body's (bounce, pitch) dofs (-1 = no pitch)."""
+
+    susp_axle: int
+    lower_is_contact: int
+    body_dofs: int
+    size: int
+
+
+class WorkOffsets(NamedTuple):
+    """The per-evaluation scratch of the right-hand side in one float array: the deck
+    displacement and velocity under each axle, the contact forces on the deck, the
+    suspension strokes and their rates, the actuator forces."""
+
+    deck_disp: int
+    deck_vel: int
+    contact_force: int
+    stroke: int
+    stroke_rate: int
+    actuator: int
+    size: int
 
 
 class Layout(NamedTuple):
-    """Sizes, state offsets and peak-channel offsets of one batch structure."""
+    """Sizes, state offsets, peak-channel offsets and flat-array offsets of one batch
+    structure."""
 
     n: int  # deck modes
     m: int  # TMDs
@@ -52,8 +122,10 @@ class Layout(NamedTuple):
     s: int  # suspensions (= actuators)
     p: int  # deck output points
     nbody: int
-    q: int  # state offset of q (then q' at q + d)
-    z: int  # state offset of z (then z' at z + m)
+    q: int  # state offset of q (then q' at qd)
+    qd: int
+    z: int  # state offset of z (then z' at zd)
+    zd: int
     ua: int  # state offset of the actuator states
     size: int  # state size
     c_disp: int  # peak channels: deck point displacements (p), accelerations (p) after
@@ -63,10 +135,35 @@ class Layout(NamedTuple):
     c_force: int  # s actuator forces
     c_tmd: int  # m TMD strokes
     n_channels: int
+    row: RowOffsets
+    ints: IntOffsets
+    work: WorkOffsets
+
+
+def _offsets(sizes: tuple[tuple[str, int], ...]) -> dict[str, int]:
+    """Running offsets of named blocks laid end to end, and their total as ``size``."""
+    out, at = {}, 0
+    for name, size in sizes:
+        out[name] = at
+        at += size
+    out["size"] = at
+    return out
 
 
 def layout(n: int, m: int, d: int, a: int, s: int, p: int, nbody: int) -> Layout:
-    """The :class:`Layout` of a structure."""
+    """The :class:`Layout` of a structure.
+
+    Parameters
+    ----------
+    n, m : int
+        Deck modes and TMDs.
+    d, a, s : int
+        Vehicle degrees of freedom, axles and suspensions.
+    p : int
+        Deck output points.
+    nbody : int
+        Rigid bodies of the vehicle.
+    """
     q = 2 * n
     z = q + 2 * d
     ua = z + 2 * m
@@ -74,8 +171,17 @@ def layout(n: int, m: int, d: int, a: int, s: int, p: int, nbody: int) -> Layout
     c_stroke = c_body + 4 * nbody
     c_force = c_stroke + s
     c_tmd = c_force + s
-    return Layout(n, m, d, a, s, p, nbody, q, z, ua, ua + s, 0, p, c_body, c_stroke, c_force,
-                  c_tmd, c_tmd + m)
+    row = RowOffsets(**_offsets((
+        ("inv_n", n), ("cm", n), ("km", n), ("beta", 1), ("phi_pts", p * n), ("phi_t", m * n),
+        ("mt", m), ("kt", m), ("ct", m), ("speed", 1), ("inv_mass", d), ("k_int", d * d),
+        ("c_int", d * d), ("kc", a), ("cc", a), ("contact", a * d), ("load", a), ("offset", a),
+        ("upper", s * d), ("lower", s * d), ("ctrl", N_CTRL))))
+    ints = IntOffsets(**_offsets((("susp_axle", s), ("lower_is_contact", s),
+                                  ("body_dofs", 2 * nbody))))
+    work = WorkOffsets(**_offsets((("deck_disp", a), ("deck_vel", a), ("contact_force", a),
+                                   ("stroke", s), ("stroke_rate", s), ("actuator", s))))
+    return Layout(n, m, d, a, s, p, nbody, q, q + d, z, z + m, ua, ua + s, 0, p, c_body,
+                  c_stroke, c_force, c_tmd, c_tmd + m, row, ints, work)
 
 
 class Deck(NamedTuple):
@@ -142,6 +248,30 @@ class Free(NamedTuple):
     vehicle: np.ndarray  # (B, 2d, 2d) exact propagator of the passive vehicle per sub-step
 
 
+class Model(NamedTuple):
+    """One scenario as the compiled right-hand side sees it: the batch's layout, the
+    scenario's flat parameter row (``layout.row``), the vehicle's integer structure
+    (``layout.ints``), the fuzzy surface, the controller kind, the convective switch and
+    the output point at mid-span (whose histories are recorded)."""
+
+    lay: Layout
+    row: np.ndarray
+    ints: np.ndarray
+    table: np.ndarray
+    kind: int
+    convective: bool
+    mid: int
+
+
+class Trackers(NamedTuple):
+    """Running peaks of every channel and their last two samples (see ``_track``)."""
+
+    peak: np.ndarray
+    prev_s: np.ndarray
+    prev_t: np.ndarray
+    count: np.ndarray
+
+
 class Out(NamedTuple):
     peaks: np.ndarray  # (B, n_channels)
     body_acc_rms: np.ndarray  # (B,)
@@ -179,160 +309,203 @@ def surface_lookup(table, e, de):
 
 
 @njit(cache=True, inline="always")
-def _command(kind, p, table, r, rd, y, yd):
-    """Saturated actuator force command [N] from suspension (r, rd) and body (y, yd) state."""
+def _command(kind, row, at, table, r, rd, y, yd):
+    """Saturated actuator force command [N] from suspension (r, rd) and body (y, yd) state;
+    the controller's parameters are row[at + C_*]."""
     if kind == PASSIVE:
         return 0.0
-    if p[C_SIGNAL] == 0.0:
+    if row[at + C_SIGNAL] == 0.0:
         e = -r
         de = -rd
     else:
         e = -y
         de = -yd
     if kind == SKYHOOK:
-        u = -p[C_G1] * yd
+        u = -row[at + C_G1] * yd
     elif kind == PD:
-        u = p[C_G1] * e + p[C_G2] * de
+        u = row[at + C_G1] * e + row[at + C_G2] * de
     else:
-        u = p[C_USCALE] * surface_lookup(table, e * p[C_INV_ESCALE], de * p[C_INV_DESCALE])
-    lim = p[C_LIMIT]
+        u = row[at + C_USCALE] * surface_lookup(table, e * row[at + C_INV_ESCALE],
+                                                de * row[at + C_INV_DESCALE])
+    lim = row[at + C_LIMIT]
     return _clip(u, -lim, lim)
 
 
-@njit(cache=True)
-def _shapes(theta, beta, n, psi, dpsi):
-    """psi_j = sin(j theta), dpsi_j = j beta cos(j theta) by the Chebyshev recurrence."""
+@njit(cache=True, inline="always")
+def _shapes(theta, beta, n, shapes, stage, axle):
+    """shapes[stage, 0, axle, j] = sin(j theta), shapes[stage, 1, axle, j] = j beta cos(j theta)
+    by the Chebyshev recurrence."""
     s1 = np.sin(theta)
     c1 = np.cos(theta)
     s_prev = 0.0
     c_prev = 1.0
-    s = s1
-    c = c1
+    sin_j = s1
+    cos_j = c1
     for j in range(n):
-        psi[j] = s
-        dpsi[j] = (j + 1) * beta * c
-        s_next = 2.0 * c1 * s - s_prev
-        c_next = 2.0 * c1 * c - c_prev
-        s_prev = s
-        c_prev = c
-        s = s_next
-        c = c_next
+        shapes[stage, 0, axle, j] = sin_j
+        shapes[stage, 1, axle, j] = (j + 1) * beta * cos_j
+        s_next = 2.0 * c1 * sin_j - s_prev
+        c_next = 2.0 * c1 * cos_j - c_prev
+        s_prev = sin_j
+        c_prev = cos_j
+        sin_j = s_next
+        cos_j = c_next
 
 
-@njit(cache=True)
-def _axle_shapes(t, on, v, bet, offset, n, psi, dpsi):
-    """Mode shapes under every axle on the span at time t (x_a = v t - offset_a)."""
-    for a in range(on.shape[0]):
-        if on[a]:
-            _shapes(bet * (v * t - offset[a]), bet, n, psi[a], dpsi[a])
-
-
-@njit(cache=True)
-def _vehicle(x, dx, wc, wcd, lay, car, b, ctrl, f, r, rd, u):
-    """The vehicle part of dx/dt given the deck under each axle (wc, wcd; 0 off the span).
-
-    Fills dx for q, q' and u_a; ``f`` (a,) receives the dynamic contact force on the deck
-    [N, upward] (actuators ending on the contact included); r, rd, u (s,) the suspension
-    strokes, their rates and the actuator forces.
-    """
-    d = lay.d
-    iq = lay.q
-    iv = lay.q + d
-    acc = dx[iv:iv + d]
-    for i in range(d):
-        g = 0.0
-        for k in range(d):
-            g -= car.k_int[b, i, k] * x[iq + k] + car.c_int[b, i, k] * x[iv + k]
-        acc[i] = g
+@njit(**_BORROWING)
+def _axle_shapes(t, on, shapes, stage, lay, row):
+    """Mode shapes (and their slopes) under every axle on the span at time t, axle a at
+    x_a = v t - offset_a, into shapes[stage]."""
+    beta = row[lay.row.beta]
+    v = row[lay.row.speed]
     for a in range(lay.a):
-        fa = 0.0
-        if car.kc[b, a] != 0.0:
-            p = 0.0
-            pd = 0.0
-            for k in range(d):
-                p += car.contact[b, a, k] * x[iq + k]
-                pd += car.contact[b, a, k] * x[iv + k]
-            fa = car.kc[b, a] * (p - wc[a]) + car.cc[b, a] * (pd - wcd[a])
-            for k in range(d):
-                acc[k] -= car.contact[b, a, k] * fa
-        f[a] = fa
-    cp = ctrl.params[b]
-    for s in range(lay.s):
-        a = car.susp_axle[s]
-        y = 0.0
-        yd = 0.0
-        lo = 0.0
-        lod = 0.0
-        for k in range(d):
-            y += car.upper[b, s, k] * x[iq + k]
-            yd += car.upper[b, s, k] * x[iv + k]
-            lo += car.lower[b, s, k] * x[iq + k]
-            lod += car.lower[b, s, k] * x[iv + k]
-        if car.lower_is_contact[s]:
-            lo = wc[a]
-            lod = wcd[a]
-        r[s] = y - lo
-        rd[s] = yd - lod
-        us = 0.0
-        iu = lay.ua + s
-        dx[iu] = 0.0
-        if ctrl.kind != PASSIVE:
-            tau = cp[C_TAU]
-            if tau > 0.0:
-                us = x[iu]
-                dx[iu] = (_command(ctrl.kind, cp, ctrl.table, r[s], rd[s], y, yd) - us) / tau
-            else:
-                us = _command(ctrl.kind, cp, ctrl.table, r[s], rd[s], y, yd)
-            for k in range(d):
-                acc[k] += (car.upper[b, s, k] - car.lower[b, s, k]) * us
-            if car.lower_is_contact[s]:
-                f[a] -= us
-        u[s] = us
-    for i in range(d):
-        dx[iq + i] = x[iv + i]
-        acc[i] *= car.inv_mass[b, i]
+        if on[a]:
+            _shapes(beta * (v * t - row[lay.row.offset + a]), beta, lay.n, shapes, stage, a)
 
 
-@njit(cache=True)
-def _deriv(x, dx, on, psi, dpsi, lay, deck, car, b, ctrl, convective, wc, wcd, f, r, rd, u):
-    """dx/dt of scenario b with the axles ``on`` the span (shapes psi, dpsi under them)."""
+@njit(cache=True, inline="always")
+def axle_contact(t, x, on, shapes, stage, model, work):
+    """The displacement and velocity [m, m/s] under each axle at time t, into ``work``'s
+    ``deck_disp`` and ``deck_vel``: the deck (sum_j phi_j(x_a) eta_j and its total rate,
+    convective term included) while the axle is on the span, the rigid road (0) before and
+    after. This is the one place where the vehicle meets what it rides on (a road profile
+    under the axle adds here)."""
+    lay = model.lay
     n = lay.n
-    m = lay.m
-    v = car.speed[b]
+    v = model.row[lay.row.speed]
+    disp = lay.work.deck_disp
+    vel = lay.work.deck_vel
     for a in range(lay.a):
         w = 0.0
         wd = 0.0
         if on[a]:
             for j in range(n):
-                w += psi[a, j] * x[j]
-                wd += psi[a, j] * x[n + j]
-                if convective:
-                    wd += v * dpsi[a, j] * x[j]
-        wc[a] = w
-        wcd[a] = wd
-    _vehicle(x, dx, wc, wcd, lay, car, b, ctrl, f, r, rd, u)
+                w += shapes[stage, 0, a, j] * x[j]
+                wd += shapes[stage, 0, a, j] * x[n + j]
+                if model.convective:
+                    wd += v * shapes[stage, 1, a, j] * x[j]
+        work[disp + a] = w
+        work[vel + a] = wd
+
+
+@njit(cache=True, inline="always")
+def _dot_state(row, at, x, first, d):
+    """sum_k row[at + k] x[first + k] over k < d."""
+    acc = 0.0
+    for k in range(d):
+        acc += row[at + k] * x[first + k]
+    return acc
+
+
+@njit(**_BORROWING)
+def _vehicle(x, dx, model, work):
+    """The vehicle part of dx/dt given the ground under each axle (work's deck_disp,
+    deck_vel; see axle_contact).
+
+    Fills dx for q, q' and u_a; ``work`` receives the dynamic contact force on the deck of
+    each axle [N, upward] (actuators ending on the contact included), the suspension
+    strokes, their rates and the actuator forces.
+    """
+    lay = model.lay
+    row = model.row
+    ints = model.ints
+    table = model.table
+    kind = model.kind
+    ro = lay.row
+    wo = lay.work
+    d = lay.d
+    iq = lay.q
+    iv = lay.qd
+    for i in range(d):
+        g = 0.0
+        for k in range(d):
+            g -= row[ro.k_int + i * d + k] * x[iq + k] + row[ro.c_int + i * d + k] * x[iv + k]
+        dx[iv + i] = g
+    for a in range(lay.a):
+        fa = 0.0
+        kc = row[ro.kc + a]
+        if kc != 0.0:
+            at = ro.contact + a * d
+            p = _dot_state(row, at, x, iq, d)
+            pd = _dot_state(row, at, x, iv, d)
+            fa = kc * (p - work[wo.deck_disp + a]) + row[ro.cc + a] * (pd - work[wo.deck_vel + a])
+            for k in range(d):
+                dx[iv + k] -= row[at + k] * fa
+        work[wo.contact_force + a] = fa
+    for s in range(lay.s):
+        a = ints[lay.ints.susp_axle + s]
+        on_contact = ints[lay.ints.lower_is_contact + s] != 0
+        up = ro.upper + s * d
+        low = ro.lower + s * d
+        y = _dot_state(row, up, x, iq, d)
+        yd = _dot_state(row, up, x, iv, d)
+        if on_contact:
+            lo = work[wo.deck_disp + a]
+            lod = work[wo.deck_vel + a]
+        else:
+            lo = _dot_state(row, low, x, iq, d)
+            lod = _dot_state(row, low, x, iv, d)
+        r = y - lo
+        rd = yd - lod
+        work[wo.stroke + s] = r
+        work[wo.stroke_rate + s] = rd
+        us = 0.0
+        iu = lay.ua + s
+        dx[iu] = 0.0
+        if kind != PASSIVE:
+            tau = row[ro.ctrl + C_TAU]
+            if tau > 0.0:
+                us = x[iu]
+                dx[iu] = (_command(kind, row, ro.ctrl, table, r, rd, y, yd) - us) / tau
+            else:
+                us = _command(kind, row, ro.ctrl, table, r, rd, y, yd)
+            for k in range(d):
+                dx[iv + k] += (row[up + k] - row[low + k]) * us
+            if on_contact:
+                work[wo.contact_force + a] -= us
+        work[wo.actuator + s] = us
+    for i in range(d):
+        dx[iq + i] = x[iv + i]
+        dx[iv + i] *= row[ro.inv_mass + i]
+
+
+@njit(cache=True, inline="always")
+def _tmd_stroke(x, k, lay, row):
+    """Stroke of TMD k against the deck under it and its rate [m, m/s]."""
+    n = lay.n
+    at = lay.row.phi_t + k * n
+    return (x[lay.z + k] - _dot_state(row, at, x, 0, n),
+            x[lay.zd + k] - _dot_state(row, at, x, n, n))
+
+
+@njit(**_BORROWING)
+def _deriv(t, x, dx, on, shapes, stage, model, work):
+    """dx/dt of one scenario at time t with the axles ``on`` the span (their mode shapes in
+    shapes[stage])."""
+    lay = model.lay
+    row = model.row
+    ro = lay.row
+    n = lay.n
+    axle_contact(t, x, on, shapes, stage, model, work)
+    _vehicle(x, dx, model, work)
     for j in range(n):
         dx[j] = x[n + j]
         dx[n + j] = 0.0
     for a in range(lay.a):
         if on[a]:
-            load = f[a] - car.load[b, a]
+            load = work[lay.work.contact_force + a] - row[ro.load + a]
             for j in range(n):
-                dx[n + j] += psi[a, j] * load
-    iz = lay.z
-    for k in range(m):
-        wk = 0.0
-        wkd = 0.0
+                dx[n + j] += shapes[stage, 0, a, j] * load
+    for k in range(lay.m):
+        stroke, rate = _tmd_stroke(x, k, lay, row)
+        fk = row[ro.kt + k] * stroke + row[ro.ct + k] * rate
+        dx[lay.z + k] = x[lay.zd + k]
+        dx[lay.zd + k] = -fk / row[ro.mt + k]
+        at = ro.phi_t + k * n
         for j in range(n):
-            wk += deck.phi_t[b, k, j] * x[j]
-            wkd += deck.phi_t[b, k, j] * x[n + j]
-        fk = deck.kt[b, k] * (x[iz + k] - wk) + deck.ct[b, k] * (x[iz + m + k] - wkd)
-        dx[iz + k] = x[iz + m + k]
-        dx[iz + m + k] = -fk / deck.mt[b, k]
-        for j in range(n):
-            dx[n + j] += deck.phi_t[b, k, j] * fk
+            dx[n + j] += row[at + j] * fk
     for j in range(n):
-        dx[n + j] = (dx[n + j] - deck.cm[b, j] * x[n + j] - deck.km[b, j] * x[j]) * deck.inv_n[b, j]
+        dx[n + j] = (dx[n + j] - row[ro.cm + j] * x[n + j] - row[ro.km + j] * x[j]) * row[ro.inv_n + j]
 
 
 @njit(cache=True, inline="always")
@@ -387,13 +560,13 @@ def _dense_candidate(c, s, at_end, peak, prev_s, count):
 
 
 @njit(cache=True)
-def _dense_channels(lay, car):
+def _dense_channels(lay, ints):
     """Peak channels of the vehicle whose values may have corners under a fuzzy law: each
     body's bounce and pitch accelerations, each actuator's force (-1: no such channel)."""
     out = np.full(2 * lay.nbody + lay.s, -1, dtype=np.int64)
     for k in range(lay.nbody):
         for w in range(2):
-            if car.body_dofs[k, w] >= 0:
+            if ints[lay.ints.body_dofs + 2 * k + w] >= 0:
                 out[2 * k + w] = lay.c_body + 4 * k + 2 * w + 1
     for s in range(lay.s):
         out[2 * lay.nbody + s] = lay.c_force + s
@@ -401,26 +574,42 @@ def _dense_channels(lay, car):
 
 
 @njit(cache=True, inline="always")
-def _dense_value(j, dx, u, lay, car):
-    """Value of dense channel j (see _dense_channels) from a derivative dx and forces u."""
+def _dense_value(j, dx, work, lay, ints):
+    """Value of dense channel j (see _dense_channels) from a derivative dx and the
+    actuator forces in ``work``."""
     if j < 2 * lay.nbody:
-        return dx[lay.q + lay.d + car.body_dofs[j // 2, j % 2]]
-    return u[j - 2 * lay.nbody]
+        return dx[lay.qd + ints[lay.ints.body_dofs + j]]
+    return work[lay.work.actuator + j - 2 * lay.nbody]
 
 
-@njit(cache=True)
-def _dense_eval(t, t0, h, xa, fa, xb, fb, xc, fc, xs, dxs, on, lay, deck, car, b, ctrl,
-                convective, work):
+class Dense(NamedTuple):
+    """Work arrays of the fuzzy law's dense peak search (_dense_track)."""
+
+    xa: np.ndarray  # the sample before last: state and derivative
+    fa: np.ndarray
+    xb: np.ndarray  # the last sample
+    fb: np.ndarray
+    xs: np.ndarray  # the interpolated state and its derivative
+    dxs: np.ndarray
+    shapes: np.ndarray  # (1, 2, a, n) mode shapes at the interpolation time
+    work: np.ndarray  # the right-hand side's scratch (WorkOffsets)
+    wanted: np.ndarray  # (channels,) int: the channels with a candidate peak
+    best_t: np.ndarray
+    best_v: np.ndarray
+
+
+@njit(**_BORROWING)
+def _dense_eval(t, t0, h, xc, fc, on, dense, model):
     """The derivative at t in [t0, t0 + 2h] of the cubic Hermite interpolant of the state
-    through (xa, fa) at t0, (xb, fb) at t0 + h, (xc, fc) at t0 + 2h, into dxs (and the
-    forces into work's u)."""
-    psi, dpsi, wc, wcd, f, r, rd, u = work
+    through dense's (xa, fa) at t0, (xb, fb) at t0 + h and (xc, fc) at t0 + 2h, into
+    dense.dxs (and the forces into dense.work)."""
+    xs = dense.xs
     if t <= t0 + h:
         w = (t - t0) / h
-        x0, f0, x1, f1 = xa, fa, xb, fb
+        x0, f0, x1, f1 = dense.xa, dense.fa, dense.xb, dense.fb
     else:
         w = (t - t0 - h) / h
-        x0, f0, x1, f1 = xb, fb, xc, fc
+        x0, f0, x1, f1 = dense.xb, dense.fb, xc, fc
     w2 = w * w
     w3 = w2 * w
     h00 = 2.0 * w3 - 3.0 * w2 + 1.0
@@ -429,14 +618,20 @@ def _dense_eval(t, t0, h, xa, fa, xb, fb, xc, fc, xs, dxs, on, lay, deck, car, b
     h11 = (w3 - w2) * h
     for i in range(xs.shape[0]):
         xs[i] = h00 * x0[i] + h10 * f0[i] + h01 * x1[i] + h11 * f1[i]
-    _axle_shapes(t, on, car.speed[b], deck.beta[b], car.offset[b], lay.n, psi, dpsi)
-    _deriv(xs, dxs, on, psi, dpsi, lay, deck, car, b, ctrl, convective, wc, wcd, f, r, rd, u)
+    _axle_shapes(t, on, dense.shapes, 0, model.lay, model.row)
+    _deriv(t, xs, dense.dxs, on, dense.shapes, 0, model, dense.work)
 
 
-@njit(cache=True)
-def _dense_peaks(t0, h, xa, fa, xb, fb, xc, fc, xs, dxs, on, lay, deck, car, b, ctrl,
-                 convective, work, channels, peak):
-    """Peaks of the vehicle's dense channels over two crossing steps [t0, t0 + 2h].
+@njit(cache=True, inline="always")
+def _dense_at(t, t0, h, xc, fc, on, dense, model, j):
+    """|value| of dense channel j at t on the interpolant (see _dense_eval)."""
+    _dense_eval(t, t0, h, xc, fc, on, dense, model)
+    return abs(_dense_value(j, dense.dxs, dense.work, model.lay, model.ints))
+
+
+@njit(**_BORROWING)
+def _dense_peaks(t0, h, xc, fc, on, dense, model, peak):
+    """Peaks of the wanted dense channels over two crossing steps [t0, t0 + 2h].
 
     The fuzzy surface has kinks, so the body accelerations and the forces have corners
     where a parabola through three samples misreads the peak (by O(h), not O(h^3)).
@@ -444,17 +639,20 @@ def _dense_peaks(t0, h, xa, fa, xb, fb, xc, fc, xs, dxs, on, lay, deck, car, b, 
     (its error is of the integrator's order); the channels are scanned at DENSE_SCAN
     points per step, then each peak is located by a golden-section search around its best
     scan point (a corner is no obstacle to it)."""
-    u = work[7]
+    channels = dense.wanted
+    best_t = dense.best_t
+    best_v = dense.best_v
     nc = channels.shape[0]
     ns = 2 * DENSE_SCAN
-    best_t = np.zeros(nc)
-    best_v = np.zeros(nc)
+    for j in range(nc):
+        best_t[j] = 0.0
+        best_v[j] = 0.0
     for k in range(ns + 1):
         t = t0 + 2.0 * h * k / ns
-        _dense_eval(t, t0, h, xa, fa, xb, fb, xc, fc, xs, dxs, on, lay, deck, car, b, ctrl,
-                    convective, work)
+        _dense_eval(t, t0, h, xc, fc, on, dense, model)
         for j in range(nc):
-            val = abs(_dense_value(j, dxs, u, lay, car)) if channels[j] >= 0 else 0.0
+            val = (abs(_dense_value(j, dense.dxs, dense.work, model.lay, model.ints))
+                   if channels[j] >= 0 else 0.0)
             if val > best_v[j]:
                 best_v[j] = val
                 best_t[j] = t
@@ -466,56 +664,59 @@ def _dense_peaks(t0, h, xa, fa, xb, fb, xc, fc, xs, dxs, on, lay, deck, car, b, 
         hi = min(t0 + 2.0 * h, best_t[j] + 2.0 * h / ns)
         p = hi - golden * (hi - lo)
         q = lo + golden * (hi - lo)
-        _dense_eval(p, t0, h, xa, fa, xb, fb, xc, fc, xs, dxs, on, lay, deck, car, b, ctrl,
-                    convective, work)
-        fp = abs(_dense_value(j, dxs, u, lay, car))
-        _dense_eval(q, t0, h, xa, fa, xb, fb, xc, fc, xs, dxs, on, lay, deck, car, b, ctrl,
-                    convective, work)
-        fq = abs(_dense_value(j, dxs, u, lay, car))
+        fp = _dense_at(p, t0, h, xc, fc, on, dense, model, j)
+        fq = _dense_at(q, t0, h, xc, fc, on, dense, model, j)
         for _ in range(DENSE_ITERATIONS):
             best_v[j] = max(best_v[j], fp, fq)
             if fp >= fq:
                 hi = q
                 q, fq = p, fp
                 p = hi - golden * (hi - lo)
-                _dense_eval(p, t0, h, xa, fa, xb, fb, xc, fc, xs, dxs, on, lay, deck, car, b,
-                            ctrl, convective, work)
-                fp = abs(_dense_value(j, dxs, u, lay, car))
+                fp = _dense_at(p, t0, h, xc, fc, on, dense, model, j)
             else:
                 lo = p
                 p, fp = q, fq
                 q = lo + golden * (hi - lo)
-                _dense_eval(q, t0, h, xa, fa, xb, fb, xc, fc, xs, dxs, on, lay, deck, car, b,
-                            ctrl, convective, work)
-                fq = abs(_dense_value(j, dxs, u, lay, car))
+                fq = _dense_at(q, t0, h, xc, fc, on, dense, model, j)
         best_v[j] = max(best_v[j], fp, fq)
         if best_v[j] > peak[channels[j]]:
             peak[channels[j]] = best_v[j]
 
 
-@njit(cache=True)
-def _dense_track(x, dx, u, t, h, on, at_end, window, lay, deck, car, b, ctrl, convective, tr,
-                 channels):
-    """Sample the dense channels at t (state x, derivative dx, forces u) and search the
-    last two steps (of h) when one of them has a local max near its peak; ``window`` holds
-    the previous two samples (xa, fa, xb, fb), scratch and the search's own work arrays."""
-    xa, fa, xb, fb, xs, dxs, work = window
-    wanted = np.full(channels.shape[0], -1, dtype=np.int64)
+@njit(**_BORROWING)
+def _dense_track(x, dx, t, h, on, at_end, channels, dense, model, work, tr):
+    """Sample the dense channels at t (state x, derivative dx, forces in ``work``) and
+    search the last two steps (of h) when one of them has a local max near its peak;
+    ``dense`` holds the previous two samples and the search's own work arrays."""
+    lay = model.lay
+    ints = model.ints
+    peak, prev_s, prev_t, count = tr
+    wanted = dense.wanted
     search = False
     for j in range(channels.shape[0]):
-        c = channels[j]
-        if c >= 0 and _dense_candidate(c, _dense_value(j, dx, u, lay, car), at_end, tr.peak,
-                                       tr.prev_s, tr.count):
-            wanted[j] = c  # only the channels with a candidate are searched
+        ch = channels[j]
+        wanted[j] = -1
+        if ch >= 0 and _dense_candidate(ch, _dense_value(j, dx, work, lay, ints), at_end, peak,
+                                        prev_s, count):
+            wanted[j] = ch  # only the channels with a candidate are searched
             search = True
     if search:
-        _dense_peaks(t - 2.0 * h, h, xa, fa, xb, fb, x, dx, xs, dxs, on, lay, deck, car, b,
-                     ctrl, convective, work, wanted, tr.peak)
+        _dense_peaks(t - 2.0 * h, h, x, dx, on, dense, model, peak)
     for j in range(channels.shape[0]):
-        c = channels[j]
-        if c >= 0:
-            _sample_only(c, _dense_value(j, dx, u, lay, car), t, tr.peak, tr.prev_s, tr.prev_t,
-                         tr.count)
+        ch = channels[j]
+        if ch >= 0:
+            _sample_only(ch, _dense_value(j, dx, work, lay, ints), t, peak, prev_s, prev_t,
+                         count)
+
+
+@njit(**_BORROWING)
+def _dense_shift(x, dx, dense):
+    """The window of _dense_track moves one sample on: (xa, fa) <- (xb, fb) <- (x, dx)."""
+    for i in range(x.shape[0]):
+        dense.xa[i] = dense.xb[i]
+        dense.fa[i] = dense.fb[i]
+        dense.xb[i] = x[i]
+        dense.fb[i] = dx[i]
 
 
 @njit(cache=True, inline="always")
@@ -562,110 +763,144 @@ def _track_smooth(c, s, ds, t, peak, prev_s, prev_t, count):
     count[c] += 1
 
 
-class Trackers(NamedTuple):
-    peak: np.ndarray
-    prev_s: np.ndarray
-    prev_t: np.ndarray
-    count: np.ndarray
-
-
-@njit(cache=True)
-def _track_vehicle(x, dx, u, t, lay, car, tr, accelerations=True):
+@njit(**_BORROWING)
+def _track_vehicle(x, dx, t, model, work, tr, accelerations=True):
     """Body bounce/pitch (displacement and, with ``accelerations``, acceleration) and
-    actuator forces at t."""
+    actuator forces (in ``work``) at t."""
+    lay = model.lay
+    ints = model.ints
+    peak, prev_s, prev_t, count = tr
     iq = lay.q
-    iv = lay.q + lay.d
+    iv = lay.qd
     for k in range(lay.nbody):
-        c = lay.c_body + 4 * k
+        ch = lay.c_body + 4 * k
         for w in range(2):
-            dof = car.body_dofs[k, w]
+            dof = ints[lay.ints.body_dofs + 2 * k + w]
             if dof >= 0:
-                _track_smooth(c + 2 * w, x[iq + dof], x[iv + dof], t, tr.peak, tr.prev_s,
-                              tr.prev_t, tr.count)
+                _track_smooth(ch + 2 * w, x[iq + dof], x[iv + dof], t, peak, prev_s, prev_t,
+                              count)
                 if accelerations:
-                    _track(c + 2 * w + 1, dx[iv + dof], t, tr.peak, tr.prev_s, tr.prev_t,
-                           tr.count)
+                    _track(ch + 2 * w + 1, dx[iv + dof], t, peak, prev_s, prev_t, count)
     if accelerations:
         for s in range(lay.s):
-            _track(lay.c_force + s, u[s], t, tr.peak, tr.prev_s, tr.prev_t, tr.count)
+            _track(lay.c_force + s, work[lay.work.actuator + s], t, peak, prev_s, prev_t,
+                   count)
 
 
-@njit(cache=True)
-def _restart_jumps(lay, car, tr):
+@njit(**_BORROWING)
+def _restart_jumps(lay, tr):
     """Accelerations and forces may have a corner or a jump at an event: new segments."""
+    count = tr.count
     for p in range(lay.p):
-        tr.count[lay.c_acc + p] = 0
+        count[lay.c_acc + p] = 0
     for k in range(lay.nbody):
-        tr.count[lay.c_body + 4 * k + 1] = 0
-        tr.count[lay.c_body + 4 * k + 3] = 0
+        count[lay.c_body + 4 * k + 1] = 0
+        count[lay.c_body + 4 * k + 3] = 0
     for s in range(lay.s):
-        tr.count[lay.c_force + s] = 0
+        count[lay.c_force + s] = 0
 
 
 @njit(cache=True, inline="always")
-def _body_acc(dx, lay, car):
+def _body_acc(dx, lay, ints):
     """Bounce acceleration of the first body (0 without bodies)."""
     if lay.nbody == 0:
         return 0.0
-    return dx[lay.q + lay.d + car.body_dofs[0, 0]]
+    return dx[lay.qd + ints[lay.ints.body_dofs]]
 
 
-@njit(cache=True)
-def _vehicle_substeps(x, t, h, n_sub, exact, prop, lay, car, b, ctrl, tr, zero, f, r, rd, u,
-                      ks, xs):
-    """Advance the vehicle alone on the rigid road by n_sub sub-steps of h from the state in
-    x (its q, q', u_a entries), tracking its peaks after each; a passive vehicle by its
-    exact propagator ``prop`` when ``exact``, else RK4. ``ks`` (4, size) and ``xs`` are
-    scratch."""
-    d = lay.d
-    iq = lay.q
-    iu = lay.ua
-    for q in range(n_sub):  # ks[0] holds the vehicle's derivative at the start
-        if exact:
-            for i in range(2 * d):
-                g = 0.0
-                for k in range(2 * d):
-                    g += prop[i, k] * x[iq + k]
-                xs[i] = g
-            for i in range(2 * d):
-                x[iq + i] = xs[i]
-        else:
-            for stage in range(3):
-                hh = h if stage == 2 else 0.5 * h
-                for i in range(2 * d):
-                    xs[iq + i] = x[iq + i] + hh * ks[stage][iq + i]
-                for i in range(lay.s):
-                    xs[iu + i] = x[iu + i] + hh * ks[stage][iu + i]
-                _vehicle(xs, ks[stage + 1], zero, zero, lay, car, b, ctrl, f, r, rd, u)
-            for i in range(2 * d):
-                x[iq + i] += h / 6.0 * (ks[0][iq + i] + 2.0 * ks[1][iq + i] + 2.0 * ks[2][iq + i]
-                                        + ks[3][iq + i])
-            for i in range(lay.s):
-                x[iu + i] += h / 6.0 * (ks[0][iu + i] + 2.0 * ks[1][iu + i]
-                                        + 2.0 * ks[2][iu + i] + ks[3][iu + i])
-        _vehicle(x, ks[0], zero, zero, lay, car, b, ctrl, f, r, rd, u)
-        _track_vehicle(x, ks[0], u, t + (q + 1) * h, lay, car, tr)
+class Rigid(NamedTuple):
+    """Work arrays of the vehicle alone on the rigid road (_vehicle_substeps): the RK4
+    stages of the vehicle's part of the state, a stage state, the right-hand side's
+    scratch, every axle off the span and mode shapes (3 stages, as _rk4_step's; unread
+    while every axle is off)."""
+
+    k1: np.ndarray
+    k2: np.ndarray
+    k3: np.ndarray
+    k4: np.ndarray
+    xs: np.ndarray
+    start: np.ndarray  # the state at a free RK4 step's start
+    work: np.ndarray
+    off: np.ndarray
+    shapes: np.ndarray
 
 
 @njit(cache=True, inline="always")
-def _channel(gain, fi, c, q, nk):
-    """Output channel c of structure fi: Re(sum_k gain[fi, c, k] q_k) (weights folded in)."""
+def _vehicle_at(t, x, out, rigid, model):
+    """out = the vehicle's derivative at x (its q, q', u_a entries), off the span at t."""
+    axle_contact(t, x, rigid.off, rigid.shapes, 0, model, rigid.work)
+    _vehicle(x, out, model, rigid.work)
+
+
+@njit(cache=True, inline="always")
+def _vehicle_stage(t, x, slope, hh, out, rigid, model):
+    """out = the vehicle's derivative at x + hh * slope (its q, q', u_a entries), off the
+    span at time t."""
+    lay = model.lay
+    xs = rigid.xs
+    for i in range(lay.q, lay.z):
+        xs[i] = x[i] + hh * slope[i]
+    for i in range(lay.ua, lay.size):
+        xs[i] = x[i] + hh * slope[i]
+    _vehicle_at(t, xs, out, rigid, model)
+
+
+@njit(**_BORROWING)
+def _vehicle_substeps(x, t, h, n_sub, exact, prop, model, tr, rigid):
+    """Advance the vehicle alone on the rigid road by n_sub sub-steps of h from the state in
+    x (its q, q', u_a entries), tracking its peaks after each; a passive vehicle by its
+    exact propagator ``prop`` (2d, 2d) when ``exact``, else RK4. rigid.k1 holds the
+    vehicle's derivative at the start, and at the end."""
+    lay = model.lay
+    d2 = 2 * lay.d
+    iq = lay.q
+    k1, k2, k3, k4, xs = rigid.k1, rigid.k2, rigid.k3, rigid.k4, rigid.xs
+    for sub in range(n_sub):
+        ts = t + sub * h
+        if exact:
+            for i in range(d2):
+                g = 0.0
+                for k in range(d2):
+                    g += prop[i, k] * x[iq + k]
+                xs[i] = g
+            for i in range(d2):
+                x[iq + i] = xs[i]
+        else:
+            _vehicle_stage(ts + 0.5 * h, x, k1, 0.5 * h, k2, rigid, model)
+            _vehicle_stage(ts + 0.5 * h, x, k2, 0.5 * h, k3, rigid, model)
+            _vehicle_stage(ts + h, x, k3, h, k4, rigid, model)
+            for i in range(lay.q, lay.z):
+                x[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
+            for i in range(lay.ua, lay.size):
+                x[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
+        _vehicle_at(ts + h, x, k1, rigid, model)
+        _track_vehicle(x, k1, ts + h, model, rigid.work, tr)
+
+
+@njit(cache=True, inline="always")
+def _channel(gain, fi, ch, q, nk):
+    """Output channel ch of structure fi: Re(sum_k gain[fi, ch, k] q_k) (weights folded in)."""
     acc = 0.0
     for k in range(nk):
-        acc += gain[fi, c, k].real * q[k].real - gain[fi, c, k].imag * q[k].imag
+        acc += gain[fi, ch, k].real * q[k].real - gain[fi, ch, k].imag * q[k].imag
     return acc
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _structure_index(i, lay):
     """State index of entry i of the structure state [eta, eta', z, z'] (vbi.engine.free)."""
     return i if i < 2 * lay.n else i + 2 * lay.d
 
 
 @njit(cache=True)
-def _free_exact(b, x, t0, row0, mid, lay, car, ctrl, st, fr, out, tr, work):
+def _free_exact(b, x, t0, row0, model, st, fr, out, tr, rigid):
     """The free phase of scenario b from its exit state x at t0: the structure exactly in its
-    eigenbasis (vbi.engine.free), the vehicle on the rigid road; leaves the final state in x."""
+    eigenbasis (vbi.engine.free), the vehicle on the rigid road; leaves the final state in x.
+    History rows start at row0."""
+    lay = model.lay
+    peak, prev_s, prev_t, count = tr
+    gain = fr.gain
+    mu = fr.mu
     fi = fr.index[b]
     n = lay.n
     m = lay.m
@@ -680,39 +915,32 @@ def _free_exact(b, x, t0, row0, mid, lay, car, ctrl, st, fr, out, tr, work):
         q[k] = acc
     dt = st.dt_free[b]
     n_sub = st.n_sub[b]
+    n_free = st.n_free[b]
     h = dt / n_sub
-    exact_vehicle = ctrl.kind == PASSIVE
-    zero, f, r, rd, u, ks, xs = work
-    _vehicle(x, ks[0], zero, zero, lay, car, b, ctrl, f, r, rd, u)
-    for step in range(st.n_free[b] + 1):
+    exact_vehicle = model.kind == PASSIVE
+    prop = fr.vehicle[b]
+    _vehicle_at(t0, x, rigid.k1, rigid, model)
+    for step in range(n_free + 1):
         t = t0 + step * dt
-        for c in range(p):
-            _track_smooth(lay.c_disp + c, _channel(fr.gain, fi, 3 * c, q, nk),
-                          _channel(fr.gain, fi, 3 * c + 1, q, nk), t, tr.peak, tr.prev_s,
-                          tr.prev_t, tr.count)
-            _track(lay.c_acc + c, _channel(fr.gain, fi, 3 * c + 2, q, nk), t, tr.peak,
-                   tr.prev_s, tr.prev_t, tr.count)
+        for pt in range(p):
+            _track_smooth(lay.c_disp + pt, _channel(gain, fi, 3 * pt, q, nk),
+                          _channel(gain, fi, 3 * pt + 1, q, nk), t, peak, prev_s, prev_t, count)
+            _track(lay.c_acc + pt, _channel(gain, fi, 3 * pt + 2, q, nk), t, peak, prev_s,
+                   prev_t, count)
         for j in range(m):
-            _track_smooth(lay.c_tmd + j, _channel(fr.gain, fi, 3 * p + j, q, nk),
-                          _channel(fr.gain, fi, 3 * p + m + j, q, nk), t, tr.peak, tr.prev_s,
-                          tr.prev_t, tr.count)
+            _track_smooth(lay.c_tmd + j, _channel(gain, fi, 3 * p + j, q, nk),
+                          _channel(gain, fi, 3 * p + m + j, q, nk), t, peak, prev_s, prev_t,
+                          count)
         if step == 0:
-            _track_vehicle(x, ks[0], u, t, lay, car, tr)
+            _track_vehicle(x, rigid.k1, t, model, rigid.work, tr)
         if out.record:
-            row = row0 + step
-            out.hist_t[b, row] = t
-            out.hist[b, row, H_MID_DISP] = _channel(fr.gain, fi, 3 * mid, q, nk)
-            out.hist[b, row, H_MID_ACC] = _channel(fr.gain, fi, 3 * mid + 2, q, nk)
-            _record_vehicle(out, b, row, x, ks[0], u, lay, car, 0.0)
-            for j in range(m):
-                out.hist_tmd[b, row, j] = _channel(fr.gain, fi, 3 * p + 2 * m + j, q, nk)
-        if step == st.n_free[b]:
+            _record_free(out, b, row0 + step, t, x, q, nk, fi, gain, model, rigid)
+        if step == n_free:
             break
         for k in range(nk):
-            q[k] = q[k] * fr.mu[fi, k]
+            q[k] = q[k] * mu[fi, k]
         if lay.d:
-            _vehicle_substeps(x, t, h, n_sub, exact_vehicle, fr.vehicle[b], lay, car, b, ctrl,
-                              tr, zero, f, r, rd, u, ks, xs)
+            _vehicle_substeps(x, t, h, n_sub, exact_vehicle, prop, model, tr, rigid)
     for i in range(size):
         acc = 0.0
         for k in range(nk):
@@ -720,72 +948,216 @@ def _free_exact(b, x, t0, row0, mid, lay, car, ctrl, st, fr, out, tr, work):
         x[_structure_index(i, lay)] = acc
 
 
-@njit(cache=True, inline="always")
-def _record_vehicle(out, b, row, x, dx, u, lay, car, contact):
+@njit(**_BORROWING)
+def _record_free(out, b, row, t, x, q, nk, fi, gain, model, rigid):
+    """History row of the exact free phase (the structure from its eigen-coordinates q)."""
+    lay = model.lay
+    mid = model.mid
+    out.hist_t[b, row] = t
+    out.hist[b, row, H_MID_DISP] = _channel(gain, fi, 3 * mid, q, nk)
+    out.hist[b, row, H_MID_ACC] = _channel(gain, fi, 3 * mid + 2, q, nk)
+    _record_vehicle(out, b, row, x, rigid.k1, model, rigid.work)
+    for j in range(lay.m):
+        out.hist_tmd[b, row, j] = _channel(gain, fi, 3 * lay.p + 2 * lay.m + j, q, nk)
+
+
+@njit(**_BORROWING)
+def _record_vehicle(out, b, row, x, dx, model, work):
+    """The vehicle's history channels: every body's bounce and its acceleration, every
+    axle's ground displacement (work's deck_disp), every actuator's force."""
+    lay = model.lay
+    ints = model.ints
     if lay.nbody:
-        out.hist[b, row, H_BODY_DISP] = x[lay.q + car.body_dofs[0, 0]]
-        out.hist[b, row, H_BODY_ACC] = dx[lay.q + lay.d + car.body_dofs[0, 0]]
+        dof = ints[lay.ints.body_dofs]
+        out.hist[b, row, H_BODY_DISP] = x[lay.q + dof]
+        out.hist[b, row, H_BODY_ACC] = dx[lay.qd + dof]
     else:
         out.hist[b, row, H_BODY_DISP] = 0.0
         out.hist[b, row, H_BODY_ACC] = 0.0
-    out.hist[b, row, H_CONTACT] = contact
-    out.hist[b, row, H_FORCE] = u[0] if lay.s else 0.0
+    out.hist[b, row, H_CONTACT] = work[lay.work.deck_disp] if lay.a else 0.0
+    out.hist[b, row, H_FORCE] = work[lay.work.actuator] if lay.s else 0.0
 
 
-@njit(cache=True)
-def _track_sample(x, k1, t, on_span, lay, deck, car, b, wc, u, r, rd, tr):
-    """Deck, suspension (on the span) and TMD peaks of one sample (state x, derivative k1)."""
+@njit(**_BORROWING)
+def _track_sample(x, k1, t, on_span, model, work, tr):
+    """Deck, suspension (on the span) and TMD peaks of one sample (state x, derivative k1;
+    the strokes in ``work``)."""
+    lay = model.lay
+    row = model.row
+    peak, prev_s, prev_t, count = tr
     n = lay.n
-    for c in range(lay.p):
-        dd = 0.0
-        dv = 0.0
-        da = 0.0
-        for j in range(n):
-            dd += deck.phi_pts[b, c, j] * x[j]
-            dv += deck.phi_pts[b, c, j] * x[n + j]
-            da += deck.phi_pts[b, c, j] * k1[n + j]
-        _track_smooth(lay.c_disp + c, dd, dv, t, tr.peak, tr.prev_s, tr.prev_t, tr.count)
-        _track(lay.c_acc + c, da, t, tr.peak, tr.prev_s, tr.prev_t, tr.count)
+    for pt in range(lay.p):
+        at = lay.row.phi_pts + pt * n
+        _track_smooth(lay.c_disp + pt, _dot_state(row, at, x, 0, n), _dot_state(row, at, x, n, n),
+                      t, peak, prev_s, prev_t, count)
+        _track(lay.c_acc + pt, _dot_state(row, at, k1, n, n), t, peak, prev_s, prev_t, count)
     if on_span:
         for s in range(lay.s):
-            _track_smooth(lay.c_stroke + s, r[s], rd[s], t, tr.peak, tr.prev_s, tr.prev_t,
-                          tr.count)
-    m = lay.m
-    iz = lay.z
-    for k in range(m):
-        wk = 0.0
-        wkd = 0.0
-        for j in range(n):
-            wk += deck.phi_t[b, k, j] * x[j]
-            wkd += deck.phi_t[b, k, j] * x[n + j]
-        _track_smooth(lay.c_tmd + k, x[iz + k] - wk, x[iz + m + k] - wkd, t, tr.peak,
-                      tr.prev_s, tr.prev_t, tr.count)
+            _track_smooth(lay.c_stroke + s, work[lay.work.stroke + s],
+                          work[lay.work.stroke_rate + s], t, peak, prev_s, prev_t, count)
+    for k in range(lay.m):
+        stroke, rate = _tmd_stroke(x, k, lay, row)
+        _track_smooth(lay.c_tmd + k, stroke, rate, t, peak, prev_s, prev_t, count)
 
 
-@njit(cache=True)
-def _rk4_step(x, k1, t, dt, on, lay, deck, car, b, ctrl, convective, shapes, scratch):
-    """One RK4 step of the coupled system from (x, k1 = f(t, x)); shapes (psi, dpsi at t,
-    then half and end) are updated to the end of the step."""
-    psi, dpsi, psi_h, dpsi_h, psi_e, dpsi_e = shapes
-    k2, k3, k4, xs, wc, wcd, f, r, rd, u = scratch
-    v = car.speed[b]
-    bet = deck.beta[b]
-    _axle_shapes(t + 0.5 * dt, on, v, bet, car.offset[b], lay.n, psi_h, dpsi_h)
-    _axle_shapes(t + dt, on, v, bet, car.offset[b], lay.n, psi_e, dpsi_e)
+class Stages(NamedTuple):
+    """RK4 work arrays of the coupled step (each of the state's size)."""
+
+    k1: np.ndarray
+    k2: np.ndarray
+    k3: np.ndarray
+    k4: np.ndarray
+    xs: np.ndarray
+
+
+@njit(**_BORROWING)
+def _rk4_step(x, t, dt, on, shapes, model, stages, work):
+    """One RK4 step of the coupled system from (x, stages.k1 = f(t, x)); shapes[0] holds the
+    mode shapes at t, and the step leaves those of t + dt there."""
+    lay = model.lay
+    k1, k2, k3, k4, xs = stages
+    _axle_shapes(t + 0.5 * dt, on, shapes, 1, lay, model.row)
+    _axle_shapes(t + dt, on, shapes, 2, lay, model.row)
     ns = x.shape[0]
     for i in range(ns):
         xs[i] = x[i] + 0.5 * dt * k1[i]
-    _deriv(xs, k2, on, psi_h, dpsi_h, lay, deck, car, b, ctrl, convective, wc, wcd, f, r, rd, u)
+    _deriv(t + 0.5 * dt, xs, k2, on, shapes, 1, model, work)
     for i in range(ns):
         xs[i] = x[i] + 0.5 * dt * k2[i]
-    _deriv(xs, k3, on, psi_h, dpsi_h, lay, deck, car, b, ctrl, convective, wc, wcd, f, r, rd, u)
+    _deriv(t + 0.5 * dt, xs, k3, on, shapes, 1, model, work)
     for i in range(ns):
         xs[i] = x[i] + dt * k3[i]
-    _deriv(xs, k4, on, psi_e, dpsi_e, lay, deck, car, b, ctrl, convective, wc, wcd, f, r, rd, u)
+    _deriv(t + dt, xs, k4, on, shapes, 2, model, work)
     for i in range(ns):
         x[i] += dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
-    psi[:, :] = psi_e
-    dpsi[:, :] = dpsi_e
+    for a in range(lay.a):
+        for j in range(lay.n):
+            shapes[0, 0, a, j] = shapes[2, 0, a, j]
+            shapes[0, 1, a, j] = shapes[2, 1, a, j]
+
+
+@njit(cache=True)
+def _put(rows, at, block):
+    """rows[:, at:at + k] = block (B, k)."""
+    for b in range(block.shape[0]):
+        for k in range(block.shape[1]):
+            rows[b, at + k] = block[b, k]
+
+
+@njit(cache=True)
+def _pack_rows(lay, deck, car, ctrl):
+    """One flat parameter row per scenario (B, lay.row.size), in the order of RowOffsets."""
+    nb = car.speed.shape[0]
+    n, m, d, a, s, p = lay.n, lay.m, lay.d, lay.a, lay.s, lay.p
+    ro = lay.row
+    rows = np.zeros((nb, ro.size))
+    _put(rows, ro.inv_n, deck.inv_n.reshape((nb, n)))
+    _put(rows, ro.cm, deck.cm.reshape((nb, n)))
+    _put(rows, ro.km, deck.km.reshape((nb, n)))
+    _put(rows, ro.beta, deck.beta.reshape((nb, 1)))
+    _put(rows, ro.phi_pts, deck.phi_pts.reshape((nb, p * n)))
+    _put(rows, ro.phi_t, deck.phi_t.reshape((nb, m * n)))
+    _put(rows, ro.mt, deck.mt.reshape((nb, m)))
+    _put(rows, ro.kt, deck.kt.reshape((nb, m)))
+    _put(rows, ro.ct, deck.ct.reshape((nb, m)))
+    _put(rows, ro.speed, car.speed.reshape((nb, 1)))
+    _put(rows, ro.inv_mass, car.inv_mass.reshape((nb, d)))
+    _put(rows, ro.k_int, car.k_int.reshape((nb, d * d)))
+    _put(rows, ro.c_int, car.c_int.reshape((nb, d * d)))
+    _put(rows, ro.kc, car.kc.reshape((nb, a)))
+    _put(rows, ro.cc, car.cc.reshape((nb, a)))
+    _put(rows, ro.contact, car.contact.reshape((nb, a * d)))
+    _put(rows, ro.load, car.load.reshape((nb, a)))
+    _put(rows, ro.offset, car.offset.reshape((nb, a)))
+    _put(rows, ro.upper, car.upper.reshape((nb, s * d)))
+    _put(rows, ro.lower, car.lower.reshape((nb, s * d)))
+    _put(rows, ro.ctrl, ctrl.params.reshape((nb, N_CTRL)))
+    return rows
+
+
+@njit(cache=True)
+def _pack_ints(lay, car):
+    """The vehicle's integer structure as one array, in the order of IntOffsets."""
+    io = lay.ints
+    ints = np.zeros(io.size, dtype=np.int64)
+    for s in range(lay.s):
+        ints[io.susp_axle + s] = car.susp_axle[s]
+        ints[io.lower_is_contact + s] = 1 if car.lower_is_contact[s] else 0
+    for k in range(lay.nbody):
+        for w in range(2):
+            ints[io.body_dofs + 2 * k + w] = car.body_dofs[k, w]
+    return ints
+
+
+@njit(**_BORROWING)
+def _left_limit(x, t, dt, on, shapes, channels, dense, model, stages, work, tr):
+    """Samples at a segment's end (the next event) with the axles still as they were: the
+    left limits of the deck accelerations, strokes, body accelerations and forces, whose
+    parabolic refinement then restarts. Returns the body acceleration (for the rms)."""
+    lay = model.lay
+    peak, prev_s, prev_t, count = tr
+    k2 = stages.k2
+    n = lay.n
+    _deriv(t, x, k2, on, shapes, 0, model, work)
+    for pt in range(lay.p):
+        _track(lay.c_acc + pt, _dot_state(model.row, lay.row.phi_pts + pt * n, k2, n, n), t,
+               peak, prev_s, prev_t, count)
+    for s in range(lay.s):
+        _track_smooth(lay.c_stroke + s, work[lay.work.stroke + s], work[lay.work.stroke_rate + s],
+                      t, peak, prev_s, prev_t, count)
+    if model.kind == FUZZY and lay.s > 0:
+        _dense_track(x, k2, t, dt, on, True, channels, dense, model, work, tr)
+    else:
+        for k in range(lay.nbody):
+            for w in range(2):
+                dof = model.ints[lay.ints.body_dofs + 2 * k + w]
+                if dof >= 0:
+                    _track(lay.c_body + 4 * k + 2 * w + 1, k2[lay.qd + dof], t, peak, prev_s,
+                           prev_t, count)
+        for s in range(lay.s):
+            _track(lay.c_force + s, work[lay.work.actuator + s], t, peak, prev_s, prev_t,
+                   count)
+    acc = _body_acc(k2, lay, model.ints)
+    _restart_jumps(lay, tr)
+    return acc
+
+
+@njit(**_BORROWING)
+def _free_rk4(x, t_exit, b, model, st, fr, out, row0, stages, rigid, tr):
+    """The free phase by RK4 (an ill-conditioned eigenbasis), history rows from row0: the
+    coupled step, the vehicle's part redone by n_sub sub-steps when it is faster than the
+    structure. Every axle is off the span: rigid's shapes and work serve the whole step."""
+    lay = model.lay
+    k1 = stages.k1
+    shapes = rigid.shapes
+    work = rigid.work
+    start = rigid.start
+    prop = fr.vehicle[b]
+    dt = st.dt_free[b]
+    n_sub = st.n_sub[b]
+    n_free = st.n_free[b]
+    for step in range(n_free + 1):
+        t = t_exit + step * dt
+        _deriv(t, x, k1, rigid.off, shapes, 0, model, work)
+        _track_sample(x, k1, t, False, model, work, tr)
+        if step == 0 or n_sub == 1:
+            # (a sub-stepped vehicle is tracked at its sub-steps, below)
+            _track_vehicle(x, k1, t, model, work, tr)
+        if out.record:
+            _record(out, b, row0 + step, t, x, k1, model, work)
+        if step == n_free:
+            break
+        for i in range(x.shape[0]):
+            start[i] = x[i]
+        _rk4_step(x, t, dt, rigid.off, shapes, model, stages, work)
+        if n_sub > 1 and lay.d:
+            # the uncoupled vehicle: redo its part of the step with n_sub RK4 sub-steps
+            _vehicle_at(t, start, rigid.k1, rigid, model)
+            _vehicle_substeps(start, t, dt / n_sub, n_sub, False, prop, model, tr, rigid)
+            for i in range(lay.q, lay.z):
+                x[i] = start[i]
+            for i in range(lay.ua, lay.size):
+                x[i] = start[i]
 
 
 @njit(cache=True)
@@ -799,42 +1171,29 @@ def integrate_batch(lay, deck, car, ctrl, convective, mid, st, fr, out):
     ns = lay.size
     n = lay.n
     na = lay.a
+    rows = _pack_rows(lay, deck, car, ctrl)
+    ints = _pack_ints(lay, car)
     x = np.zeros(ns)
-    k1 = np.zeros(ns)
-    k2 = np.zeros(ns)
-    k3 = np.zeros(ns)
-    k4 = np.zeros(ns)
-    xs = np.zeros(ns)
-    ks = np.zeros((4, ns))
-    xv = np.zeros(ns)
-    wc = np.zeros(na)
-    wcd = np.zeros(na)
-    zero = np.zeros(na)
-    f = np.zeros(na)
-    r = np.zeros(lay.s)
-    rd = np.zeros(lay.s)
-    u = np.zeros(lay.s)
-    psi = np.zeros((na, n))
-    dpsi = np.zeros((na, n))
-    psi_h = np.zeros((na, n))
-    dpsi_h = np.zeros((na, n))
-    psi_e = np.zeros((na, n))
-    dpsi_e = np.zeros((na, n))
-    shapes = (psi, dpsi, psi_h, dpsi_h, psi_e, dpsi_e)
-    scratch = (k2, k3, k4, xs, wc, wcd, f, r, rd, u)
-    work = (zero, f, r, rd, u, ks, xv)
+    stages = Stages(np.zeros(ns), np.zeros(ns), np.zeros(ns), np.zeros(ns), np.zeros(ns))
+    k1 = stages.k1
+    work = np.zeros(lay.work.size)
+    shapes = np.zeros((3, 2, na, n))
+    rigid = Rigid(np.zeros(ns), np.zeros(ns), np.zeros(ns), np.zeros(ns), np.zeros(ns),
+                  np.zeros(ns), np.zeros(lay.work.size), np.zeros(na, dtype=np.bool_),
+                  np.zeros((3, 2, na, n)))
     nch = lay.n_channels
     tr = Trackers(np.zeros(nch), np.zeros((nch, 2)), np.zeros((nch, 2)),
                   np.zeros(nch, dtype=np.int64))
-    off = np.zeros(na, dtype=np.bool_)
     n_seg = st.seg_n.shape[1]
     # fuzzy runs: the body accelerations and the forces have corners (_dense_peaks)
-    dense = ctrl.kind == FUZZY and lay.s > 0
-    channels = _dense_channels(lay, car)
-    window = (np.zeros(ns), np.zeros(ns), np.zeros(ns), np.zeros(ns), np.zeros(ns),
-              np.zeros(ns), (np.zeros((na, n)), np.zeros((na, n)), np.zeros(na), np.zeros(na),
-                             np.zeros(na), np.zeros(lay.s), np.zeros(lay.s), np.zeros(lay.s)))
+    fuzzy = ctrl.kind == FUZZY and lay.s > 0
+    channels = _dense_channels(lay, ints)
+    nc = channels.shape[0]
+    dense = Dense(np.zeros(ns), np.zeros(ns), np.zeros(ns), np.zeros(ns), np.zeros(ns),
+                  np.zeros(ns), np.zeros((1, 2, na, n)), np.zeros(lay.work.size),
+                  np.zeros(nc, dtype=np.int64), np.zeros(nc), np.zeros(nc))
     for b in range(nb):
+        model = Model(lay, rows[b], ints, ctrl.table, ctrl.kind, convective, mid)
         x[:] = 0.0
         tr.peak[:] = 0.0
         tr.count[:] = 0
@@ -856,91 +1215,34 @@ def integrate_batch(lay, deck, car, ctrl, convective, mid, st, fr, out):
             t0 = st.seg_t0[b, g]
             on = st.seg_on[b, g]
             crossing += steps * dt
-            _axle_shapes(t0, on, car.speed[b], deck.beta[b], car.offset[b], n, psi, dpsi)
+            _axle_shapes(t0, on, shapes, 0, lay, model.row)
             for step in range(steps):
                 t = t0 + step * dt
-                _deriv(x, k1, on, psi, dpsi, lay, deck, car, b, ctrl, convective, wc, wcd, f, r,
-                       rd, u)
-                _track_sample(x, k1, t, True, lay, deck, car, b, wc, u, r, rd, tr)
-                _track_vehicle(x, k1, u, t, lay, car, tr, not dense)
-                if dense:
-                    _dense_track(x, k1, u, t, dt, on, False, window, lay, deck, car, b, ctrl,
-                                 convective, tr, channels)
-                    # the last two samples and their rates, for _dense_peaks
-                    window[0][:] = window[2]
-                    window[1][:] = window[3]
-                    window[2][:] = x
-                    window[3][:] = k1
-                acc = _body_acc(k1, lay, car)
+                _deriv(t, x, k1, on, shapes, 0, model, work)
+                _track_sample(x, k1, t, True, model, work, tr)
+                _track_vehicle(x, k1, t, model, work, tr, not fuzzy)
+                if fuzzy:
+                    _dense_track(x, k1, t, dt, on, False, channels, dense, model, work, tr)
+                    _dense_shift(x, k1, dense)  # the last two samples, for _dense_peaks
+                acc = _body_acc(k1, lay, ints)
                 if step > 0:
                     rms_acc += 0.5 * (prev_acc2 + acc * acc) * dt
                 prev_acc2 = acc * acc
                 if out.record:
-                    _record(out, b, row, t, x, k1, u, wc, mid, lay, deck, car)
+                    _record(out, b, row, t, x, k1, model, work)
                     row += 1
-                _rk4_step(x, k1, t, dt, on, lay, deck, car, b, ctrl, convective, shapes, scratch)
-            # left limit at the segment's end (the next event): the axles still as they were
+                _rk4_step(x, t, dt, on, shapes, model, stages, work)
             t = t0 + steps * dt
-            _deriv(x, k2, on, psi, dpsi, lay, deck, car, b, ctrl, convective, wc, wcd, f, r, rd,
-                   u)
-            for c in range(lay.p):
-                da = 0.0
-                for j in range(n):
-                    da += deck.phi_pts[b, c, j] * k2[n + j]
-                _track(lay.c_acc + c, da, t, tr.peak, tr.prev_s, tr.prev_t, tr.count)
-            for s in range(lay.s):
-                _track_smooth(lay.c_stroke + s, r[s], rd[s], t, tr.peak, tr.prev_s, tr.prev_t,
-                              tr.count)
-            if dense:
-                _dense_track(x, k2, u, t, dt, on, True, window, lay, deck, car, b, ctrl,
-                             convective, tr, channels)
-            else:
-                for k in range(lay.nbody):
-                    for w in range(2):
-                        dof = car.body_dofs[k, w]
-                        if dof >= 0:
-                            _track(lay.c_body + 4 * k + 2 * w + 1, k2[lay.q + lay.d + dof], t,
-                                   tr.peak, tr.prev_s, tr.prev_t, tr.count)
-                for s in range(lay.s):
-                    _track(lay.c_force + s, u[s], t, tr.peak, tr.prev_s, tr.prev_t, tr.count)
-            acc = _body_acc(k2, lay, car)
+            acc = _left_limit(x, t, dt, on, shapes, channels, dense, model, stages, work, tr)
             rms_acc += 0.5 * (prev_acc2 + acc * acc) * dt
-            _restart_jumps(lay, car, tr)
         # the free phase: every axle off the span
-        t_exit = t
         if fr.exact[fr.index[b]]:
-            _free_exact(b, x, t_exit, row, mid, lay, car, ctrl, st, fr, out, tr, work)
+            _free_exact(b, x, t, row, model, st, fr, out, tr, rigid)
         else:
-            dt = st.dt_free[b]
-            n_sub = st.n_sub[b]
-            for step in range(st.n_free[b] + 1):
-                t = t_exit + step * dt
-                _deriv(x, k1, off, psi, dpsi, lay, deck, car, b, ctrl, convective, wc, wcd, f, r,
-                       rd, u)
-                _track_sample(x, k1, t, False, lay, deck, car, b, wc, u, r, rd, tr)
-                if step == 0 or n_sub == 1:
-                    # (a sub-stepped vehicle is tracked at its sub-steps, below)
-                    _track_vehicle(x, k1, u, t, lay, car, tr)
-                if out.record:
-                    _record(out, b, row, t, x, k1, u, wc, mid, lay, deck, car)
-                    row += 1
-                if step == st.n_free[b]:
-                    break
-                for i in range(ns):
-                    xv[i] = x[i]
-                _rk4_step(x, k1, t, dt, off, lay, deck, car, b, ctrl, convective, shapes, scratch)
-                if n_sub > 1 and lay.d:
-                    # the uncoupled vehicle: redo its part of the step with n_sub RK4 sub-steps
-                    _vehicle(xv, ks[0], zero, zero, lay, car, b, ctrl, f, r, rd, u)
-                    _vehicle_substeps(xv, t, dt / n_sub, n_sub, False, fr.vehicle[b], lay, car,
-                                      b, ctrl, tr, zero, f, r, rd, u, ks, xs)
-                    for i in range(lay.q, lay.z):
-                        x[i] = xv[i]
-                    for i in range(lay.ua, ns):
-                        x[i] = xv[i]
-        limit = ctrl.params[b, C_LIMIT]
-        for c in range(nch):
-            out.peaks[b, c] = tr.peak[c]
+            _free_rk4(x, t, b, model, st, fr, out, row, stages, rigid, tr)
+        limit = model.row[lay.row.ctrl + C_LIMIT]
+        for ch in range(nch):
+            out.peaks[b, ch] = tr.peak[ch]
         if ctrl.kind != PASSIVE:
             for s in range(lay.s):
                 # the parabola overshoots the flat top of a saturated force
@@ -950,17 +1252,15 @@ def integrate_batch(lay, deck, car, ctrl, convective, mid, st, fr, out):
         out.final_state[b, :] = x
 
 
-@njit(cache=True)
-def _record(out, b, row, t, x, k1, u, wc, mid, lay, deck, car):
+@njit(**_BORROWING)
+def _record(out, b, row, t, x, k1, model, work):
+    """History row of a sample of the coupled system (state x, derivative k1)."""
+    lay = model.lay
     n = lay.n
-    dd = 0.0
-    da = 0.0
-    for j in range(n):
-        dd += deck.phi_pts[b, mid, j] * x[j]
-        da += deck.phi_pts[b, mid, j] * k1[n + j]
+    at = lay.row.phi_pts + model.mid * n
     out.hist_t[b, row] = t
-    out.hist[b, row, H_MID_DISP] = dd
-    out.hist[b, row, H_MID_ACC] = da
-    _record_vehicle(out, b, row, x, k1, u, lay, car, wc[0])
+    out.hist[b, row, H_MID_DISP] = _dot_state(model.row, at, x, 0, n)
+    out.hist[b, row, H_MID_ACC] = _dot_state(model.row, at, k1, n, n)
+    _record_vehicle(out, b, row, x, k1, model, work)
     for k in range(lay.m):
         out.hist_tmd[b, row, k] = x[lay.z + k]
