@@ -41,6 +41,10 @@ BODY_PEAKS: dict[str, tuple[str, str]] = {
     "body_pitch_max": ("rad", "max abs pitch of each body (NaN: the body does not pitch)"),
     "body_pitch_acc_max": ("rad/s^2", "max abs pitch acceleration of each body"),
 }
+#: with the per-body peaks (dim ``body``)
+BODY_RMS: dict[str, tuple[str, str]] = {
+    "body_bounce_acc_rms": ("m/s^2", "rms bounce acceleration of each body during the crossing"),
+}
 TMD_PEAKS: dict[str, tuple[str, str]] = {
     "tmd_stroke_max": ("m", "max abs TMD displacement relative to the deck over the run"),
 }
@@ -59,6 +63,14 @@ HISTORIES: dict[str, tuple[str, str]] = {
     "actuator_force": ("N", "actuator force on the body"),
     "tmd_disp": ("m", "TMD mass displacement"),
 }
+#: every body, axle and suspension (dims (time, body|axle|suspension)) of a vehicle with
+#: more than one of any; HISTORIES keep the first of each under the quarter car's names
+VEHICLE_HISTORIES: dict[str, tuple[str, str, str]] = {
+    "body_bounce": ("body", "m", "bounce of each vehicle body"),
+    "body_bounce_acc": ("body", "m/s^2", "bounce acceleration of each vehicle body"),
+    "axle_contact_disp": ("axle", "m", "deck displacement under each axle (0 off the span)"),
+    "suspension_actuator_force": ("suspension", "N", "actuator force of each suspension"),
+}
 MODAL: dict[str, tuple[str, str]] = {
     "frequency": ("Hz", "bridge natural frequency f_j"),
     "critical_speed_paper": ("m/s", "critical speed 2 f_j L (paper Eq. 5)"),
@@ -70,9 +82,12 @@ COORDS: dict[str, tuple[str, str]] = {
     "tmd_index": ("1", "TMD number in the layout"),
     "point": ("1", "deck output point x / L"),
     "body": ("1", "vehicle body number"),
+    "axle": ("1", "axle number, front first"),
+    "suspension": ("1", "suspension (actuator) number"),
 }
-ALL_VARIABLES = {**PEAKS, **POINT_PEAKS, **ENVELOPES, **BODY_PEAKS, **TMD_PEAKS, **TMD_CONSTANTS,
-                 **HISTORIES, **MODAL, **COORDS}
+ALL_VARIABLES = {**PEAKS, **POINT_PEAKS, **ENVELOPES, **BODY_PEAKS, **BODY_RMS, **TMD_PEAKS,
+                 **TMD_CONSTANTS, **HISTORIES,
+                 **{k: v[1:] for k, v in VEHICLE_HISTORIES.items()}, **MODAL, **COORDS}
 
 
 def attrs(name: str) -> dict[str, str]:
@@ -117,6 +132,13 @@ def per_body(scenario: Scenario) -> bool:
     return len(vm.body_dofs) > 1 or bool((vm.body_dofs[:, 1] >= 0).any())
 
 
+def per_part_histories(scenario: Scenario) -> bool:
+    """Whether a scenario's histories carry VEHICLE_HISTORIES (more than one body, axle or
+    suspension)."""
+    vm = scenario.vehicle.matrices
+    return max(len(vm.body_dofs), scenario.vehicle.n_axles, len(vm.suspension_axle)) > 1
+
+
 def scenario_dataset(scenario: Scenario, result: BatchResult, index: int,
                      resolved: dict[str, Any] | None = None) -> xr.Dataset:
     """One scenario of a batch result as a Dataset following the contract."""
@@ -140,6 +162,9 @@ def scenario_dataset(scenario: Scenario, result: BatchResult, index: int,
         ds = ds.assign_coords(body=("body", np.arange(nbody), attrs("body")))
         for k, name in enumerate(BODY_PEAKS):
             ds[name] = ("body", result.body_peaks[index, :, k], attrs(name))
+        if result.body_bounce_acc_rms is not None:
+            ds["body_bounce_acc_rms"] = ("body", result.body_bounce_acc_rms[index],
+                                         attrs("body_bounce_acc_rms"))
     ds["tmd_span_fraction"] = ("tmd_index", np.array([t.span_fraction for t in scenario.tmds]),
                                {"units": "1", "long_name": "TMD position x / L"})
     ds["speed_parameter"] = xr.DataArray(
@@ -157,6 +182,13 @@ def scenario_dataset(scenario: Scenario, result: BatchResult, index: int,
         for name, series in result.histories.items():
             ds[name] = ("time", series[index], attrs(name))
         ds["tmd_disp"] = (("tmd_index", "time"), result.tmd_disp[index], attrs("tmd_disp"))
+        if result.vehicle_histories is not None and per_part_histories(scenario):
+            for name, series in result.vehicle_histories.items():
+                dim = VEHICLE_HISTORIES[name][0]
+                values = series[index]
+                if dim not in ds.coords:
+                    ds = ds.assign_coords({dim: (dim, np.arange(values.shape[1]), attrs(dim))})
+                ds[name] = (("time", dim), values, attrs(name))
     if resolved is not None:
         ds.attrs["config"] = yaml.safe_dump(resolved, sort_keys=False)
     from vbi import __version__

@@ -23,6 +23,9 @@ PEAK_NAMES = (
 )
 HISTORY_NAMES = ("midspan_disp", "midspan_acc", "body_disp", "body_acc", "contact_disp",
                  "actuator_force")
+#: per-body, per-axle and per-suspension histories (T_b, k) of BatchResult.vehicle_histories
+VEHICLE_HISTORY_NAMES = ("body_bounce", "body_bounce_acc", "axle_contact_disp",
+                         "suspension_actuator_force")
 #: per-body peaks (B, n_bodies, 4), in the kernel's channel order
 BODY_PEAK_NAMES = ("body_bounce_max", "body_bounce_acc_max", "body_pitch_max",
                    "body_pitch_acc_max")
@@ -38,7 +41,11 @@ class BatchResult:
     asked points; ``body_peaks`` (B, n_bodies, 4) in BODY_PEAK_NAMES order (NaN for a body
     without pitch); ``tmd_stroke_max`` (B, m); ``ok`` (B,) is False where the run went
     non-finite (its peaks are NaN). Histories, when asked for, are per scenario on its
-    own step times: ``time[b]`` (T_b,), ``histories[name][b]`` (T_b,), ``tmd_disp[b]`` (m, T_b).
+    own step times: ``time[b]`` (T_b,), ``histories[name][b]`` (T_b,), ``tmd_disp[b]`` (m, T_b)
+    (the quarter car's names: the first body, axle and suspension), and every body, axle
+    and suspension in ``vehicle_histories[name][b]`` (T_b, k), names in
+    VEHICLE_HISTORY_NAMES. ``body_bounce_acc_rms`` (B, n_bodies): each body's rms bounce
+    acceleration over the crossing (``peaks["body_acc_rms"]`` is the first body's).
     """
 
     peaks: dict[str, np.ndarray]
@@ -52,6 +59,8 @@ class BatchResult:
     deck_acc_max: np.ndarray | None = None
     body_peaks: np.ndarray | None = None
     points: np.ndarray | None = None
+    body_bounce_acc_rms: np.ndarray | None = None
+    vehicle_histories: dict[str, list[np.ndarray]] | None = None
 
 
 def run_batch(scenarios: Sequence[Scenario], histories: bool = False,
@@ -67,17 +76,19 @@ def run_batch(scenarios: Sequence[Scenario], histories: bool = False,
     n_rows = int((st.n_on + st.n_free).max()) + 1 if histories else 1
     rows = nb if histories else 1
     out = kernel.Out(
-        peaks=np.zeros((nb, lay.n_channels)), body_acc_rms=np.zeros(nb),
+        peaks=np.zeros((nb, lay.n_channels)), body_acc_rms=np.zeros((nb, lay.nbody)),
         final_state=np.zeros((nb, lay.size)), record=bool(histories),
         hist_t=np.full((rows, n_rows), np.nan), hist=np.full((rows, n_rows, kernel.N_HIST), np.nan),
-        hist_tmd=np.full((rows, n_rows, lay.m), np.nan))
+        hist_tmd=np.full((rows, n_rows, lay.m), np.nan),
+        hist_vehicle=np.full((rows, n_rows, lay.n_hist_vehicle), np.nan))
     fp = free_propagators(asm.arrays, lay.n, lay.m, st.dt_free, st.n_sub)
     free = kernel.Free(fp.index, fp.exact, fp.n_keep, fp.mu, fp.vinv, fp.vw, fp.gain, fp.vehicle)
     kernel.integrate_batch(lay, asm.deck, asm.car, asm.control, asm.convective, asm.mid,
                            st.kernel(), free, out)
     peaks, final = out.peaks, out.final_state
-    rms = out.body_acc_rms
-    ok = np.isfinite(peaks).all(axis=1) & np.isfinite(final).all(axis=1) & np.isfinite(rms)
+    rms = out.body_acc_rms[:, 0] if lay.nbody else np.zeros(nb)
+    ok = (np.isfinite(peaks).all(axis=1) & np.isfinite(final).all(axis=1)
+          & np.isfinite(out.body_acc_rms).all(axis=1))
     tmd_peaks = peaks[:, lay.c_tmd:lay.c_tmd + lay.m].copy()
     disp = peaks[:, lay.c_disp:lay.c_disp + lay.p]
     acc = peaks[:, lay.c_acc:lay.c_acc + lay.p]
@@ -101,11 +112,12 @@ def run_batch(scenarios: Sequence[Scenario], histories: bool = False,
     deck_acc = acc[:, :asked].copy()
     for name in res:
         res[name][~ok] = np.nan
-    for arr in (tmd_peaks, deck_disp, deck_acc, body):
+    body_rms = out.body_acc_rms.copy()
+    for arr in (tmd_peaks, deck_disp, deck_acc, body, body_rms):
         arr[~ok] = np.nan
     result = {"peaks": res, "tmd_stroke_max": tmd_peaks, "ok": ok, "final_state": final,
               "deck_disp_max": deck_disp, "deck_acc_max": deck_acc, "body_peaks": body,
-              "points": np.array(points, dtype=float)}
+              "points": np.array(points, dtype=float), "body_bounce_acc_rms": body_rms}
     if histories:
         length = st.n_on + st.n_free + 1
         result["time"] = [out.hist_t[b, : length[b]].copy() for b in range(nb)]
@@ -114,6 +126,12 @@ def run_batch(scenarios: Sequence[Scenario], histories: bool = False,
             for c, name in enumerate(HISTORY_NAMES)
         }
         result["tmd_disp"] = [out.hist_tmd[b, : length[b]].T.copy() for b in range(nb)]
+        columns = dict(zip(VEHICLE_HISTORY_NAMES, (
+            slice(lay.h_bounce, lay.h_bounce_acc), slice(lay.h_bounce_acc, lay.h_contact),
+            slice(lay.h_contact, lay.h_force), slice(lay.h_force, lay.n_hist_vehicle)), strict=True))
+        result["vehicle_histories"] = {
+            name: [out.hist_vehicle[b, : length[b], cols].copy() for b in range(nb)]
+            for name, cols in columns.items()}
     return BatchResult(**result)
 
 

@@ -135,6 +135,11 @@ class Layout(NamedTuple):
     c_force: int  # s actuator forces
     c_tmd: int  # m TMD strokes
     n_channels: int
+    h_bounce: int  # vehicle history columns: each body's bounce (nbody), its acceleration
+    h_bounce_acc: int
+    h_contact: int  # the ground under each axle (a)
+    h_force: int  # each actuator's force (s)
+    n_hist_vehicle: int
     row: RowOffsets
     ints: IntOffsets
     work: WorkOffsets
@@ -181,7 +186,8 @@ def layout(n: int, m: int, d: int, a: int, s: int, p: int, nbody: int) -> Layout
     work = WorkOffsets(**_offsets((("deck_disp", a), ("deck_vel", a), ("contact_force", a),
                                    ("stroke", s), ("stroke_rate", s), ("actuator", s))))
     return Layout(n, m, d, a, s, p, nbody, q, q + d, z, z + m, ua, ua + s, 0, p, c_body,
-                  c_stroke, c_force, c_tmd, c_tmd + m, row, ints, work)
+                  c_stroke, c_force, c_tmd, c_tmd + m, 0, nbody, 2 * nbody, 2 * nbody + a,
+                  2 * nbody + a + s, row, ints, work)
 
 
 class Deck(NamedTuple):
@@ -274,12 +280,13 @@ class Trackers(NamedTuple):
 
 class Out(NamedTuple):
     peaks: np.ndarray  # (B, n_channels)
-    body_acc_rms: np.ndarray  # (B,)
+    body_acc_rms: np.ndarray  # (B, nbody) each body's bounce acceleration, rms over the crossing
     final_state: np.ndarray  # (B, size)
     record: bool
     hist_t: np.ndarray  # (B, H) when record
     hist: np.ndarray  # (B, H, N_HIST)
     hist_tmd: np.ndarray  # (B, H, m)
+    hist_vehicle: np.ndarray  # (B, H, n_hist_vehicle): Layout's h_* columns
 
 
 @njit(cache=True, inline="always")
@@ -801,11 +808,14 @@ def _restart_jumps(lay, tr):
 
 
 @njit(cache=True, inline="always")
-def _body_acc(dx, lay, ints):
-    """Bounce acceleration of the first body (0 without bodies)."""
-    if lay.nbody == 0:
-        return 0.0
-    return dx[lay.qd + ints[lay.ints.body_dofs]]
+def _accumulate_rms(dx, dt, add, lay, ints, rms):
+    """Trapezoidal integral of each body's squared bounce acceleration (dx its derivative):
+    rms[0] the integrals, rms[1] the previous squares; ``add`` the panel ending here."""
+    for k in range(lay.nbody):
+        acc = dx[lay.qd + ints[lay.ints.body_dofs + 2 * k]]
+        if add:
+            rms[0, k] += 0.5 * (rms[1, k] + acc * acc) * dt
+        rms[1, k] = acc * acc
 
 
 class Rigid(NamedTuple):
@@ -964,9 +974,19 @@ def _record_free(out, b, row, t, x, q, nk, fi, gain, model, rigid):
 @njit(**_BORROWING)
 def _record_vehicle(out, b, row, x, dx, model, work):
     """The vehicle's history channels: every body's bounce and its acceleration, every
-    axle's ground displacement (work's deck_disp), every actuator's force."""
+    axle's ground displacement (work's deck_disp), every actuator's force; the first of
+    each also in the quarter car's channels of ``out.hist``."""
     lay = model.lay
     ints = model.ints
+    hv = out.hist_vehicle
+    for k in range(lay.nbody):
+        dof = ints[lay.ints.body_dofs + 2 * k]
+        hv[b, row, lay.h_bounce + k] = x[lay.q + dof]
+        hv[b, row, lay.h_bounce_acc + k] = dx[lay.qd + dof]
+    for a in range(lay.a):
+        hv[b, row, lay.h_contact + a] = work[lay.work.deck_disp + a]
+    for s in range(lay.s):
+        hv[b, row, lay.h_force + s] = work[lay.work.actuator + s]
     if lay.nbody:
         dof = ints[lay.ints.body_dofs]
         out.hist[b, row, H_BODY_DISP] = x[lay.q + dof]
@@ -1093,7 +1113,7 @@ def _pack_ints(lay, car):
 def _left_limit(x, t, dt, on, shapes, channels, dense, model, stages, work, tr):
     """Samples at a segment's end (the next event) with the axles still as they were: the
     left limits of the deck accelerations, strokes, body accelerations and forces, whose
-    parabolic refinement then restarts. Returns the body acceleration (for the rms)."""
+    parabolic refinement then restarts. Leaves the derivative there in stages.k2."""
     lay = model.lay
     peak, prev_s, prev_t, count = tr
     k2 = stages.k2
@@ -1117,9 +1137,7 @@ def _left_limit(x, t, dt, on, shapes, channels, dense, model, stages, work, tr):
         for s in range(lay.s):
             _track(lay.c_force + s, work[lay.work.actuator + s], t, peak, prev_s, prev_t,
                    count)
-    acc = _body_acc(k2, lay, model.ints)
     _restart_jumps(lay, tr)
-    return acc
 
 
 @njit(**_BORROWING)
@@ -1185,6 +1203,7 @@ def integrate_batch(lay, deck, car, ctrl, convective, mid, st, fr, out):
     tr = Trackers(np.zeros(nch), np.zeros((nch, 2)), np.zeros((nch, 2)),
                   np.zeros(nch, dtype=np.int64))
     n_seg = st.seg_n.shape[1]
+    rms = np.zeros((2, lay.nbody))
     # fuzzy runs: the body accelerations and the forces have corners (_dense_peaks)
     fuzzy = ctrl.kind == FUZZY and lay.s > 0
     channels = _dense_channels(lay, ints)
@@ -1197,8 +1216,7 @@ def integrate_batch(lay, deck, car, ctrl, convective, mid, st, fr, out):
         x[:] = 0.0
         tr.peak[:] = 0.0
         tr.count[:] = 0
-        rms_acc = 0.0
-        prev_acc2 = 0.0
+        rms[:, :] = 0.0
         crossing = 0.0
         row = 0
         t = 0.0
@@ -1224,17 +1242,14 @@ def integrate_batch(lay, deck, car, ctrl, convective, mid, st, fr, out):
                 if fuzzy:
                     _dense_track(x, k1, t, dt, on, False, channels, dense, model, work, tr)
                     _dense_shift(x, k1, dense)  # the last two samples, for _dense_peaks
-                acc = _body_acc(k1, lay, ints)
-                if step > 0:
-                    rms_acc += 0.5 * (prev_acc2 + acc * acc) * dt
-                prev_acc2 = acc * acc
+                _accumulate_rms(k1, dt, step > 0, lay, ints, rms)
                 if out.record:
                     _record(out, b, row, t, x, k1, model, work)
                     row += 1
                 _rk4_step(x, t, dt, on, shapes, model, stages, work)
             t = t0 + steps * dt
-            acc = _left_limit(x, t, dt, on, shapes, channels, dense, model, stages, work, tr)
-            rms_acc += 0.5 * (prev_acc2 + acc * acc) * dt
+            _left_limit(x, t, dt, on, shapes, channels, dense, model, stages, work, tr)
+            _accumulate_rms(stages.k2, dt, True, lay, ints, rms)
         # the free phase: every axle off the span
         if fr.exact[fr.index[b]]:
             _free_exact(b, x, t, row, model, st, fr, out, tr, rigid)
@@ -1248,7 +1263,8 @@ def integrate_batch(lay, deck, car, ctrl, convective, mid, st, fr, out):
                 # the parabola overshoots the flat top of a saturated force
                 if out.peaks[b, lay.c_force + s] > limit:
                     out.peaks[b, lay.c_force + s] = limit
-        out.body_acc_rms[b] = np.sqrt(rms_acc / crossing) if lay.nbody else 0.0
+        for k in range(lay.nbody):
+            out.body_acc_rms[b, k] = np.sqrt(rms[0, k] / crossing)
         out.final_state[b, :] = x
 
 
