@@ -8,8 +8,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from vbi.engine import kernel
-from vbi.engine.assemble import assemble
+from vbi.engine.assemble import assemble, output_points
 from vbi.engine.free import free_propagators
+from vbi.engine.moving_force import run_force_trains
 from vbi.engine.scenario import Scenario
 from vbi.errors import ConfigError
 
@@ -58,7 +59,34 @@ def run_batch(scenarios: Sequence[Scenario], histories: bool = False,
               points: Sequence[float] = (0.5,)) -> BatchResult:
     """Integrate scenarios sharing one structure (Scenario.structure()) in one call.
 
-    ``points``: span fractions x / L of the deck output points (``deck_*_max``).
+    Vehicles without degrees of freedom (moving forces, HSLM-A trains, any axle list
+    without bodies) go to the exact modal solver :func:`vbi.engine.moving_force.run_force_trains`,
+    every other vehicle to the RK4 kernel; both give the same outputs.
+
+    Parameters
+    ----------
+    scenarios : the batch, sharing one structure
+    histories : also keep each scenario's time histories
+    points : span fractions x / L of the deck output points (``deck_*_max``)
+    """
+    require_smooth(scenarios)
+    if scenarios and is_force_train(scenarios[0]):
+        return run_forces(scenarios, histories, points)
+    return run_kernel(scenarios, histories, points)
+
+
+def run_kernel(scenarios: Sequence[Scenario], histories: bool = False,
+               points: Sequence[float] = (0.5,)) -> BatchResult:
+    """Integrate scenarios sharing one structure in the RK4 kernel (any vehicle).
+
+    :func:`run_batch` sends vehicles with degrees of freedom here; tests call it to
+    compare the kernel with the exact moving-force path.
+
+    Parameters
+    ----------
+    scenarios : the batch, sharing one structure
+    histories : also keep each scenario's time histories
+    points : span fractions x / L of the deck output points
     """
     require_smooth(scenarios)
     asm = assemble(scenarios, points)
@@ -114,6 +142,93 @@ def run_batch(scenarios: Sequence[Scenario], histories: bool = False,
             for c, name in enumerate(HISTORY_NAMES)
         }
         result["tmd_disp"] = [out.hist_tmd[b, : length[b]].T.copy() for b in range(nb)]
+    return BatchResult(**result)
+
+
+def is_force_train(scenario: Scenario) -> bool:
+    """True when the vehicle has no degrees of freedom: a train of moving constant forces.
+
+    Parameters
+    ----------
+    scenario : the scenario
+    """
+    return scenario.vehicle.matrices.n_dofs == 0
+
+
+def run_forces(scenarios: Sequence[Scenario], histories: bool = False,
+               points: Sequence[float] = (0.5,)) -> BatchResult:
+    """Moving-force trains through the exact modal solver, as a :class:`BatchResult`.
+
+    The output step follows the solver settings as the kernel's step does: ``solver.dt``
+    bounds it, ``solver.steps_per_period`` samples the fastest output rate (the highest
+    mode or the fastest forcing); the free vibration is the kernel's (1 / f_1 by default).
+    ``deck_acc_max`` sums every mode, as the kernel does.
+
+    Parameters
+    ----------
+    scenarios : the batch; every vehicle without degrees of freedom, one structure
+    histories : also keep each scenario's time histories
+    points : span fractions x / L of the deck output points
+    """
+    first = scenarios[0]
+    if any(s.structure() != first.structure() for s in scenarios[1:]):
+        raise ValueError("scenarios of one batch must share one structure "
+                         "(Scenario.structure())")
+    pts, mid = output_points(points)
+    nb, n, m = len(scenarios), first.bridge.n_modes, len(first.tmds)
+    width = max(s.vehicle.n_axles for s in scenarios)
+    offset, load = np.zeros((nb, width)), np.zeros((nb, width))
+    for b, s in enumerate(scenarios):
+        offset[b, :s.vehicle.n_axles] = s.vehicle.offsets
+        load[b, :s.vehicle.n_axles] = s.vehicle.loads
+    tmd = {name: np.array([[getattr(t, name) for t in s.tmds] for s in scenarios],
+                          dtype=float).reshape(nb, m)
+           for name in ("span_fraction", "mass", "stiffness", "damping")}
+    dt = np.array([np.inf if s.solver.dt is None else s.solver.dt for s in scenarios])
+    r = run_force_trains(
+        length=np.array([s.bridge.length for s in scenarios]),
+        flexural_rigidity=np.array([s.bridge.flexural_rigidity for s in scenarios]),
+        mass_per_length=np.array([s.bridge.mass_per_length for s in scenarios]),
+        damping_ratio=np.array([s.bridge.damping_ratios for s in scenarios]).reshape(nb, n),
+        speed=np.array([s.vehicle.speed for s in scenarios]),
+        axle_offset=offset, axle_load=load, tmd_span_fraction=tmd["span_fraction"],
+        tmd_mass=tmd["mass"], tmd_stiffness=tmd["stiffness"], tmd_damping=tmd["damping"],
+        points=pts, free_vibration=np.array([s.free_vibration_time for s in scenarios]),
+        dt=dt if np.isfinite(dt).any() else None, histories=histories,
+        samples_per_period=np.array([s.solver.steps_per_period for s in scenarios]))
+    disp, acc, final = r["deck_disp_max"], r["deck_acc_max"], r["final_state"]
+    tmd_peaks = r["tmd_stroke_max"].copy()
+    ok = r["ok"] & np.isfinite(disp).all(axis=1) & np.isfinite(acc).all(axis=1) & \
+        np.isfinite(tmd_peaks).all(axis=1) & np.isfinite(final).all(axis=1)
+    asked = len(points)
+    none = np.full(nb, np.nan)
+    res = {
+        "midspan_disp_max": disp[:, mid].copy(), "midspan_acc_max": acc[:, mid].copy(),
+        "body_disp_max": none.copy(), "body_acc_max": none.copy(),
+        "suspension_stroke_max": none.copy(), "actuator_force_max": np.zeros(nb),
+        "body_acc_rms": none.copy(),
+    }
+    static = np.array([s.bridge.static_midspan_deflection(s.vehicle.weight) for s in scenarios])
+    res["daf"] = res["midspan_disp_max"] / static
+    res["deck_disp_max_envelope"] = disp[:, :asked].max(axis=1)
+    res["deck_acc_max_envelope"] = acc[:, :asked].max(axis=1)
+    deck_disp, deck_acc = disp[:, :asked].copy(), acc[:, :asked].copy()
+    for arr in (*res.values(), tmd_peaks, deck_disp, deck_acc):
+        arr[~ok] = np.nan
+    result = {"peaks": res, "tmd_stroke_max": tmd_peaks, "ok": ok, "final_state": final,
+              "deck_disp_max": deck_disp, "deck_acc_max": deck_acc,
+              "body_peaks": np.full((nb, 0, 4), np.nan), "points": np.array(points, dtype=float)}
+    if histories:
+        result["time"] = r["time"]
+        zeros = [np.zeros_like(t) for t in r["time"]]
+        result["histories"] = {
+            "midspan_disp": [h[:, mid].copy() for h in r["deck_disp"]],
+            "midspan_acc": [h[:, mid].copy() for h in r["deck_acc"]],
+            "body_disp": zeros, "body_acc": [z.copy() for z in zeros],
+            "contact_disp": r["contact_disp"],
+            "actuator_force": [z.copy() for z in zeros],
+        }
+        result["tmd_disp"] = [h.T.copy() for h in r["tmd_disp"]]
     return BatchResult(**result)
 
 

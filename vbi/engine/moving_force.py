@@ -19,7 +19,9 @@ entry or exit is split there; the state is exact at every sample, whatever the s
 step only resolves the outputs (see :func:`output_step`).
 
 Outputs: deck displacement (all modes) at span points, deck acceleration at the same points
-summed over the modes up to ``max_frequency`` (EN 1990 A2.4.4.2.1(4)P by default), TMD strokes.
+summed over every mode (the definition of every engine path, so a store never mixes two), or
+over the modes up to ``max_frequency`` when asked (``"en1990"``: EN 1990 A2.4.4.2.1(4)P),
+TMD strokes, and with histories the deck displacement under the first axle.
 Peaks are refined between samples: cubic Hermite with the known rate for displacements and
 strokes, a three-point parabola for accelerations (the kernel's trackers).
 
@@ -156,7 +158,7 @@ def _validate(length, flexural_rigidity, mass_per_length, damping_ratio, speed, 
                               "axles must be in order: offsets non-decreasing")
     if dt is not None:
         dt = np.broadcast_to(np.asarray(dt, dtype=float), (nb,))
-        _require("dt", dt, np.isfinite(dt) & (dt > 0.0), "must be a finite number > 0 [s]")
+        _require("dt", dt, ~np.isnan(dt) & (dt > 0.0), "must be a number > 0 [s] (inf: no bound)")
     return out, n, m
 
 
@@ -316,11 +318,12 @@ def _re(g, r, q, nk):
 def force_train_kernel(index, n_keep, lam, gmat, cols, ncol, g_disp, g_rate, g_acc, g_force,
                        g_stroke, g_stroke_rate, g_tmd, g_state, length, speed, offset, load,
                        n_axle, h, n_steps, peaks, final, record, row0, hist_t, hist_disp,
-                       hist_acc, hist_tmd):
+                       hist_acc, hist_tmd, hist_contact):
     """Propagate every scenario exactly over its output grid, tracking the peaks.
 
     Axles 0..n_axle[b]-1 of ``offset``/``load`` are the loaded ones, in order. ``peaks``
-    (B, 2P + m): per point |disp| then |acc|, then the TMD strokes.
+    (B, 2P + m): per point |disp| then |acc|, then the TMD strokes. With ``record`` the
+    histories also keep the deck displacement under the first axle (0 off the span).
     """
     nb = speed.shape[0]
     n = gmat.shape[2]
@@ -436,6 +439,13 @@ def force_train_kernel(index, n_keep, lam, gmat, cols, ncol, g_disp, g_rate, g_a
                     hist_tmd[row0[b] + s, i] = _re(gt, i, q, nk)
             if record:
                 hist_t[row0[b] + s] = t1
+                x1 = v * t1 - off[0]
+                contact = 0.0
+                if 0.0 <= x1 <= span:
+                    for j in range(n):
+                        contact += math.sin((j + 1) * math.pi * x1 / span) * _re(
+                            g_state[u], j, q, nk)
+                hist_contact[row0[b] + s] = contact
         for c in range(nch):
             peaks[b, c] = peak[c]
         for i in range(ns):
@@ -448,8 +458,8 @@ def force_train_kernel(index, n_keep, lam, gmat, cols, ncol, g_disp, g_rate, g_a
 def run_force_trains(*, length, flexural_rigidity, mass_per_length, damping_ratio, speed,
                      axle_offset, axle_load, tmd_span_fraction, tmd_mass, tmd_stiffness,
                      tmd_damping, points, free_vibration, dt=None, histories: bool = False,
-                     max_frequency: float | None = None,
-                     samples_per_period: float = SAMPLES_PER_PERIOD) -> dict:
+                     max_frequency: float | str | None = None,
+                     samples_per_period: float | np.ndarray = SAMPLES_PER_PERIOD) -> dict:
     """Exact response of B decks to trains of moving constant forces.
 
     Parameters
@@ -463,12 +473,15 @@ def run_force_trains(*, length, flexural_rigidity, mass_per_length, damping_rati
         deck: position x/L, [kg], [N/m], [N s/m]; m may be 0.
     points : (P,) span fractions where the deck outputs are taken.
     free_vibration : (B,) [s] run on after the last axle leaves.
-    dt : None, a float or (B,) largest output step [s]; None = :func:`output_step`.
+    dt : None, a float or (B,) largest output step [s] (inf: no bound); None =
+        :func:`output_step`.
     histories : also return per-scenario time histories.
     max_frequency : [Hz] upper end of the band of the deck acceleration (modes with
-        f_j <= max_frequency are summed) and of the sampling; None = max(30 Hz, 1.5 f_1, f_3)
-        (EN 1990 A2.4.4.2.1(4)P). Displacements always use every mode.
-    samples_per_period : samples per period of the band edge (or in-band forcing).
+        f_j <= max_frequency are summed) and of the sampling; None = every mode (what the
+        RK4 kernel sums, the engine's one definition of ``deck_acc_max``); ``"en1990"`` =
+        max(30 Hz, 1.5 f_1, f_3) (EN 1990 A2.4.4.2.1(4)P). Displacements use every mode.
+    samples_per_period : float or (B,) samples per period of the band edge (or of the
+        fastest in-band forcing).
 
     Returns
     -------
@@ -481,17 +494,10 @@ def run_force_trains(*, length, flexural_rigidity, mass_per_length, damping_rati
     v, n, m = _validate(length, flexural_rigidity, mass_per_length, damping_ratio, speed,
                         axle_offset, axle_load, tmd_span_fraction, tmd_mass, tmd_stiffness,
                         tmd_damping, points, free_vibration, dt)
-    if isinstance(samples_per_period, bool) or not samples_per_period > 0:
-        raise ConfigError("samples_per_period", samples_per_period, "must be a number > 0")
     nb = v["length"].shape[0]
+    spp = _samples_per_period(samples_per_period, nb)
     a = _deck_modes(v, n)
-    f1 = a["omega"][:, 0] / (2.0 * np.pi)
-    if max_frequency is None:
-        band = default_band(f1)
-    else:
-        if isinstance(max_frequency, bool) or not float(max_frequency) > 0:
-            raise ConfigError("max_frequency", max_frequency, "must be null or a number > 0 [Hz]")
-        band = np.full(nb, float(max_frequency))
+    band = _band(max_frequency, a["omega"] / (2.0 * np.pi))
     index, exact, n_keep, lam, gmat, cols, ncol, g, n_band = _structures(
         a, n, m, v["points"], band)
     # loaded axles first, in order (padding with load 0 dropped)
@@ -504,8 +510,7 @@ def run_force_trains(*, length, flexural_rigidity, mass_per_length, damping_rati
     t_end = (last + v["length"]) / v["speed"] + v["free_vibration"]
     # a band edge below f_1 still samples mode 1, which the accelerations always include
     f_top = a["omega"][np.arange(nb), n_band - 1] / (2.0 * np.pi)
-    step = output_step(np.maximum(band, f_top), n_band, v["speed"], v["length"],
-                       samples_per_period)
+    step = output_step(np.maximum(band, f_top), n_band, v["speed"], v["length"], spp)
     if dt is not None:
         step = np.minimum(step, np.broadcast_to(np.asarray(dt, dtype=float), (nb,)))
     n_steps = np.maximum(np.ceil(t_end / step - 1e-9), 1).astype(np.int64)
@@ -518,12 +523,14 @@ def run_force_trains(*, length, flexural_rigidity, mass_per_length, damping_rati
     hist_disp = np.zeros((total, npt))
     hist_acc = np.zeros((total, npt))
     hist_tmd = np.zeros((total, m))
+    hist_contact = np.zeros(total)
     peaks = np.zeros((nb, 2 * npt + m))
     final = np.zeros((nb, 2 * n + 2 * m))
     force_train_kernel(index, n_keep, lam, gmat, cols, ncol, g["disp"], g["rate"], g["acc"],
                        g["force_acc"], g["stroke"], g["stroke_rate"], g["tmd"], g["state"],
                        v["length"], v["speed"], offs, loads, n_axle, h, n_steps, peaks, final,
-                       bool(histories), row0, hist_t, hist_disp, hist_acc, hist_tmd)
+                       bool(histories), row0, hist_t, hist_disp, hist_acc, hist_tmd,
+                       hist_contact)
     ok = exact[index]
     peaks[~ok] = np.nan
     final[~ok] = np.nan
@@ -537,4 +544,34 @@ def run_force_trains(*, length, flexural_rigidity, mass_per_length, damping_rati
         out["deck_disp"] = [hist_disp[c] for c in cut]
         out["deck_acc"] = [hist_acc[c] for c in cut]
         out["tmd_disp"] = [hist_tmd[c] for c in cut]
+        out["contact_disp"] = [hist_contact[c] for c in cut]
     return out
+
+
+def _samples_per_period(value, nb: int) -> np.ndarray:
+    """``samples_per_period`` as (B,) numbers > 0; ConfigError otherwise."""
+    if isinstance(value, bool):
+        raise ConfigError("samples_per_period", value, "must be a number > 0")
+    try:
+        spp = np.broadcast_to(np.asarray(value, dtype=float), (nb,))
+    except (TypeError, ValueError):
+        raise ConfigError("samples_per_period", value, "must be a number > 0 or (B,) of them"
+                          ) from None
+    _require("samples_per_period", spp, np.isfinite(spp) & (spp > 0.0), "must be a number > 0")
+    return spp
+
+
+def _band(max_frequency, frequencies: np.ndarray) -> np.ndarray:
+    """Band edge [Hz] (B,) of the deck accelerations from ``max_frequency`` (see
+    :func:`run_force_trains`), given the natural frequencies (B, n) [Hz]."""
+    if max_frequency is None:
+        return frequencies[:, -1].copy()
+    if isinstance(max_frequency, str):
+        if max_frequency != "en1990":
+            raise ConfigError("max_frequency", max_frequency,
+                              "must be null, 'en1990' or a number > 0 [Hz]")
+        return default_band(frequencies[:, 0])
+    if isinstance(max_frequency, bool) or not float(max_frequency) > 0:
+        raise ConfigError("max_frequency", max_frequency,
+                          "must be null, 'en1990' or a number > 0 [Hz]")
+    return np.full(frequencies.shape[0], float(max_frequency))
