@@ -405,6 +405,18 @@ def force_train_kernel(index, n_keep, lam, gmat, cols, ncol, g_disp, g_rate, g_a
                     _set_z(z, n, lo, hi, v, tc, off, ld, span)
                     t_in = off[hi] / v if hi < na else np.inf
                     t_out = (off[lo] + span) / v if lo < hi else np.inf
+                    if tc > t0:
+                        # the acceleration has a corner here (the modal force's slope
+                        # jumps): sample it and start a new parabola segment, as the
+                        # kernel's trackers do at its events
+                        for p in range(npt):
+                            acc_p = _re(ga, p, q, nk)
+                            if hi > lo:
+                                for j in range(n):
+                                    acc_p -= gf[p, j] * z[j].imag
+                            _track(2 * p + 1, acc_p, tc, peak, prev_s, prev_t, count)
+                            count[2 * p + 1] = 0
+                            _track(2 * p + 1, acc_p, tc, peak, prev_s, prev_t, count)
                 if tc == t0:
                     if hi > lo:
                         for k in range(nk):
