@@ -7,6 +7,7 @@ that name the full dotted path. Knows nothing of Hydra beyond accepting a DictCo
 from __future__ import annotations
 
 import copy
+import json
 from collections.abc import Mapping
 from typing import Any
 
@@ -231,7 +232,39 @@ def resolve_vehicle(given: Any) -> dict[str, Any]:
 
 
 def build_vehicle(section: Mapping[str, Any]) -> Vehicle:
-    """Vehicle from a resolved ``vehicle`` section (see :func:`resolve_vehicle`)."""
+    """Vehicle from a resolved ``vehicle`` section (see :func:`resolve_vehicle`).
+
+    A sweep builds the same vehicle at many speeds: the speed-free part (validated axles,
+    bodies and matrices, which do not depend on the speed) is built once per distinct
+    section and copied with each speed (an HSLM-A train's 50 axles cost ~1 ms each time).
+
+    Parameters
+    ----------
+    section : the resolved ``vehicle`` section
+    """
+    rest = {k: v for k, v in section.items() if k != "speed"}
+    try:
+        key = json.dumps(rest, sort_keys=True)
+    except (TypeError, ValueError):  # not plain data: build it directly
+        return _build_vehicle(section)
+    template = _VEHICLES.get(key)
+    if template is None:
+        vehicle = _build_vehicle(section)
+        _VEHICLES[key] = vehicle
+        while len(_VEHICLES) > _VEHICLE_CACHE:
+            _VEHICLES.pop(next(iter(_VEHICLES)))
+        return vehicle
+    vehicle = copy.copy(template)
+    object.__setattr__(vehicle, "speed", check_number("vehicle.speed", section["speed"]))
+    return vehicle
+
+
+#: speed-free vehicles by their section (JSON), oldest first; see build_vehicle
+_VEHICLES: dict[str, Vehicle] = {}
+_VEHICLE_CACHE = 64
+
+
+def _build_vehicle(section: Mapping[str, Any]) -> Vehicle:
     model = section["model"]
     if model == "quarter_car":
         return Vehicle.quarter_car(section["mass"], section["stiffness"], section["damping"],
