@@ -5,8 +5,8 @@ Validates, each against something independent of the solver:
   to 1e-9 of the peak, and the DAF table of REFERENCES.md to 2e-4; the undamped resonant
   case (Omega_1 = omega_1, where the step formula needs its limit) against the closed-form
   limit (sin wt - wt cos wt) / (2 w^2) to 1e-9;
-- the paper's bridge under one moving force against today's RK4 engine (vbi.simulate,
-  moving_force) within its documented accuracy (displacement 1e-4, acceleration 1e-3);
+- the paper's bridge under one moving force against the RK4 kernel
+  (vbi.engine.batch.run_kernel) within its documented accuracy (displacement 1e-4, acceleration 1e-3);
 - superposition: a train equals the sum of its axles' single-force responses shifted by
   offset / v, to 1e-6 of the peak (deck displacement, acceleration, TMD displacement);
 - a deck with two TMDs (one damped, one not) under a train: histories and final state
@@ -30,7 +30,8 @@ import pytest
 import yaml
 from scipy.integrate import solve_ivp
 
-import vbi
+from vbi.config import scenario_from_config
+from vbi.engine.batch import run_kernel
 from vbi.engine.moving_force import run_force_trains
 from vbi.errors import ConfigError
 from vbi.model import GRAVITY, Bridge
@@ -125,9 +126,11 @@ def test_undamped_resonant_limit():
 
 @pytest.mark.parametrize("speed", [42.16, 90.0])
 def test_against_rk4_engine(speed):
-    """The paper's bridge (c_eq = 1750, 2 modes) under its quarter car's weight as a force."""
-    ds = vbi.simulate({"vehicle": {"model": "moving_force", "speed": speed},
-                       "solver": {"free_vibration": 3.0}})
+    """The paper's bridge (c_eq = 1750, 2 modes) under its quarter car's weight as a force,
+    against the RK4 kernel (run_batch itself now sends moving forces to this solver)."""
+    scenario = scenario_from_config({"vehicle": {"model": "moving_force", "speed": speed},
+                                     "solver": {"free_vibration": 3.0}})
+    ds = {k: v[0] for k, v in run_kernel([scenario]).peaks.items()}
     br = Bridge()
     zeta = br.damping / (2 * br.mass_per_length * br.angular_frequencies)
     r = run([speed], [0.0], [2172.0 * GRAVITY], length=br.length, ei=br.flexural_rigidity,

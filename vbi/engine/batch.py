@@ -229,7 +229,27 @@ def run_forces(scenarios: Sequence[Scenario], histories: bool = False,
             "actuator_force": [z.copy() for z in zeros],
         }
         result["tmd_disp"] = [h.T.copy() for h in r["tmd_disp"]]
+    defective = np.flatnonzero(~r["ok"])
+    if defective.size:
+        # a nearly defective deck + TMD matrix has no eigenbasis: those scenarios take
+        # the kernel (RK4 on the span), so a force train fails only where the kernel would
+        _splice(result, defective, run_kernel([scenarios[i] for i in defective], histories,
+                                              points))
     return BatchResult(**result)
+
+
+def _splice(result: dict, rows: np.ndarray, sub: BatchResult) -> None:
+    """Overwrite ``rows`` of a BatchResult's fields (a dict) with the batch ``sub``."""
+    for name, values in sub.peaks.items():
+        result["peaks"][name][rows] = values
+    for name in ("tmd_stroke_max", "ok", "final_state", "deck_disp_max", "deck_acc_max"):
+        result[name][rows] = getattr(sub, name)
+    if sub.time is not None:
+        for k, b in enumerate(rows):
+            result["time"][b] = sub.time[k]
+            result["tmd_disp"][b] = sub.tmd_disp[k]
+            for name, series in sub.histories.items():
+                result["histories"][name][b] = series[k]
 
 
 def _max(block: np.ndarray, nb: int, empty: float) -> np.ndarray:
