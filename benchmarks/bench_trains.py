@@ -3,6 +3,7 @@ a plain per-scenario scipy solve_ivp loop on the same model, measured in the sam
 
     python benchmarks/bench_trains.py            # full: 10 trains x 400 speeds, 48-scenario baseline
     python benchmarks/bench_trains.py --quick    # 10 trains x 40 speeds, 12-scenario baseline
+    python benchmarks/bench_trains.py --sweep    # also the README's vbi-sweep command, end to end
 
 Bridge: simply supported, L = 20 m, EI = 2.4e10 N m^2, mu = 15 t/m: f_1 = 4.97 Hz, inside
 EN 1991-2 Figure 6.10's band for 20 m (80/L = 4.0 Hz to 94.76 L^-0.748 = 10.1 Hz), as a
@@ -12,17 +13,26 @@ Table 6.6, prestressed concrete, L >= 20 m); 3 modes. Speeds 40 .. 116.7 m/s (1.
 
 Baseline: one RK45 solve_ivp per scenario of M y'' + C y' + K y = f(t) (numpy right-hand
 side, matrices built once), split at every axle entry and exit, peaks from its dense output
-on a grid 4x finer than vbi's output step. Accuracies are the largest relative error of
-the displacement and acceleration peaks over the baseline's sample against vbi at 640
-samples per period (whose state is exact: tests/test_moving_force.py checks it against
-DOP853 to 1e-12). One core for both; on a shared machine the ratio, not the rate, is the
-figure (both are best-of-N, interleaved).
+on a grid 4x finer than vbi's output step, the same two outputs (mid-span displacement and
+acceleration peaks). Accuracies are the largest relative error of the displacement and
+acceleration peaks over the baseline's sample against vbi at 640 samples per period (whose
+state is exact: tests/test_moving_force.py checks it against DOP853 to 1e-12). Matched
+accuracy (issue 16): the baseline's rtol is the loosest of 1e-5 ... 1e-9 whose peak errors,
+on the first scenarios of the sample, are no larger than vbi's (``--rtol`` fixes it). vbi
+runs at the sweep's default, 30 samples per period (``solver.steps_per_period``). One core
+for both; on a shared machine the ratio, not the rate, is the figure (both are best-of-N,
+interleaved).
 """
 
 from __future__ import annotations
 
 import argparse
 import itertools
+import os
+import shutil
+import subprocess
+import sys
+import tempfile
 import time
 from concurrent.futures import ProcessPoolExecutor
 from multiprocessing import get_context
@@ -34,8 +44,17 @@ from scipy.integrate import solve_ivp
 
 from vbi.engine.moving_force import default_band, output_step, run_force_trains
 
-CONF = Path(__file__).resolve().parents[1] / "vbi" / "conf" / "vehicle"
+ROOT = Path(__file__).resolve().parents[1]
+CONF = ROOT / "vbi" / "conf" / "vehicle"
 SPAN, EI, MU, ZETA, N_MODES = 20.0, 2.4e10, 15000.0, 0.01, 3
+SAMPLES = 30.0  # the sweep's default solver.steps_per_period
+RTOLS = (1e-5, 1e-6, 1e-7, 1e-8, 1e-9)
+#: the README's command (docs/railway.md), store path appended
+SWEEP = ["sweep.axes.vehicle.option=[" + ",".join(f"hslm_a{k}" for k in range(1, 11)) + "]",
+         "sweep.axes.vehicle.speed=linspace(40,116.7,400)", "sweep.axes.bridge.n_modes=[3]",
+         "sweep.axes.tmd=[none]", "sweep.axes.controller=[passive]", "bridge.length=20",
+         "bridge.youngs_modulus=2.4e10", "bridge.second_moment=1.0",
+         "bridge.mass_per_length=15000", "bridge.damping=null", "bridge.damping_ratio=0.01"]
 
 
 def trains():
@@ -86,7 +105,8 @@ def baseline(kw, rtol):
     damp = np.diag(2 * ZETA * modal * omega)
     phi_mid = np.sin(j * np.pi / 2)
     f1 = frequency_1()
-    grid = output_step(default_band(np.array([f1])), np.array([n]), kw["speed"], SPAN) / 4
+    grid = output_step(default_band(np.array([f1])), np.array([n]), kw["speed"], SPAN,
+                       SAMPLES) / 4
     disp, acc = np.zeros(len(kw["speed"])), np.zeros(len(kw["speed"]))
     for b, v in enumerate(kw["speed"]):
         on_span = kw["axle_load"][b] > 0
@@ -126,7 +146,7 @@ def _half(args):
     speeds, part = args
     kw = envelope_inputs(speeds)
     rows = np.arange(kw["speed"].size)[part::2]
-    return run_force_trains(**subset(kw, rows))["deck_acc_max"].max()
+    return run_force_trains(**subset(kw, rows), samples_per_period=SAMPLES)["deck_acc_max"].max()
 
 
 def two_process_envelope(speeds):
@@ -135,6 +155,40 @@ def two_process_envelope(speeds):
     with ProcessPoolExecutor(2, mp_context=get_context("spawn")) as pool:
         peak = max(pool.map(_half, [(speeds, 0), (speeds, 1)]))
     return time.perf_counter() - t0, peak
+
+
+def sweep_end_to_end(repeat):
+    """Best wall time [s] of the README's vbi-sweep command (a fresh process each time:
+    imports, plan, a 2-worker LocalCluster, the store), with the load average around it."""
+    exe = Path(sys.executable).with_name("vbi-sweep")
+    best, loads = np.inf, []
+    for _ in range(repeat):
+        where = tempfile.mkdtemp(prefix="bench_trains_")
+        try:
+            loads.append(os.getloadavg()[0])
+            t0 = time.perf_counter()
+            subprocess.run([str(exe), *SWEEP, f"store.path={where}/hslm.zarr",
+                            "sweep.progress=false"], check=True, cwd=ROOT,
+                           stdout=subprocess.DEVNULL)
+            best = min(best, time.perf_counter() - t0)
+            loads.append(os.getloadavg()[0])
+        finally:
+            shutil.rmtree(where, ignore_errors=True)
+    return best, min(loads), max(loads)
+
+
+def matched_rtol(sample, ref, target, count=4):
+    """The loosest RTOLS entry whose baseline peak errors on the first ``count`` scenarios
+    are within ``target`` (vbi's (disp, acc) errors); the tightest if none is."""
+    rows = slice(0, count)
+    part = subset(sample, rows)
+    for rtol in RTOLS:
+        disp, acc = baseline(part, rtol)
+        e = (np.abs(disp / ref["deck_disp_max"][rows, 0] - 1).max(),
+             np.abs(acc / ref["deck_acc_max"][rows, 0] - 1).max())
+        if e[0] <= target[0] and e[1] <= target[1]:
+            return rtol
+    return RTOLS[-1]
 
 
 def best_time(fn, repeat, clock=time.perf_counter):
@@ -149,7 +203,10 @@ def best_time(fn, repeat, clock=time.perf_counter):
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--quick", action="store_true")
-    parser.add_argument("--rtol", type=float, default=1e-6, help="baseline RK45 rtol")
+    parser.add_argument("--rtol", type=float, default=None,
+                        help="baseline RK45 rtol (default: matched to vbi's accuracy)")
+    parser.add_argument("--sweep", action="store_true",
+                        help="also time the README's vbi-sweep command end to end")
     args = parser.parse_args()
     n_speeds, n_sample, repeat = (40, 12, 2) if args.quick else (400, 48, 3)
     speeds = np.linspace(40.0, 1.2 * 350 / 3.6, n_speeds)
@@ -162,27 +219,38 @@ def main() -> None:
     rows = np.sort(rng.choice(nb, size=n_sample, replace=False))
     sample = subset(kw, rows)
     ref = run_force_trains(**sample, samples_per_period=640.0)
-    t_vbi, t_base, t_env, t_cpu = np.inf, np.inf, np.inf, np.inf
-    for _ in range(repeat):  # interleaved, best of `repeat`
-        t, mine = best_time(lambda: run_force_trains(**sample), 1)
-        t_vbi = min(t_vbi, t)
-        t, base = best_time(lambda: baseline(sample, args.rtol), 1)
-        t_base = min(t_base, t)
-        t, env = best_time(lambda: run_force_trains(**kw), 1)
-        t_env = min(t_env, t)
-        t_cpu = min(t_cpu, best_time(lambda: run_force_trains(**kw), 1, time.process_time)[0])
 
     def err(res, key):
         return float(np.abs(res / ref[key][:, 0] - 1).max())
+
+    def vbi_run(kw):
+        return run_force_trains(**kw, samples_per_period=SAMPLES)
+
+    mine = vbi_run(sample)
+    target = (err(mine["deck_disp_max"][:, 0], "deck_disp_max"),
+              err(mine["deck_acc_max"][:, 0], "deck_acc_max"))
+    rtol = args.rtol if args.rtol is not None else matched_rtol(sample, ref, target)
+    if args.rtol is None:
+        print(f"baseline rtol matched to vbi's peak errors {target[0]:.1e}, {target[1]:.1e}: "
+              f"{rtol:g}")
+    t_vbi, t_base, t_env, t_cpu = np.inf, np.inf, np.inf, np.inf
+    for _ in range(repeat):  # interleaved, best of `repeat`
+        t, mine = best_time(lambda: vbi_run(sample), 1)
+        t_vbi = min(t_vbi, t)
+        t, base = best_time(lambda: baseline(sample, rtol), 1)
+        t_base = min(t_base, t)
+        t, env = best_time(lambda: vbi_run(kw), 1)
+        t_env = min(t_env, t)
+        t_cpu = min(t_cpu, best_time(lambda: vbi_run(kw), 1, time.process_time)[0])
 
     e_mine = (err(mine["deck_disp_max"][:, 0], "deck_disp_max"),
               err(mine["deck_acc_max"][:, 0], "deck_acc_max"))
     e_base = (err(base[0], "deck_disp_max"), err(base[1], "deck_acc_max"))
     print(f"sample: {n_sample} scenarios (seed 20261216), best of {repeat}, interleaved")
-    print(f"  vbi exact recurrence (20 samples/period): {t_vbi:.4f} s "
+    print(f"  vbi exact recurrence ({SAMPLES:g} samples/period): {t_vbi:.4f} s "
           f"({n_sample / t_vbi:,.0f} scenarios/s); peak errors disp {e_mine[0]:.1e}, "
           f"acc {e_mine[1]:.1e}")
-    print(f"  solve_ivp RK45 loop (rtol {args.rtol:g}, atol 1e-12, dense output on a 4x finer "
+    print(f"  solve_ivp RK45 loop (rtol {rtol:g}, atol 1e-12, dense output on a 4x finer "
           f"grid): {t_base:.3f} s ({n_sample / t_base:,.2f} scenarios/s); peak errors disp "
           f"{e_base[0]:.1e}, acc {e_base[1]:.1e}")
     print(f"  ratio: {t_base / t_vbi:,.0f}x")
@@ -196,18 +264,30 @@ def main() -> None:
     wall, _ = two_process_envelope(speeds)
     print(f"  the same envelope on 2 fresh processes (half each, start and cache load "
           f"included): {wall:.2f} s")
-    # mode-count scaling on a slice of the envelope
+    if args.sweep:
+        t_sweep, lo, hi = sweep_end_to_end(repeat)
+        loop = t_base / n_sample * nb  # the whole envelope at the baseline's rate, one core
+        print(f"vbi-sweep, the README's command end to end (fresh process, 2-worker "
+              f"LocalCluster, store written), best of {repeat}: {t_sweep:.2f} s "
+              f"(load average {lo:.1f} to {hi:.1f}); the solve_ivp loop over the {nb} "
+              f"scenarios on one core: {loop:,.0f} s, {loop / t_sweep:,.0f}x the sweep "
+              f"({loop / (2 * t_sweep):,.0f}x per core)")
+    # mode-count scaling on a slice of the envelope: accelerations in the EN 1990 band
+    # (modes above it still in the state and the displacements), and over every mode
     cols = slice(0, n_speeds, max(n_speeds // 40, 1))
-    per = {}
-    for n in (2, 8, 32):
-        kw_n = envelope_inputs(speeds[cols], n_modes=n)
-        run_force_trains(**subset(kw_n, slice(0, 1)))
-        per[n] = [best_time(lambda kw_n=kw_n: run_force_trains(**kw_n), repeat, clock)[0]
-                  for clock in (time.perf_counter, time.process_time)]
-    for i, what in enumerate(("wall", "CPU")):
-        print(f"mode scaling ({kw_n['speed'].size} scenarios, {what} time): "
-              + ", ".join(f"{n} modes {per[n][i] / per[2][i]:.2f}x" for n in per)
-              + " (target: 32 modes <= 20x 2 modes)")
+    for band, counts in (("en1990", (2, 8, 32)), (None, (2, 4, 8))):
+        per = {}
+        for n in counts:
+            kw_n = envelope_inputs(speeds[cols], n_modes=n)
+            run_force_trains(**subset(kw_n, slice(0, 1)))
+            per[n] = [best_time(lambda kw_n=kw_n, band=band: run_force_trains(
+                **kw_n, samples_per_period=SAMPLES, max_frequency=band), repeat, clock)[0]
+                for clock in (time.perf_counter, time.process_time)]
+        for i, what in enumerate(("wall", "CPU")):
+            print(f"mode scaling, accelerations over {band or 'every mode'} "
+                  f"({kw_n['speed'].size} scenarios, {what} time): "
+                  + ", ".join(f"{n} modes {per[n][i] / per[2][i]:.2f}x" for n in per)
+                  + (" (target: 32 modes <= 20x 2 modes)" if band else ""))
 
 
 if __name__ == "__main__":

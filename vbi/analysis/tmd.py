@@ -54,11 +54,39 @@ def tmd_envelope(ds: xr.Dataset, variable: str = "midspan_acc_max", speed_dim: s
     return xr.Dataset({"envelope": env, "reduction": reduction})
 
 
+def has_layouts(ds: xr.Dataset, variable: str, speed_dim: str = "speed",
+                layout_dim: str = "tmd", reference: str = "none") -> bool:
+    """True where :func:`plot_tmd_envelope` applies: ``variable`` has ``speed_dim`` and a
+    ``layout_dim`` holding ``reference`` and at least one other layout.
+
+    Parameters
+    ----------
+    ds : the Dataset (a sweep store, or a selection of it)
+    variable : the peak variable
+    speed_dim, layout_dim : the speed and layout dims
+    reference : the layout without TMDs
+    """
+    if variable not in ds or layout_dim not in ds[variable].dims:
+        return False
+    layouts = [str(v) for v in ds[layout_dim].values]
+    return speed_dim in ds[variable].dims and reference in layouts and len(layouts) > 1
+
+
 def plot_tmd_envelope(ds: xr.Dataset, variable: str = "midspan_acc_max",
                       speed_dim: str = "speed", layout_dim: str = "tmd", reference: str = "none",
                       limit: float | None = BALLASTED_LIMIT) -> Figure:
     """Two panels against speed: the envelope of each layout with the ``limit`` line
-    (None: no line), and the percent reduction of each TMD layout against ``reference``."""
+    (None: no line), and the percent reduction of each TMD layout against ``reference``.
+
+    Parameters
+    ----------
+    ds : Dataset with ``variable`` on (``layout_dim``, ``speed_dim``, other dims)
+    variable : the peak variable
+    speed_dim, layout_dim : the speed and layout dims
+    reference : the layout without TMDs
+    limit : the limit line [variable's units] (3.5 m/s^2: EN 1990 A2, ballasted track);
+        None draws none
+    """
     table = tmd_envelope(ds, variable, speed_dim, layout_dim, reference)
     env, red = table["envelope"], table["reduction"]
     speeds = np.asarray(env[speed_dim].values, dtype=float)

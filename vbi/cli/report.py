@@ -76,6 +76,7 @@ from vbi.analysis.plots import (
     save_figures,
 )
 from vbi.analysis.stats import MONTE_CARLO_DIM, band_curve, plot_band
+from vbi.analysis.tmd import has_layouts, plot_tmd_envelope
 
 PROG = "vbi-report"
 MAIN_VARIABLES = ("daf", "midspan_acc_max", "body_acc_max")
@@ -418,6 +419,15 @@ def _figure_specs(ds: xr.Dataset, plan: Plan, var: str) -> list[tuple[str, Any, 
                 f"Mode-count convergence: the maximum of {sym} over speed against n_modes "
                 "(left) and its change from the finest model [%] (right), one line per "
                 "combination of the other dims.",
+            ))
+        shown = ds.sel(plan.sel) if plan.sel else ds
+        if has_layouts(shown, var, speed):
+            specs.append((
+                f"tmd_envelope_{_slug(var)}",
+                lambda: plot_tmd_envelope(shown, var, speed, limit=limit),
+                f"Envelope of {sym} (worst case over the other dims) against speed for each "
+                "TMD layout, none dashed (top), and the reduction of each layout against "
+                "none [%] (bottom)." + (f" Dotted red: the limit {limit:g}." if lim else ""),
             ))
     for x, y in plan.maps:
         if speed is not None and speed in (x, y):
