@@ -17,8 +17,9 @@ on a grid 4x finer than vbi's output step, the same two outputs (mid-span displa
 acceleration peaks). Accuracies are the largest relative error of the displacement and
 acceleration peaks over the baseline's sample against vbi at 640 samples per period (whose
 state is exact: tests/test_moving_force.py checks it against DOP853 to 1e-12). Matched
-accuracy (issue 16): the baseline's rtol is the loosest of 1e-5 ... 1e-9 whose peak errors,
-on the first scenarios of the sample, are no larger than vbi's (``--rtol`` fixes it). vbi
+accuracy (issue 16): the baseline's rtol is the loosest of 1e-5 ... 1e-9 whose peak errors
+(both), on the first scenarios of the sample, are within vbi's accuracy, its larger peak
+error (``--rtol`` fixes it). vbi
 runs at the sweep's default, 30 samples per period (``solver.steps_per_period``). One core
 for both; on a shared machine the ratio, not the rate, is the figure (both are best-of-N,
 interleaved).
@@ -178,15 +179,16 @@ def sweep_end_to_end(repeat):
 
 
 def matched_rtol(sample, ref, target, count=4):
-    """The loosest RTOLS entry whose baseline peak errors on the first ``count`` scenarios
-    are within ``target`` (vbi's (disp, acc) errors); the tightest if none is."""
+    """The loosest RTOLS entry whose baseline peak errors (disp and acc) on the first
+    ``count`` scenarios are both within ``target``, vbi's accuracy (its larger peak error);
+    the tightest if none is."""
     rows = slice(0, count)
     part = subset(sample, rows)
     for rtol in RTOLS:
         disp, acc = baseline(part, rtol)
         e = (np.abs(disp / ref["deck_disp_max"][rows, 0] - 1).max(),
              np.abs(acc / ref["deck_acc_max"][rows, 0] - 1).max())
-        if e[0] <= target[0] and e[1] <= target[1]:
+        if max(e) <= target:
             return rtol
     return RTOLS[-1]
 
@@ -229,10 +231,10 @@ def main() -> None:
     mine = vbi_run(sample)
     target = (err(mine["deck_disp_max"][:, 0], "deck_disp_max"),
               err(mine["deck_acc_max"][:, 0], "deck_acc_max"))
-    rtol = args.rtol if args.rtol is not None else matched_rtol(sample, ref, target)
+    rtol = args.rtol if args.rtol is not None else matched_rtol(sample, ref, max(target))
     if args.rtol is None:
-        print(f"baseline rtol matched to vbi's peak errors {target[0]:.1e}, {target[1]:.1e}: "
-              f"{rtol:g}")
+        print(f"baseline rtol matched to vbi's accuracy (peak errors disp {target[0]:.1e}, "
+              f"acc {target[1]:.1e}: {max(target):.1e}): {rtol:g}")
     t_vbi, t_base, t_env, t_cpu = np.inf, np.inf, np.inf, np.inf
     for _ in range(repeat):  # interleaved, best of `repeat`
         t, mine = best_time(lambda: vbi_run(sample), 1)
