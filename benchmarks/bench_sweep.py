@@ -109,7 +109,7 @@ def sweep(cfg: dict, n_workers: int = 2, trace: bool = False, checks: bool = Tru
     import contextlib
 
     import vbi.sweep.runner as runner
-    from vbi.cli.sweep import _run
+    from vbi.sweep.runner import run_with_cluster
 
     finished = []
     execute = runner.execute
@@ -129,7 +129,7 @@ def sweep(cfg: dict, n_workers: int = 2, trace: bool = False, checks: bool = Tru
         with held:
             plan, found = prepare_store(plan)
             t_plan = time.perf_counter()
-            summary = _run(plan, found, resolved_config(cfg),
+            summary = run_with_cluster(plan, found, resolved_config(cfg),
                            {"kind": "local", "n_workers": n_workers}, None)
     finally:
         runner.execute = execute

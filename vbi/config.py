@@ -10,6 +10,8 @@ import copy
 from collections.abc import Mapping
 from typing import Any
 
+import numpy as np
+
 from vbi.control.laws import PD, Passive, Skyhook
 from vbi.engine.scenario import Scenario, Solver
 from vbi.errors import ConfigError, check_keys, check_number
@@ -71,7 +73,15 @@ SOLVER_LIMITS = ("max_steps", "max_memory")
 
 
 def to_plain(config: Any) -> Any:
-    """A DictConfig/ListConfig (or plain containers) as plain dicts and lists."""
+    """A DictConfig/ListConfig (or plain containers) as plain dicts, lists and Python
+    scalars: numpy scalars and 0-d arrays become ``int``/``float``/``bool``/``str``
+    (``np.float64(33.7)`` from ``np.linspace`` is a number like any other) and n-d arrays
+    become lists, so that every config value can be checked, compared and stored as YAML.
+
+    Parameters
+    ----------
+    config : a config mapping, list or value (omegaconf, numpy or plain Python)
+    """
     try:
         from omegaconf import DictConfig, ListConfig, OmegaConf
 
@@ -82,6 +92,10 @@ def to_plain(config: Any) -> Any:
     if isinstance(config, Mapping):
         return {k: to_plain(v) for k, v in config.items()}
     if isinstance(config, list | tuple):
+        return [to_plain(v) for v in config]
+    if isinstance(config, np.generic) or (isinstance(config, np.ndarray) and config.ndim == 0):
+        return config.item()
+    if isinstance(config, np.ndarray):
         return [to_plain(v) for v in config]
     return config
 

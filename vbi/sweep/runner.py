@@ -10,11 +10,14 @@ from __future__ import annotations
 import contextlib
 import math
 import os
+import shutil
 import sys
 import time
 import uuid
 from collections.abc import Callable, Iterator, Mapping, Sequence
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field, replace
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -355,3 +358,55 @@ def open_or_create(plan: Plan, found: dict[str, Any] | None, config: Mapping[str
         store.write_template(plan.store["path"], ds, encoding)
         return list(range(plan.grid.n_chunks)), None
     return read_pending(plan)
+
+
+def run_with_cluster(plan: Plan, found: Mapping[str, Any] | None, config: Mapping[str, Any],
+                     cluster_cfg: Mapping[str, Any], check: StoreCheck | None) -> Summary:
+    """Start the cluster and execute; a new store's template is written meanwhile.
+
+    Starting worker processes and writing the template take a second or so each; for a
+    store that does not exist yet they overlap (a thread writes the template), and if the
+    cluster cannot start, the new store (and any parent directory it created, if empty)
+    is removed again so that bad input writes nothing.
+    An existing store (store.mode=overwrite) is only replaced once the cluster is up.
+    The caller holds the store's lock (:func:`locked`).
+
+    Parameters
+    ----------
+    plan : the plan, as :func:`prepare_store` returned it
+    found : the existing store's attrs (None: a new template is written)
+    config : the resolved config, stored in the template's ``config`` attribute
+    cluster_cfg : the checked ``cluster`` section (:func:`vbi.sweep.cluster.check`)
+    check : what :func:`check_store` found in a resumed store (None for a new one)
+    """
+    from vbi.sweep import cluster as clusters
+
+    path = Path(plan.store["path"]).absolute()
+    new_store = found is None and not path.exists()
+    parents = []  # the store's parent directories this run creates, innermost first
+    parent = path.parent
+    while not parent.exists():
+        parents.append(parent)
+        parent = parent.parent
+    with ThreadPoolExecutor(1, thread_name_prefix="vbi-template") as pool:
+        template = pool.submit(open_or_create, plan, found, config) if new_store else None
+        stack = contextlib.ExitStack()
+        try:
+            client = stack.enter_context(clusters.client_for(cluster_cfg))
+        except BaseException:
+            if template is not None:
+                template.exception()  # wait for it
+                shutil.rmtree(path, ignore_errors=True)
+                for directory in parents:  # only while empty: a job's logs may be there
+                    with contextlib.suppress(OSError):
+                        directory.rmdir()
+            raise
+        with stack:
+            if template is not None:
+                pending, status = template.result()
+            elif found is None:
+                pending, status = open_or_create(plan, found, config)
+            else:
+                pending, status = check.pending, check.status
+            return execute(plan, client, pending, status,
+                           repaired=check.lines() if check is not None else ())

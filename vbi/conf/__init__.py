@@ -1,0 +1,1 @@
+"""The Hydra config tree (found as ``pkg://vbi.conf``; see :mod:`vbi.sweep.compose`)."""
