@@ -1,12 +1,20 @@
-"""Open a sweep store for analysis, with one-line errors for anything that is not one."""
+"""Open a sweep store for analysis, with one-line errors for anything that is not one.
+
+A store is a local directory or an fsspec URL (``file://``, ``memory://``, ``s3://``,
+``gs://``); where it is, its layout and its records are the sweep layer's
+(:mod:`vbi.sweep.location`, :mod:`vbi.sweep.store`): this module only asks it.
+"""
 
 from __future__ import annotations
 
 import warnings
 from collections.abc import Iterable
 from pathlib import Path
+from typing import Any
 
 import xarray as xr
+
+from vbi.errors import ConfigError
 
 
 class StoreError(ValueError):
@@ -18,7 +26,7 @@ def _first_line(exc: BaseException) -> str:
     return text[0] if text else type(exc).__name__
 
 
-def _open(path: Path) -> xr.Dataset:
+def _open(path: Any) -> xr.Dataset:
     with warnings.catch_warnings():
         # zarr 3 warns about consolidated metadata and string dtypes on every read;
         # neither is actionable for someone reading a store.
@@ -49,18 +57,13 @@ def verify(path: str | Path, hashes: bool | str = "auto") -> None:
     StoreError
         One line naming the first damaged metadata file or chunk file.
     """
-    import zarr
-
     from vbi.sweep import store
 
-    path = Path(path)
     repair = "rerun the vbi-sweep command that wrote it to repair it"
-    try:
-        found = dict(zarr.open_group(str(path), mode="r").attrs)
-    except Exception:  # not a group (then _open reports it), or a damaged sweep store
+    found = store.root_attrs(path)
+    if found is None:  # not a group (then _open reports it), or a damaged sweep store
         if store.attributes_copy(path) is not None:
-            raise StoreError(f"{path}: damaged metadata: zarr.json (unreadable); {repair}"
-                             ) from None
+            raise StoreError(f"{path}: damaged metadata: zarr.json (unreadable); {repair}")
         return
     if not store.has_records(found):
         return
@@ -84,7 +87,7 @@ def open_store(path: str | Path, variables: Iterable[str] = (), hashes: bool | s
     Parameters
     ----------
     path : str or Path
-        The store's directory.
+        The store's directory or URL (``file://``, ``memory://``, ``s3://``, ``gs://``).
     variables : iterable of str, optional
         Variables that must be present (data variables or coordinates).
     hashes : bool or "auto"
@@ -102,14 +105,19 @@ def open_store(path: str | Path, variables: Iterable[str] = (), hashes: bool | s
         data variables, or lacks any of ``variables`` (listing what it has); one line
         naming the file if its metadata or a chunk is damaged.
     """
-    path = Path(path)
-    if not path.exists():
+    from vbi.sweep.location import locate
+
+    try:
+        where = locate(path)
+    except ConfigError as exc:
+        raise StoreError(f"{path}: {exc.reason}") from None
+    if not where.exists():
         raise StoreError(f"{path}: no such file or directory")
-    if not path.is_dir():
+    if where.local and not Path(where.root).is_dir():
         raise StoreError(f"{path}: not a Zarr store (a store is a directory)")
     verify(path, hashes)
     try:
-        ds = _open(path)
+        ds = _open(where.zarr_store(read_only=True))
     except (OSError, ValueError, KeyError, TypeError) as exc:
         raise StoreError(f"{path}: not a Zarr store ({_first_line(exc)})") from None
     if not ds.data_vars:

@@ -107,7 +107,8 @@ def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(
         prog=PROG, description="Figures, critical-speed table and summary for a vbi sweep store."
     )
-    parser.add_argument("store", type=Path, help="sweep store (Zarr directory)")
+    parser.add_argument("store", help="sweep store (Zarr directory, or a URL: file://, "
+                        "s3://, gs://)")
     parser.add_argument(
         "--out",
         type=Path,
@@ -167,9 +168,13 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-def default_out_dir(store: Path) -> Path:
-    """``<store parent>/report/<store name>`` with a ``.zarr`` suffix dropped."""
-    store = Path(store).resolve()
+def default_out_dir(store: str | Path) -> Path:
+    """``<store parent>/report/<store name>`` with a ``.zarr`` suffix dropped (for a store
+    on an object store: ``./report/<store name>``)."""
+    from vbi.sweep.location import locate
+
+    where = locate(store)
+    store = Path(where.root).resolve() if where.local else Path.cwd() / where.name()
     name = store.stem if store.suffix == ".zarr" else store.name
     return store.parent / "report" / name
 

@@ -18,6 +18,13 @@ A lock is **stale**, and is taken over, when
 A takeover is itself serialised by a second exclusive marker ``.<name>.lock.takeover``, and
 the stale lock is only removed if it still holds the token that was judged stale, so two
 processes taking over the same stale lock cannot both win.
+
+On an object store (``s3://bucket/x.zarr``: the lock is ``s3://bucket/.x.zarr.lock``) the
+exclusive create is a conditional put (:func:`vbi.sweep.location.create_path`), the
+heartbeat rewrites the lock (its modification time is the object's), after checking that it
+still holds this owner's token; between that check and the rewrite (milliseconds) a takeover
+can only happen if this owner's heartbeat was already ``stale_after`` old. An object store
+has no rename, so there is no temporary template to clean up (see :mod:`vbi.sweep.store`).
 """
 
 from __future__ import annotations
@@ -37,6 +44,7 @@ from pathlib import Path
 from typing import Any
 
 from vbi.errors import ConfigError
+from vbi.sweep.location import Location, age, create_path, delete_path, locate, read_path
 
 #: Seconds between heartbeats of a live owner.
 HEARTBEAT = 30.0
@@ -64,10 +72,19 @@ class Owner:
         return f"host {self.host}, pid {self.pid}, since {self.started}"
 
 
-def lock_path(store_path: str | os.PathLike) -> Path:
-    """The lock file of the store at ``store_path``."""
-    path = Path(store_path).absolute()
-    return path.parent / f".{path.name}.lock"
+def lock_path(store_path: str | os.PathLike) -> Path | str:
+    """The lock file of the store at ``store_path`` (a Path, or a URL on an object store)."""
+    where = locate(store_path)
+    if where.local:
+        path = Path(where.root).absolute()
+        return path.parent / f".{path.name}.lock"
+    return where.display(_lock_key(where))
+
+
+def _lock_key(where: Location) -> str:
+    if where.local:
+        return str(lock_path(where.root))
+    return where.sibling(f".{where.name()}.lock")
 
 
 def _process_start(pid: int) -> float | None:
@@ -85,12 +102,19 @@ def _me() -> Owner:
                  token=uuid.uuid4().hex)
 
 
-def read_owner(path: Path) -> Owner | None:
-    """The owner recorded in a lock file; None if it is unreadable."""
+def read_owner(path: Path | str, where: Location | None = None) -> Owner | None:
+    """The owner recorded in a lock file; None if it is unreadable.
+
+    Parameters
+    ----------
+    path : the lock file (a path of ``where``'s filesystem; a local path by default)
+    where : the store's location (for a lock on an object store)
+    """
+    raw = read_path(where or locate(os.fspath(path)), os.fspath(path))
     try:
-        data = json.loads(path.read_text())
+        data = json.loads(raw)
         return Owner(**{k: data[k] for k in Owner.__dataclass_fields__})
-    except (OSError, ValueError, KeyError, TypeError):
+    except (ValueError, KeyError, TypeError):
         return None
 
 
@@ -119,21 +143,8 @@ def stale_reason(owner: Owner | None, age: float, stale_after: float = STALE_AFT
     return None
 
 
-def _age(path: Path) -> float:
-    return max(0.0, time.time() - path.stat().st_mtime)
-
-
-def _create(path: Path, owner: Owner) -> bool:
-    """Atomically create ``path`` holding ``owner``; False if it exists."""
-    try:
-        fd = os.open(path, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o644)
-    except FileExistsError:
-        return False
-    with os.fdopen(fd, "w") as f:
-        json.dump(asdict(owner), f)
-        f.flush()
-        os.fsync(f.fileno())
-    return True
+def _owner_bytes(owner: Owner) -> bytes:
+    return json.dumps(asdict(owner)).encode()
 
 
 class StoreLock:
@@ -148,8 +159,10 @@ class StoreLock:
 
     def __init__(self, store_path: str | os.PathLike, stale_after: float = STALE_AFTER,
                  heartbeat: float = HEARTBEAT) -> None:
-        self.store = Path(store_path).absolute()
-        self.path = lock_path(store_path)
+        self.where = locate(store_path)
+        self.store = Path(self.where.root).absolute() if self.where.local else self.where.url
+        self.path = lock_path(store_path)  # for messages (and tests)
+        self._key = _lock_key(self.where)
         self.stale_after = stale_after
         self.heartbeat = heartbeat
         self.owner: Owner | None = None
@@ -168,23 +181,24 @@ class StoreLock:
         StoreLocked
             Another live sweep holds it (the message names the owner).
         """
-        parent = self.path.parent
-        while not parent.exists():
-            self._created_dirs.append(parent)
-            parent = parent.parent
-        self.path.parent.mkdir(parents=True, exist_ok=True)
+        if self.where.local:
+            parent = self.path.parent
+            while not parent.exists():
+                self._created_dirs.append(parent)
+                parent = parent.parent
+            self.path.parent.mkdir(parents=True, exist_ok=True)
         me = _me()
         for _ in range(5):
-            if _create(self.path, me):
+            if create_path(self.where, self._key, _owner_bytes(me)):
                 self.owner = me
                 self._cleanup()
                 self._start_heartbeat()
                 return self
             try:
-                owner, age = read_owner(self.path), _age(self.path)
+                owner, held = read_owner(self._key, self.where), age(self.where, self._key)
             except FileNotFoundError:
                 continue  # released meanwhile: try again
-            reason = stale_reason(owner, age, self.stale_after)
+            reason = stale_reason(owner, held, self.stale_after)
             if reason is None:
                 who = owner.describe() if owner is not None else "a sweep that is starting"
                 self._remove_created_dirs()
@@ -197,23 +211,22 @@ class StoreLock:
                           f"could not take the lock {self.path} (contended); try again")
 
     def _take_over(self, owner: Owner | None, reason: str) -> None:
-        marker = self.path.with_name(self.path.name + ".takeover")
-        if not _create(marker, _me()):
+        marker = self._key + ".takeover"
+        if not create_path(self.where, marker, _owner_bytes(_me())):
             with contextlib.suppress(FileNotFoundError):
-                if _age(marker) > PARTIAL_AGE:  # a takeover that died half way
-                    marker.unlink()
+                if age(self.where, marker) > PARTIAL_AGE:  # a takeover that died half way
+                    delete_path(self.where, marker)
             time.sleep(0.05)
             return
         try:
-            current = read_owner(self.path)
+            current = read_owner(self._key, self.where)
             same = (current is None and owner is None) or (
                 current is not None and owner is not None and current.token == owner.token)
             if same:
-                with contextlib.suppress(FileNotFoundError):
-                    self.path.unlink()
+                delete_path(self.where, self._key)
                 self.taken_over = reason
         finally:
-            marker.unlink()
+            delete_path(self.where, marker)
 
     def release(self) -> None:
         """Give the lock up (only if it is still ours); idempotent."""
@@ -222,12 +235,11 @@ class StoreLock:
             self._thread.join(timeout=5)
             self._thread = None
         if self.owner is not None:
-            current = read_owner(self.path)
+            current = read_owner(self._key, self.where)
             if current is not None and current.token == self.owner.token:
-                with contextlib.suppress(FileNotFoundError):
-                    self.path.unlink()
+                delete_path(self.where, self._key)
             self.owner = None
-        if not self.store.exists():
+        if self.where.local and not self.store.exists():
             self._remove_created_dirs()
 
     def _remove_created_dirs(self) -> None:
@@ -251,7 +263,13 @@ class StoreLock:
     def _beat(self) -> None:
         while not self._stop.wait(self.heartbeat):
             with contextlib.suppress(OSError):
-                os.utime(self.path)
+                if self.where.local:
+                    os.utime(self.path)
+                    continue
+                current = read_owner(self._key, self.where)
+                if self.owner is not None and current is not None and \
+                        current.token == self.owner.token:
+                    self.where.fs.pipe_file(self._key, _owner_bytes(self.owner))
 
     # -- leftovers of a dead owner -------------------------------------------------------
     def _cleanup(self) -> None:
@@ -262,6 +280,8 @@ class StoreLock:
         with no store in place means an overwrite died between its two renames: the old
         store is put back (the overwrite, if asked for again, redoes it).
         """
+        if not self.where.local:
+            return
         name = self.store.name
         for leftover in sorted(self.store.parent.glob(f".{name}.old-*")):
             if not self.store.exists():

@@ -24,6 +24,7 @@ from vbi.errors import ConfigError
 from vbi.results import BODY_PEAKS, ENVELOPES, PEAKS, per_body, tmd_constants
 from vbi.sweep import lock, store
 from vbi.sweep.grid import Grid, with_chunks
+from vbi.sweep.location import locate
 from vbi.sweep.plan import Plan
 
 
@@ -273,7 +274,7 @@ def run(plan: Plan, client: Any, config: Mapping[str, Any],
     ``verify`` hashes the finished chunks of a resumed store (sizes are always checked).
     """
     with locked(plan):
-        plan, found = prepare_store(plan)
+        plan, found = prepare_store(plan, in_process=workers_in_process(client))
         if found is None:
             pending, status = open_or_create(plan, found, config)
             return execute(plan, client, pending, status, on_chunk)
@@ -282,21 +283,38 @@ def run(plan: Plan, client: Any, config: Mapping[str, Any],
                        repaired=check.lines())
 
 
-def prepare_store(plan: Plan) -> tuple[Plan, dict[str, Any] | None]:
+def workers_in_process(client: Any) -> bool:
+    """Whether every worker of a ``distributed.Client`` runs in this process (then a
+    ``memory://`` store is visible to the tasks)."""
+    try:
+        pids = client.run(os.getpid).values()
+        return bool(pids) and all(pid == os.getpid() for pid in pids)
+    except Exception:  # not a distributed client (e.g. None for nothing to run)
+        return False
+
+
+def prepare_store(plan: Plan, in_process: bool = False) -> tuple[Plan, dict[str, Any] | None]:
     """Check an existing store against the plan without writing anything.
 
     Returns the plan (with the store's chunks when resuming) and the store's attrs
     (None when a new template must be written).
 
+    Parameters
+    ----------
+    plan : the validated plan
+    in_process : the tasks run in this process (``memory://`` stores are refused otherwise)
+
     Raises
     ------
     ConfigError
-        ``store.path`` holds something else, a different sweep in resume mode, or an
-        unfinished store from an older vbi that lacks variables this one writes.
+        ``store.path`` is a URL that cannot be handled (:func:`vbi.sweep.location.locate`),
+        holds something else, a different sweep in resume mode, or an unfinished store
+        from an older vbi that lacks variables this one writes.
     """
     path = plan.store["path"]
+    where = locate(path, workers_in_process=in_process)
     found = store.read_attrs(path) if plan.store["mode"] == "resume" else None
-    if plan.store["mode"] == "overwrite" and os.path.exists(path):
+    if plan.store["mode"] == "overwrite" and where.exists():
         try:
             store.read_attrs(path)
         except ConfigError:
@@ -310,7 +328,7 @@ def prepare_store(plan: Plan) -> tuple[Plan, dict[str, Any] | None]:
                               f"{', '.join(missing)}); finish it with that version, or "
                               "rerun with store.mode=overwrite")
         chunks = store.store_chunks(path)
-        if chunks != plan.grid.chunks:
+        if chunks is not None and chunks != plan.grid.chunks:
             plan = replace(plan, grid=with_chunks(plan.grid, chunks))
     return plan, found
 

@@ -26,12 +26,19 @@ every chunk file it wrote (``null`` for a chunk left unwritten because it holds 
 values). :func:`verify_chunks` checks finished chunks against these records (sizes, or
 hashes too) and :func:`check_metadata` checks every metadata file against the template.
 The keys go through Zarr's store API, so the records work on any Zarr store.
+
+Where (:mod:`vbi.sweep.location`): ``path`` is a local directory or an fsspec URL
+(``memory://``, ``s3://``, ``gs://``). A local template is written into a temporary
+directory and renamed into place; on an object store (no rename) the template is built in
+memory and copied key by key: the attributes' copy first, the root ``zarr.json`` last, so an
+interrupted copy is a store with missing metadata, which a resume rebuilds from the
+template like any damaged metadata (:func:`check_metadata`). An overwrite deletes the old
+keys the other way round (root ``zarr.json`` first, the attributes' copy last).
 """
 
 from __future__ import annotations
 
 import asyncio
-import contextlib
 import datetime as _dt
 import hashlib
 import itertools
@@ -48,13 +55,8 @@ import numpy as np
 import yaml
 import zarr
 import zarr.api.asynchronous as zarr_async
-from zarr.core.buffer import default_buffer_prototype
-from zarr.core.buffer.cpu import Buffer
-
-try:  # zarr's own event loop, as its synchronous API uses it (zarr 3.0-3.1)
-    from zarr.core.sync import sync
-except ImportError:  # pragma: no cover - a later zarr that moves it
-    sync = asyncio.run
+from zarr.buffer import default_buffer_prototype
+from zarr.buffer.cpu import Buffer
 
 from vbi.config import SOLVER_LIMITS, resolve
 from vbi.errors import ConfigError
@@ -71,6 +73,7 @@ from vbi.results import (
     attrs,
 )
 from vbi.sweep.grid import Grid
+from vbi.sweep.location import Location, locate, run_async
 
 if TYPE_CHECKING:  # xarray and dask.array load lazily: workers only write with zarr
     import xarray as xr
@@ -327,8 +330,22 @@ def root_attributes(config: Mapping[str, Any], spec_: Mapping[str, Any]) -> dict
 
 
 def write_template(path: str | os.PathLike, ds: xr.Dataset, encoding: Mapping[str, Any]) -> None:
-    """Write the template next to ``path`` and move it into place (replacing ``path``)."""
-    path = Path(path)
+    """Write the template, replacing whatever store is at ``path``.
+
+    Locally it is written next to ``path`` and renamed into place; on an object store it is
+    copied from memory, root ``zarr.json`` last (see the module docstring).
+
+    Parameters
+    ----------
+    path : the store's local path or URL
+    ds : the template Dataset (:func:`template`)
+    encoding : its Zarr encoding
+    """
+    where = locate(path)
+    if not where.local:
+        _copy_template(where, _template_keys(ds, encoding))
+        return
+    path = Path(where.root)
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.parent / f".{path.name}.tmp-{os.getpid()}"
     old = path.parent / f".{path.name}.old-{os.getpid()}"
@@ -339,11 +356,32 @@ def write_template(path: str | os.PathLike, ds: xr.Dataset, encoding: Mapping[st
                    encoding=dict(encoding))
     # a copy of the root attributes: a damaged root zarr.json can be rebuilt from it
     (tmp / ATTRIBUTES).parent.mkdir(parents=True, exist_ok=True)
-    (tmp / ATTRIBUTES).write_text(json.dumps(dict(ds.attrs), default=repr))
+    (tmp / ATTRIBUTES).write_bytes(_attributes_bytes(ds.attrs))
     if path.exists():
         path.rename(old)
     tmp.rename(path)
     shutil.rmtree(old, ignore_errors=True)
+
+
+def _attributes_bytes(root_attrs: Mapping[str, Any]) -> bytes:
+    return json.dumps(dict(root_attrs), default=repr).encode()
+
+
+def _copy_template(where: Location, keys: Mapping[str, bytes]) -> None:
+    """Replace an object store's keys by the template's, in an order that a kill at any
+    moment leaves either a recognisable (damaged, then repaired) sweep store or nothing."""
+    old = set(where.list(""))
+    where.delete([k for k in ("zarr.json",) if k in old])
+    where.delete(sorted(old - {"zarr.json", ATTRIBUTES}))
+    where.delete([k for k in (ATTRIBUTES,) if k in old])
+    fs = where.fs
+    fs.pipe_file(where.key(ATTRIBUTES), keys[ATTRIBUTES])
+    metadata = {where.key(k): v for k, v in keys.items()
+                if k.endswith("zarr.json") and k != "zarr.json"}
+    fs.pipe(metadata)
+    fs.pipe({where.key(k): v for k, v in keys.items()
+             if not k.endswith("zarr.json") and k != ATTRIBUTES})
+    fs.pipe_file(where.key("zarr.json"), keys["zarr.json"])
 
 
 # ---------------------------------------------------------------------------------------
@@ -356,11 +394,11 @@ def read_attrs(path: str | os.PathLike) -> dict[str, Any] | None:
     ConfigError
         If ``path`` exists but is not a vbi sweep store.
     """
-    path = Path(path)
-    if not path.exists():
+    where = locate(path)
+    if not where.exists():
         return None
     try:
-        group = zarr.open_group(str(path), mode="r")
+        group = zarr.open_group(where.zarr_store(read_only=True), mode="r")
         found = dict(group.attrs)
     except Exception as exc:  # zarr raises several kinds for "not a group"
         copy = attributes_copy(path)
@@ -374,10 +412,30 @@ def read_attrs(path: str | os.PathLike) -> dict[str, Any] | None:
     return found
 
 
-def attributes_copy(path: Path) -> dict[str, Any] | None:
+def root_attrs(path: str | os.PathLike) -> dict[str, Any] | None:
+    """The root attributes of the Zarr group at ``path``; None if it is not a readable group.
+
+    Parameters
+    ----------
+    path : the store's local path or URL
+    """
     try:
-        found = json.loads((path / ATTRIBUTES).read_text())
-    except (OSError, ValueError):
+        return dict(zarr.open_group(locate(path).zarr_store(read_only=True), mode="r").attrs)
+    except Exception:  # zarr raises several kinds for "not a group"
+        return None
+
+
+def attributes_copy(path: str | os.PathLike) -> dict[str, Any] | None:
+    """The copy of the root attributes a sweep store keeps (None if absent or unreadable).
+
+    Parameters
+    ----------
+    path : the store's local path or URL
+    """
+    raw = locate(path).read(ATTRIBUTES)
+    try:
+        found = json.loads(raw) if raw is not None else None
+    except ValueError:
         return None
     return found if isinstance(found, dict) and "fingerprint" in found else None
 
@@ -402,27 +460,35 @@ def missing_variables(path: str | os.PathLike, grid: Grid) -> list[str]:
     names = [*PEAKS, "status"]
     if grid.n_tmd:
         names += [*TMD_PEAKS, *TMD_CONSTANTS]
+    where = locate(path)
     try:
-        group = zarr.open_group(str(path), mode="r")
+        group = zarr.open_group(where.zarr_store(read_only=True), mode="r")
     except Exception:  # a damaged root zarr.json (check_metadata rebuilds it)
         group = {}
     # an array's folder counts too: its own zarr.json may be damaged (and then rebuilt)
-    return [name for name in names if name not in group and not (Path(path) / name).is_dir()]
+    return [name for name in names if name not in group and not where.isdir(name)]
 
 
-def store_chunks(path: str | os.PathLike) -> tuple[int, ...]:
-    """Chunk sizes of ``status`` in an existing store (one chunk = one task)."""
+def store_chunks(path: str | os.PathLike) -> tuple[int, ...] | None:
+    """Chunk sizes of ``status`` in an existing store (one chunk = one task); None if no
+    metadata says (an object-store template copy killed before any: nothing ran yet)."""
+    where = locate(path)
     try:
-        array = zarr.open_group(str(path), mode="r")["status"]
+        array = zarr.open_group(where.zarr_store(read_only=True), mode="r")["status"]
         return tuple(int(c) for c in array.chunks)
     except Exception:  # damaged root metadata (check_metadata rebuilds it): status's own
-        meta = json.loads((Path(path) / "status" / "zarr.json").read_bytes())
-        return tuple(int(c) for c in meta["chunk_grid"]["configuration"]["chunk_shape"])
+        raw = where.read("status/zarr.json")
+        try:
+            meta = json.loads(raw) if raw is not None else None
+            return tuple(int(c) for c in meta["chunk_grid"]["configuration"]["chunk_shape"])
+        except (ValueError, KeyError, TypeError):
+            return None
 
 
 def read_status(path: str | os.PathLike) -> np.ndarray:
     """The whole ``status`` array (int8, one byte per scenario)."""
-    return np.asarray(zarr.open_group(str(path), mode="r")["status"][...], dtype=np.int8)
+    group = zarr.open_group(locate(path).zarr_store(read_only=True), mode="r")
+    return np.asarray(group["status"][...], dtype=np.int8)
 
 
 def pending_chunks(grid: Grid, status: np.ndarray | None) -> list[int]:
@@ -451,16 +517,18 @@ def write_region(path: str | os.PathLike, grid: Grid, region: Sequence[slice],
     chunk : the chunk number; with it, the sizes and hashes of the files written are
         recorded under ``.vbi/chunks/<chunk>.json`` (after ``status``)
     """
-    sync(_write_region(str(path), tuple(region), arrays, np.asarray(status, dtype=np.int8),
-                       chunk))
+    run_async(_write_region(locate(path), tuple(region), arrays,
+                            np.asarray(status, dtype=np.int8), chunk))
 
 
-async def _write_region(path: str, where: tuple[slice, ...], arrays: Mapping[str, np.ndarray],
-                        status: np.ndarray, chunk: int | None = None) -> None:
+async def _write_region(location: Location, where: tuple[slice, ...],
+                        arrays: Mapping[str, np.ndarray], status: np.ndarray,
+                        chunk: int | None = None) -> None:
     # the variables concurrently (one event-loop round trip instead of one per array:
     # about half the time), then status alone, so a chunk is marked done only once its
     # data are on disk; the record last, so a recorded chunk is a finished one
-    group = await zarr_async.open_group(store=path, mode="r+", use_consolidated=False)
+    group = await zarr_async.open_group(store=await location.async_store(), mode="r+",
+                                        use_consolidated=False)
     targets: dict[str, Any] = {}
 
     async def put(name: str, values: np.ndarray) -> None:
@@ -569,24 +637,27 @@ def verify_chunks(path: str | os.PathLike, chunks: Sequence[int], hashes: bool =
         chunk -> what is wrong, for the damaged ones (missing, truncated or changed
         files, or no record).
     """
+    where = locate(path)
+
     async def run() -> dict[int, str]:
-        zstore = zarr.storage.LocalStore(str(path), read_only=True)
+        zstore = await where.async_store(read_only=True)
         reasons = await asyncio.gather(*(_check_chunk(zstore, c, hashes) for c in chunks))
         return {c: r for c, r in zip(chunks, reasons, strict=True) if r is not None}
 
-    return sync(run())
+    return run_async(run())
 
 
 def recorded_chunks(path: str | os.PathLike) -> tuple[list[int], int]:
     """Chunk numbers that have a record, and the bytes their files hold in all."""
-    folder = Path(path) / RECORDS
+    where = locate(path)
+    keys = [k for k in where.list(RECORDS) if k.endswith(".json") and k.count("/") == 2]
     chunks, total = [], 0
-    for entry in folder.glob("*.json") if folder.is_dir() else ():
+    for key, raw in where.read_many(keys).items():
         try:
-            chunk = int(entry.stem)
-            files = json.loads(entry.read_text())["files"]
+            chunk = int(key.rsplit("/", 1)[-1].removesuffix(".json"))
+            files = json.loads(raw)["files"]
             total += sum(v[0] for v in files.values() if v)
-        except (ValueError, KeyError, TypeError, OSError):
+        except (ValueError, KeyError, TypeError):
             continue  # verify_chunks reports an unreadable record of a finished chunk
         chunks.append(chunk)
     return sorted(chunks), total
@@ -595,20 +666,21 @@ def recorded_chunks(path: str | os.PathLike) -> tuple[list[int], int]:
 def metadata_problems(path: str | os.PathLike) -> list[str]:
     """Arrays whose own ``zarr.json`` is missing, unreadable or disagrees with the root's
     consolidated copy (which would hide it from readers and break writers)."""
-    root = Path(path)
+    where = locate(path)
     try:
-        meta = json.loads((root / "zarr.json").read_bytes())
+        meta = json.loads(where.read("zarr.json"))
         members = meta["consolidated_metadata"]["metadata"]
-    except (OSError, ValueError, KeyError, TypeError):
+    except (ValueError, KeyError, TypeError):
         return ["zarr.json (unreadable or without consolidated metadata)"]
+    found = where.read_many(f"{name}/zarr.json" for name in members)
     out = []
     for name, entry in sorted(members.items()):
         key = f"{name}/zarr.json"
-        try:
-            own = json.loads((root / key).read_bytes())
-        except OSError:
+        if found[key] is None:
             out.append(f"{key} (missing)")
             continue
+        try:
+            own = json.loads(found[key])
         except ValueError:
             out.append(f"{key} (unreadable)")
             continue
@@ -619,9 +691,7 @@ def metadata_problems(path: str | os.PathLike) -> list[str]:
 
 def forget_chunks(path: str | os.PathLike, chunks: Sequence[int]) -> None:
     """Delete the records of chunks about to be recomputed (a kill then leaves them unrecorded)."""
-    for chunk in chunks:
-        with contextlib.suppress(FileNotFoundError):
-            (Path(path) / record_key(chunk)).unlink()
+    locate(path).delete(record_key(chunk) for chunk in chunks)
 
 
 def read_status_safely(path: str | os.PathLike, grid: Grid) -> tuple[np.ndarray, dict[int, str]]:
@@ -633,7 +703,8 @@ def read_status_safely(path: str | os.PathLike, grid: Grid) -> tuple[np.ndarray,
         return read_status(path), {}
     except Exception:  # a damaged status chunk: find which
         pass
-    array = zarr.open_group(str(path), mode="r", use_consolidated=False)["status"]
+    array = zarr.open_group(locate(path).zarr_store(read_only=True), mode="r",
+                            use_consolidated=False)["status"]
     status = np.zeros(grid.shape, dtype=np.int8)
     bad: dict[int, str] = {}
     for chunk in range(grid.n_chunks):
@@ -648,7 +719,11 @@ def read_status_safely(path: str | os.PathLike, grid: Grid) -> tuple[np.ndarray,
 
 def _template_store(grid: Grid, root_attrs: Mapping[str, Any]) -> dict[str, bytes]:
     """Every key (metadata, coordinates, analytic variables) a fresh template writes."""
-    ds, encoding = template(grid, root_attrs)
+    return _template_keys(*template(grid, root_attrs))
+
+
+def _template_keys(ds: xr.Dataset, encoding: Mapping[str, Any]) -> dict[str, bytes]:
+    """The template's keys written into memory (with the attributes' copy)."""
     memory = zarr.storage.MemoryStore()
     with warnings.catch_warnings():
         warnings.filterwarnings("ignore", message=r".*[Cc]onsolidated metadata.*")
@@ -661,7 +736,9 @@ def _template_store(grid: Grid, root_attrs: Mapping[str, Any]) -> dict[str, byte
         values = await asyncio.gather(*(memory.get(k, prototype=proto) for k in keys))
         return {k: v.to_bytes() for k, v in zip(keys, values, strict=True)}
 
-    return sync(items())
+    out = run_async(items())
+    out[ATTRIBUTES] = _attributes_bytes(ds.attrs)
+    return out
 
 
 #: Fields of an array's zarr.json that decide how its chunks are laid out and read.
@@ -699,13 +776,13 @@ def check_metadata(path: str | os.PathLike, grid: Grid, found: Mapping[str, Any]
         The keys found missing or wrong (and rebuilt if ``repair``).
     """
     expected = _template_store(grid, found)
-    root = Path(path)
+    expected.pop(ATTRIBUTES)  # written once with the template; read only as a fallback
+    where = locate(path)
+    stored = where.read_many(expected)
     bad = []
     for key, data in sorted(expected.items()):
-        target = root / key
-        try:
-            have = target.read_bytes()
-        except OSError:
+        have = stored[key]
+        if have is None:
             bad.append(key)
             continue
         if key.endswith("zarr.json"):
@@ -717,11 +794,7 @@ def check_metadata(path: str | os.PathLike, grid: Grid, found: Mapping[str, Any]
             same = have == data
         if not same:
             bad.append(key)
-    if repair:
-        for key in bad:
-            target = root / key
-            target.parent.mkdir(parents=True, exist_ok=True)
-            tmp = target.with_name(f".{target.name}.tmp-{os.getpid()}")
-            tmp.write_bytes(expected[key])
-            tmp.replace(target)
+    if repair:  # the root zarr.json last (an object store's interrupted template)
+        for key in sorted(bad, key=lambda k: k == "zarr.json"):
+            where.write(key, expected[key])
     return bad
