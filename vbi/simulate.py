@@ -8,6 +8,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from vbi import limits
+from vbi.compile_notice import notify
 from vbi.config import resolve, scenario_from_resolved
 from vbi.engine import run_batch
 from vbi.results import attrs, scenario_dataset
@@ -38,6 +39,7 @@ def simulate(config: Mapping | None = None) -> xr.Dataset:
     resolved = resolve(config)
     scenario = scenario_from_resolved(resolved)
     limits.check([scenario], resolved["solver"], resolved["output"]["histories"])
+    notify("vbi.simulate")
     result = run_batch([scenario], histories=resolved["output"]["histories"],
                        points=resolved["output"]["points"])
     ds = scenario_dataset(scenario, result, 0, resolved)

@@ -235,6 +235,15 @@ def _print_plan(plan: Any) -> None:
     print(f"{PROG}: store {plan.store['path']} (mode {plan.store['mode']})")
 
 
+def _print_estimate(plan: Any, cluster_cfg: Any) -> None:
+    from vbi.compile_notice import notify
+    from vbi.sweep.estimate import estimate
+
+    notify(PROG)
+    for line in estimate(plan.grid, cluster_cfg).lines(PROG):
+        print(line)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of ``vbi-sweep``; returns the exit status (0 done, 1 pending, 2 bad input).
 
@@ -255,6 +264,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"vbi {vbi.__version__}")
         return 0
 
+    from vbi.compile_notice import notify
     from vbi.errors import ConfigError
     from vbi.sweep import cluster as clusters
     from vbi.sweep.compose import compose_plan
@@ -279,6 +289,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         if "--dry-run" in args.flags:
             plan, found = prepare_store(plan)
             _print_plan(plan)
+            _print_estimate(plan, cluster_cfg)
             return 0
         with locked(plan) as held:
             if held.taken_over:
@@ -290,6 +301,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             if check is not None and check.pending == []:
                 summary = execute(plan, None, [], check.status, repaired=check.lines())
             else:
+                notify(PROG)
                 summary = run_with_cluster(plan, found, full, cluster_cfg, check)
     except (ConfigError, UsageError) as exc:
         _fail(str(exc))

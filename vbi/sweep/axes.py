@@ -24,6 +24,63 @@ _CALL_START = re.compile(r"^\s*(%s)\s*\(" % "|".join(RANGE_FUNCTIONS))  # noqa: 
 Scalar = bool | int | float | str
 
 
+class AxisValues(Sequence):
+    """The values of a range-string axis, held as one numpy array (8 bytes a value).
+
+    Indexing and iteration give plain Python scalars (``float``/``int``), exactly the
+    values ``np.linspace``/``np.geomspace``/``range`` give, so a 10^7-value axis costs
+    80 MB instead of a tuple of Python floats (~3.5 GB with its list and set).
+
+    Parameters
+    ----------
+    array : 1-d float64 or int64 array of distinct values
+    """
+
+    __slots__ = ("_array",)
+
+    def __init__(self, array: np.ndarray) -> None:
+        self._array = np.asarray(array)
+        self._array.setflags(write=False)
+
+    def __len__(self) -> int:
+        return int(self._array.shape[0])
+
+    def __getitem__(self, index: Any) -> Any:
+        if isinstance(index, slice):
+            return self._array[index].tolist()
+        return self._array[index].item()
+
+    def __iter__(self) -> Any:
+        for start in range(0, len(self), 65536):
+            yield from self._array[start:start + 65536].tolist()
+
+    def __array__(self, dtype: Any = None, copy: Any = None) -> np.ndarray:
+        return self._array if dtype is None else self._array.astype(dtype)
+
+    def __eq__(self, other: object) -> bool:
+        if isinstance(other, AxisValues):
+            return bool(np.array_equal(self._array, other._array))
+        if isinstance(other, Sequence):
+            return len(other) == len(self) and list(self) == list(other)
+        return NotImplemented
+
+    def __hash__(self) -> int:
+        return hash((len(self), self._array[:1].tobytes(), self._array[-1:].tobytes()))
+
+    def __repr__(self) -> str:
+        return f"AxisValues({describe(self)})"
+
+    @property
+    def array(self) -> np.ndarray:
+        """The values as a read-only numpy array."""
+        return self._array
+
+    @property
+    def numeric(self) -> bool:
+        """Always True: range strings give numbers."""
+        return True
+
+
 def is_range_string(value: object) -> bool:
     """True if ``value`` looks like ``name(...)`` with a supported range function."""
     if not isinstance(value, str):
@@ -53,7 +110,7 @@ def _integer(key: str, text: str, spec: str, what: str) -> int:
     return int(text)
 
 
-def parse_range(key: str, spec: str) -> list[Scalar]:
+def parse_range(key: str, spec: str) -> AxisValues:
     """Values of a range string.
 
     Parameters
@@ -65,7 +122,7 @@ def parse_range(key: str, spec: str) -> list[Scalar]:
 
     Returns
     -------
-    list of float (linspace, geomspace) or int (range)
+    AxisValues of float (linspace, geomspace) or int (range)
 
     Raises
     ------
@@ -86,7 +143,10 @@ def parse_range(key: str, spec: str) -> list[Scalar]:
         ints = [_integer(key, a, spec, "every range argument") for a in args]
         if len(ints) == 3 and ints[2] == 0:
             raise ConfigError(key, spec, "range step must not be 0")
-        return list(range(*ints))
+        try:
+            return AxisValues(np.arange(*ints, dtype=np.int64))
+        except (OverflowError, ValueError):
+            raise ConfigError(key, spec, "range arguments must fit in 64-bit integers") from None
     if len(args) != 3:
         raise ConfigError(key, spec, f"{func} takes 3 arguments: {func}(start, stop, num)")
     start, stop = _number(key, args[0], spec), _number(key, args[1], spec)
@@ -99,7 +159,7 @@ def parse_range(key: str, spec: str) -> list[Scalar]:
         values = np.geomspace(start, stop, num)
     else:
         values = np.linspace(start, stop, num)
-    return [float(v) for v in values]
+    return AxisValues(values.astype(np.float64))
 
 
 def value_count(raw: object) -> int:
@@ -132,7 +192,7 @@ def _scalar(key: str, value: object, raw: object) -> Scalar:
                       f"(got {type(value).__name__}); a leaf axis is a list or a range string")
 
 
-def parse_values(key: str, raw: object) -> list[Scalar]:
+def parse_values(key: str, raw: object) -> Sequence[Scalar]:
     """The values of one axis.
 
     Parameters
@@ -142,7 +202,8 @@ def parse_values(key: str, raw: object) -> list[Scalar]:
 
     Returns
     -------
-    list of plain Python scalars, at least one, no duplicates
+    list of plain Python scalars (:class:`AxisValues` for a range string), at least one,
+    no duplicates
 
     Raises
     ------
@@ -151,8 +212,15 @@ def parse_values(key: str, raw: object) -> list[Scalar]:
         bad range string.
     """
     if isinstance(raw, str) and _looks_like_call(raw):
-        values: list[Scalar] = parse_range(key, raw)
-    elif isinstance(raw, Sequence) and not isinstance(raw, str):
+        values = parse_range(key, raw)
+        if not len(values):
+            raise ConfigError(key, raw, "empty axis: give at least one value")
+        equal = np.flatnonzero(np.diff(values.array) == 0)
+        if equal.size:
+            raise ConfigError(key, raw, f"duplicate value {values[int(equal[0])]!r}: axis "
+                              "values must be distinct")
+        return values
+    if isinstance(raw, Sequence) and not isinstance(raw, str):
         values = [_scalar(key, v, list(raw)) for v in raw]
     else:
         values = [_scalar(key, raw, raw)]
@@ -173,6 +241,8 @@ def parse_values(key: str, raw: object) -> list[Scalar]:
 
 def coordinate_array(values: Sequence[Scalar]) -> np.ndarray:
     """Values as a coordinate array: int64, float64, bool or object (strings)."""
+    if isinstance(values, AxisValues):
+        return values.array
     if all(isinstance(v, str) for v in values):
         return np.array(list(values), dtype=object)
     if all(isinstance(v, bool) for v in values):
@@ -186,7 +256,7 @@ def describe(values: Sequence[Any], spec: object = None) -> str:
     """Short text of an axis for messages: its range string or a few values."""
     if isinstance(spec, str) and is_range_string(spec):
         return spec.replace(" ", "")
-    items = list(values)
+    items = values
     if len(items) <= 6:
         return "[" + ", ".join(map(_fmt, items)) + "]"
     return (f"[{_fmt(items[0])}, {_fmt(items[1])}, ..., {_fmt(items[-1])}] "

@@ -39,7 +39,7 @@ from vbi.engine import Scenario, Solver
 from vbi.errors import ConfigError
 from vbi.model import Bridge
 from vbi.road import build_road
-from vbi.sweep.axes import Scalar, coordinate_array, describe, parse_values
+from vbi.sweep.axes import AxisValues, Scalar, coordinate_array, describe, parse_values
 from vbi.tuning import build_devices
 
 #: Config sections that describe a scenario (the others are pipeline settings).
@@ -107,7 +107,8 @@ class Axis:
     ----------
     path : config path of the varied value (``("vehicle", "speed")``) or of the
         section a group axis replaces (``("tmd",)``)
-    values : the coordinate values (plain scalars; option names for a group axis)
+    values : the coordinate values (plain scalars; option names for a group axis); a
+        tuple, or :class:`vbi.sweep.axes.AxisValues` for a range string
     spec : the axis as written in the config (a list or a range string)
     group : True for a group axis
     options : group axis only - option name -> that option's section
@@ -115,7 +116,7 @@ class Axis:
     """
 
     path: Path
-    values: tuple[Scalar, ...]
+    values: Sequence[Scalar]
     spec: Any = None
     group: bool = False
     options: Mapping[str, Any] = field(default_factory=dict, compare=False)
@@ -138,6 +139,8 @@ class Axis:
     @property
     def numeric(self) -> bool:
         """Numbers (not booleans, not strings)."""
+        if isinstance(self.values, AxisValues):
+            return True
         return all(isinstance(v, int | float) and not isinstance(v, bool) for v in self.values)
 
     def coordinate(self) -> np.ndarray:
@@ -458,7 +461,7 @@ def _make_axis(path: Path, raw: Any, resolved: Mapping, load_option: OptionLoade
     if path[-1] in ("name", "kind"):
         raise ConfigError(key, raw, f"{'.'.join(map(str, path))} is a label; sweep the group "
                           f"instead, e.g. sweep.axes.{path[0]}=[a,b]")
-    return Axis(path, tuple(values), raw)
+    return Axis(path, values if isinstance(values, AxisValues) else tuple(values), raw)
 
 
 def plan_chunks(shape: Sequence[int], structural: Sequence[bool], target: int) -> tuple[int, ...]:

@@ -15,6 +15,13 @@ combination; with automatic time steps (``solver.dt: null``, the default) that c
 every scenario. Only when some ``solver.dt`` is explicit does it check the step of
 every scenario, chunk by chunk (bounded memory, ~10 us a scenario). The corners also
 give the longest run and the smallest step, for the common history time axis.
+
+A range-string axis longer than :data:`LINE_LIMIT` values (``linspace(10,200,10**7)``) is
+checked in (a) at :data:`LINE_BLOCK` evenly spaced values, both ends included, plus a
+vectorized check that its values are whole numbers where the config value is an
+integer: its values are monotone and every check vbi makes on one value is an interval
+(finite, > 0, >= 0, <= 1, a whole number), so the ends decide them; the sample guards the
+rest. That keeps a 10^7-scenario ``--dry-run`` to seconds and ~8 bytes a value.
 """
 
 from __future__ import annotations
@@ -34,7 +41,7 @@ from vbi.engine.assemble import choose_steps
 from vbi.engine.batch import require_smooth
 from vbi.errors import ConfigError, check_keys, check_number
 from vbi.results import per_body
-from vbi.sweep.axes import value_count
+from vbi.sweep.axes import AxisValues, value_count
 from vbi.sweep.grid import (
     SECTION_BUILDERS,
     Grid,
@@ -50,6 +57,8 @@ from vbi.tuning import build_devices
 MAX_CORNER_AXES = 10
 #: Values of one axis built at a time while checking it.
 LINE_BLOCK = 4096
+#: A range-string axis longer than this is checked at LINE_BLOCK sample values.
+LINE_LIMIT = 4 * LINE_BLOCK
 #: Bytes of history one task may hold (its chunk is shrunk to fit).
 HISTORY_TASK_BYTES = 128 * 2**20
 #: Default ``sweep.max_scenarios``: a grid a laptop's driver plans in seconds (about 30
@@ -170,8 +179,11 @@ def _check_line(grid: Grid, k: int, extent: list[float],
     Uses the per-chunk builder, so a long axis costs ~15 us a value and bounded memory.
     Returns the set of structures seen; updates ``extent`` = [smallest step, longest run].
     """
+    axis = grid.axes[k]
+    if isinstance(axis.values, AxisValues) and axis.size > LINE_LIMIT:
+        return _check_long_line(grid, k, extent, limit)
     structures: set[tuple] = set()
-    size = grid.axes[k].size
+    size = axis.size
     for start in range(0, size, LINE_BLOCK):
         region = tuple(slice(start, min(start + LINE_BLOCK, size)) if j == k else slice(0, 1)
                        for j in range(len(grid.axes)))
@@ -197,6 +209,36 @@ def _check_line(grid: Grid, k: int, extent: list[float],
         extent[0] = min(extent[0], *(v[0] for v in steps.values()))
         extent[1] = max(extent[1], *(v[1] for v in steps.values()))
     return structures
+
+
+def _check_long_line(grid: Grid, k: int, extent: list[float],
+                     limit: tuple[float, float, bool] | None) -> set[tuple]:
+    """:func:`_check_line` for a long range axis: whole numbers where the config holds an
+    integer (every value, vectorized), then the scenarios at LINE_BLOCK evenly spaced
+    values, both ends included (see the module docstring)."""
+    axis = grid.axes[k]
+    array = axis.values.array
+    current = _base_value(grid, axis)
+    if isinstance(current, int) and not isinstance(current, bool) and array.dtype.kind == "f":
+        fractional = np.flatnonzero(array != np.floor(array))
+        if fractional.size:
+            raise ConfigError(axis.key, float(array[fractional[0]]),
+                              f"must be a whole number (the axis sweep.axes.{axis.key}="
+                              f"{axis.describe()} has fractional values)")
+    sample = np.unique(np.linspace(0, axis.size - 1, LINE_BLOCK).round().astype(np.int64))
+    sub = replace(axis, values=AxisValues(array[sample]))
+    grid = replace(grid, axes=tuple(sub if j == k else a for j, a in enumerate(grid.axes)))
+    return _check_line(grid, k, extent, limit)
+
+
+def _base_value(grid: Grid, axis: Any) -> Any:
+    node: Any = grid.base
+    for key in axis.path:
+        try:
+            node = node[key]
+        except (KeyError, IndexError, TypeError):
+            return None
+    return node
 
 
 def _corner_points(grid: Grid, structural: Sequence[int]) -> list[tuple[int, ...]]:

@@ -1,0 +1,54 @@
+"""A one-line notice while numba compiles the kernel (about a minute after an install).
+
+Whether the compiled kernel is cached is read from numba's cache index of
+:func:`vbi.engine.kernel.integrate_batch` (``__pycache__/kernel.integrate_batch-*.nbi``
+next to the source, or numba's user-wide cache for a read-only install). That index is
+numba's private API: if it cannot be read, the notice is printed on the first use in
+each process instead. A warm index for another signature still compiles silently
+(rare: vbi calls the kernel with one signature).
+"""
+
+from __future__ import annotations
+
+import sys
+from typing import TextIO
+
+_shown = False
+
+
+def kernel_cache_cold() -> bool | None:
+    """True if the kernel is not in numba's cache (it will compile), False if it is,
+    None if that cannot be told."""
+    try:
+        from vbi.engine import kernel
+
+        index = kernel.integrate_batch._cache._cache_file._load_index()
+    except Exception:
+        return None
+    return not index
+
+
+def notify(prog: str = "vbi", stream: TextIO | None = None) -> bool:
+    """Print the notice once per process if the kernel is about to compile.
+
+    Parameters
+    ----------
+    prog : the prefix of the line (``vbi-sweep``)
+    stream : where to print (default ``sys.stderr``)
+
+    Returns
+    -------
+    bool
+        True if the notice was printed now.
+    """
+    global _shown
+    if _shown:
+        return False
+    cold = kernel_cache_cold()
+    if cold is False:
+        return False
+    _shown = True
+    what = ("compiling" if cold else "loading or compiling")
+    print(f"{prog}: {what} the numba kernel (about a minute on the first run after an "
+          "install; cached afterwards)", file=stream or sys.stderr, flush=True)
+    return True
