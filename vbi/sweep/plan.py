@@ -35,7 +35,7 @@ from typing import Any
 import numpy as np
 
 from vbi import limits
-from vbi.config import resolve
+from vbi.config import resolve, to_plain
 from vbi.engine import Scenario
 from vbi.engine.assemble import choose_steps
 from vbi.engine.batch import require_smooth
@@ -332,6 +332,7 @@ def build_plan(config: Mapping[str, Any], load_option: OptionLoader) -> Plan:
     ConfigError
         For the first problem found, naming the key and the value.
     """
+    config = to_plain(config)  # numpy scalars and arrays become plain values, once
     settings, store = check_settings(config)
     base, extra = split_base(config)
     history_dt = _history_dt(extra.get("history_dt"))
@@ -492,8 +493,6 @@ def _first_unstable(scenarios: Sequence[Scenario]) -> int:
 
 def resolved_config(config: Mapping[str, Any]) -> dict[str, Any]:
     """The composed config with its physics resolved (every default filled in)."""
-    from vbi.config import to_plain
-
     plain = to_plain(config)
     base, extra = split_base(plain)
     out = resolve(base)

@@ -22,6 +22,7 @@ from typing import Any
 
 import numpy as np
 
+from vbi.config import to_plain
 from vbi.engine import run_batch
 from vbi.errors import ConfigError
 from vbi.results import BODY_PEAKS, ENVELOPES, PEAKS, per_body, tmd_constants
@@ -354,7 +355,8 @@ def open_or_create(plan: Plan, found: dict[str, Any] | None, config: Mapping[str
                    ) -> tuple[list[int], np.ndarray | None]:
     """Write the template if needed; the pending chunks and the status before the run."""
     if found is None:
-        ds, encoding = store.template(plan.grid, store.root_attributes(config, plan.spec()))
+        ds, encoding = store.template(plan.grid, store.root_attributes(to_plain(config),
+                                                                      plan.spec()))
         store.write_template(plan.store["path"], ds, encoding)
         return list(range(plan.grid.n_chunks)), None
     return read_pending(plan)

@@ -1,0 +1,133 @@
+"""What ``vbi-sweep --dry-run`` tells the user, and that it stays cheap (issue 12, "Why"
+bullet 6 and item 6; issue 15's leftover).
+
+- ``--dry-run`` prints an estimated run time (a timed sample of random scenarios,
+  :mod:`vbi.sweep.estimate`) and the store's uncompressed size, which equals the bytes
+  of the store the sweep then writes;
+- a dry run of 10^7 scenarios (``sweep.max_scenarios`` raised) answers with bounded
+  memory: range axes are one numpy array (:class:`vbi.sweep.axes.AxisValues`, the same
+  values and store fingerprint as the list they replace) and a long range axis is
+  checked at a sample of its values plus a vectorized whole-number check, which still
+  refuses a bad end or a fractional mode count;
+- the compile notice is printed once per process, only when numba's cache is cold.
+"""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from vbi import compile_notice
+from vbi.cli.sweep import main
+from vbi.sweep.axes import AxisValues, parse_values
+from vbi.sweep.estimate import store_bytes, workers_of
+from vbi.sweep.plan import build_plan, file_option_loader
+from vbi.sweep.store import _values_hash
+
+
+@pytest.fixture
+def workdir(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    return tmp_path
+
+
+def test_range_axes_are_numpy_backed_with_the_same_values_and_hash():
+    for spec, expected in [("linspace(10,200,1001)", np.linspace(10, 200, 1001)),
+                           ("geomspace(1e3,1e5,7)", np.geomspace(1e3, 1e5, 7)),
+                           ("range(3,40,4)", list(range(3, 40, 4)))]:
+        values = parse_values("k", spec)
+        assert isinstance(values, AxisValues) and len(values) == len(expected)
+        plain = [v.item() if isinstance(v, np.generic) else v for v in expected]
+        assert list(values) == plain and {type(v) for v in values} == {type(plain[0])}
+        assert values[-1] == plain[-1] and values[1:3] == plain[1:3]
+        assert _values_hash(values) == _values_hash(plain)  # existing stores still resume
+
+
+def test_dry_run_prints_an_estimate_and_the_store_size(workdir, capsys):
+    assert main(["sweep=smoke", "--dry-run"]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert lines[2].startswith("vbi-sweep: estimated run time ")
+    assert "on 2 workers" in lines[2] and "timed on 32 random scenarios" in lines[2]
+    assert lines[3].startswith("vbi-sweep: estimated store size ")
+    assert list(workdir.iterdir()) == []
+
+
+def test_store_size_is_the_written_stores_bytes(tmp_path):
+    import xarray as xr
+    from distributed import Client, LocalCluster
+
+    from vbi.sweep import resolved_config, run
+
+    cfg = {"sweep": {"axes": {"vehicle": {"speed": "linspace(20,200,12)"},
+                              "tmd": ["none", "paper"]}, "chunk_size": 6, "progress": False},
+           "store": {"path": str(tmp_path / "s.zarr")}}
+    plan = build_plan(cfg, file_option_loader())
+    with LocalCluster(n_workers=1, threads_per_worker=1, processes=False,
+                      dashboard_address=None) as cluster, Client(cluster) as client:
+        run(plan, client, resolved_config(cfg))
+    ds = xr.open_zarr(tmp_path / "s.zarr", consolidated=True)
+    written = sum(v.nbytes for v in ds.variables.values())
+    assert store_bytes(plan.grid) == pytest.approx(written, rel=0.05)
+
+
+def test_workers_of_each_cluster_kind():
+    assert workers_of({"kind": "local", "n_workers": 3, "threads_per_worker": 2}) == 6
+    assert workers_of({"kind": "slurm", "jobs": 4, "processes": 8}) == 32
+    assert workers_of({"kind": "address"}) == 1
+
+
+def test_a_dry_run_of_ten_million_scenarios_has_bounded_memory(tmp_path):
+    """On main this took 239 s and 1.4 GB (issue 15); the child reports its peak RSS."""
+    code = ("import resource, sys\nfrom vbi.cli.sweep import main\n"
+            "rc = main(sys.argv[1:])\n"
+            "print('peak', resource.getrusage(resource.RUSAGE_SELF).ru_maxrss)\n"
+            "sys.exit(rc)")
+    args = ["sweep=smoke", "sweep.axes.vehicle.speed=linspace(10,200,10000000)",
+            "sweep.axes.bridge.n_modes=[2]", "sweep.axes.tmd=[none]",
+            "sweep.max_scenarios=1e7", "--dry-run"]
+    out = subprocess.run([sys.executable, "-c", code, *args], cwd=tmp_path,
+                         capture_output=True, text=True, timeout=300)
+    assert out.returncode == 0, out.stderr
+    lines = out.stdout.splitlines()
+    assert lines[0].startswith("vbi-sweep: 10000000 scenarios on (speed=10000000, ")
+    assert "estimated store size" in out.stdout
+    peak_mb = int(lines[-1].split()[1]) / 1024
+    assert peak_mb < 600, peak_mb  # 80 MB of speeds on top of the imports
+    assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize(("args", "expected"), [
+    (["sweep.axes.vehicle.speed=linspace(-10,200,100000)"], "vehicle.speed=-10.0: must be"),
+    (["sweep.axes.vehicle.speed=linspace(10,200,100000)", "sweep.axes.bridge.n_modes="
+      "linspace(1,4,100000)"], "bridge.n_modes=1.0: must be an integer"),
+    (["sweep.axes.vehicle.speed=linspace(10,10,100000)"], "duplicate value 10.0"),
+])
+def test_a_long_axis_is_still_checked(workdir, capsys, args, expected):
+    with pytest.raises(SystemExit) as exit_:
+        main(["sweep=smoke", "sweep.max_scenarios=1e12", *args, "--dry-run"])
+    assert exit_.value.code == 2
+    err = capsys.readouterr().err
+    assert err.startswith("vbi-sweep: error: ") and err.count("\n") == 1, err
+    assert expected in err, err
+
+
+def test_the_compile_notice_only_when_the_cache_is_cold(monkeypatch, capsys):
+    monkeypatch.setattr(compile_notice, "_shown", False)
+    assert compile_notice.kernel_cache_cold() is False  # this suite has run the kernel
+    assert not compile_notice.notify("vbi-sweep") and capsys.readouterr().err == ""
+    monkeypatch.setattr(compile_notice, "kernel_cache_cold", lambda: True)
+    assert compile_notice.notify("vbi-sweep")
+    assert capsys.readouterr().err.startswith("vbi-sweep: compiling the numba kernel")
+    assert not compile_notice.notify("vbi-sweep")  # once per process
+
+
+def test_an_empty_numba_cache_is_seen_as_cold(tmp_path):
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path)}
+    out = subprocess.run([sys.executable, "-c", "from vbi.compile_notice import "
+                          "kernel_cache_cold; print(kernel_cache_cold())"],
+                         env=env, capture_output=True, text=True, timeout=120)
+    assert out.stdout.strip() == "True", out.stderr
