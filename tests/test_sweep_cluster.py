@@ -3,7 +3,18 @@
 when one worker is killed (-9) mid-sweep (its tasks are resubmitted); an unreachable
 scheduler is a one-line error that writes nothing; `cluster=slurm` / `cluster=pbs` give
 sensible dask-jobqueue job scripts without a batch system; a local cluster without a
-dashboard serves nothing on :8787."""
+dashboard serves nothing on :8787.
+
+Batch workers that survive real schedulers (issue 12): the job script preloads
+vbi.sweep.preload, exports single-threaded BLAS before the worker starts, passes any
+dask-jobqueue keyword through (worker_extra_args, job_directives_skip, shebang) and refuses
+unknown ones, gives workers a --lifetime that must end before the walltime; local workers
+run with one BLAS thread; the dashboard URL is printed when one is asked for, and with the
+dashboard off no "Port 8787 is already in use" appears, locally or for slurm; the
+documented end-to-end SLURM example (docs/sweep.md) gives exactly the script checked here.
+A fake `sbatch` that runs the generated job script in the background (no batch system)
+carries a whole sweep whose workers retire at their lifetime and are replaced by adaptive
+scaling (slow: `pytest -m slow tests/test_sweep_cluster.py`)."""
 
 from __future__ import annotations
 
@@ -219,3 +230,191 @@ def test_a_local_cluster_without_dashboard_serves_nothing_on_8787():
                 urllib.request.urlopen(f"http://127.0.0.1:{next(iter(ports))[1]}/{route}",
                                        timeout=5)
             assert err.value.code == 404
+
+
+# ---------------------------------------------------------------------------------------
+# batch workers that survive real schedulers
+def _script(cfg):
+    cluster = jobqueue_cluster(cfg)
+    try:
+        return cluster.job_script()
+    finally:
+        cluster.close()
+
+
+def _worker_line(script):
+    return next(line for line in script.splitlines() if "dask_worker" in line)
+
+
+def test_batch_workers_preload_and_run_single_threaded_blas():
+    for kind in ("slurm", "pbs"):
+        script = _script({**SLURM, "kind": kind, "job_extra_directives": []})
+        lines = script.splitlines()
+        worker = _worker_line(script)
+        assert "--preload vbi.sweep.preload" in worker, worker
+        for name in ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS"):
+            assert lines.index(f"export {name}=1") < lines.index(worker), script
+
+
+def test_any_jobqueue_keyword_passes_through_and_unknown_ones_are_refused():
+    from vbi.errors import ConfigError
+
+    script = _script({**SLURM, "worker_extra_args": ["--resources", "vbi=1"],
+                      "job_directives_skip": ["--mem"], "shebang": "#!/usr/bin/bash"})
+    worker = _worker_line(script)
+    assert "--resources vbi=1" in worker and "--preload vbi.sweep.preload" in worker
+    assert "#SBATCH --mem" not in script and script.startswith("#!/usr/bin/bash\n")
+    with pytest.raises(ConfigError) as err:
+        check({**SLURM, "worker_extra_argz": ["x"]})
+    assert err.value.key == "cluster.worker_extra_argz"
+    with pytest.raises(ConfigError) as err:
+        check({**SLURM, "n_workers": 3})  # vbi sets it (from jobs)
+    assert err.value.key == "cluster.n_workers"
+
+
+def test_worker_lifetime_ends_before_the_walltime():
+    from vbi.errors import ConfigError
+
+    worker = _worker_line(_script({**SLURM, "lifetime": "110m", "lifetime_stagger": "4m"}))
+    assert "--lifetime 110m --lifetime-stagger 4m" in worker, worker
+    for lifetime, stagger in (("118m", "4m"), ("2h", None), ("7300s", None)):
+        with pytest.raises(ConfigError) as err:
+            check({**SLURM, "lifetime": lifetime, "lifetime_stagger": stagger})
+        assert err.value.key == "cluster.lifetime" and "walltime" in str(err.value)
+    with pytest.raises(ConfigError) as err:
+        check({**SLURM, "lifetime": "soon"})
+    assert err.value.key == "cluster.lifetime"
+    with pytest.raises(ConfigError) as err:
+        check({**SLURM, "adapt": {"minimum_jobs": 4, "maximum_jobs": 2}})
+    assert err.value.key == "cluster.adapt.maximum_jobs"
+
+
+def test_no_port_8787_warning_without_a_dashboard(caplog):
+    """With port 8787 taken (another user's dashboard), a sweep without a dashboard must not
+    print distributed's "Port 8787 is already in use" (slurm used dask's default :8787)."""
+    import logging
+    import socket
+    import warnings
+
+    from vbi.sweep.cluster import client_for, dashboard_link
+
+    holder = socket.socket()
+    try:
+        holder.bind(("", 8787))
+        holder.listen()
+    except OSError:
+        pass  # already taken by someone else: just as good
+    try:
+        with warnings.catch_warnings(record=True) as seen, caplog.at_level(logging.WARNING):
+            warnings.simplefilter("always")
+            _script(SLURM)
+            with client_for({"kind": "local", "n_workers": 1,
+                             "dashboard_address": None}) as client:
+                assert dashboard_link(client, {"kind": "local"}) is None
+                blas = client.run(lambda: {k: os.environ.get(k) for k in (
+                    "OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS")})
+        text = caplog.text + "".join(str(w.message) for w in seen)
+        assert "8787" not in text and "already in use" not in text, text
+        assert all(v == "1" for env in blas.values() for v in env.values()), blas
+    finally:
+        holder.close()
+
+
+def test_the_dashboard_url_is_printed_when_one_is_on(tmp_path):
+    out = subprocess.run([str(BIN / "vbi-sweep"), "sweep=smoke", "sweep.axes.vehicle.speed=[60]",
+                          "sweep.axes.bridge.n_modes=[1]", "sweep.axes.tmd=[none]",
+                          "sweep.progress=false", "cluster.n_workers=1",
+                          "cluster.dashboard_address=127.0.0.1:0",
+                          f"store.path={tmp_path / 'd.zarr'}"],
+                         capture_output=True, text=True, timeout=300)
+    assert out.returncode == 0, out.stderr
+    line = next(x for x in out.stderr.splitlines() if x.startswith("vbi-sweep: dashboard "))
+    assert line.startswith("vbi-sweep: dashboard http://127.0.0.1:") and line.endswith(
+        "/status"), line
+
+
+#: The end-to-end example of docs/sweep.md ("Clusters"), as overrides.
+DOC_EXAMPLE = ["cluster=slurm", "cluster.jobs=4", "cluster.cores=8", "cluster.processes=8",
+               "cluster.memory=16GB", "cluster.walltime=02:00:00", "cluster.queue=short",
+               "cluster.account=myproj", "cluster.lifetime=110m", "cluster.lifetime_stagger=4m",
+               "cluster.adapt={minimum_jobs:0,maximum_jobs:4}",
+               "cluster.job_script_prologue=[source /shared/vbi/.venv/bin/activate]",
+               "store.path=/shared/results/sweep.zarr"]
+#: What docs/sweep.md shows as its generated job script (the lines that do not vary).
+DOC_SCRIPT = """#!/usr/bin/env bash
+
+#SBATCH -J vbi-sweep
+#SBATCH -p short
+#SBATCH -A myproj
+#SBATCH -n 1
+#SBATCH --cpus-per-task=8
+#SBATCH --mem=15G
+#SBATCH -t 02:00:00
+export OMP_NUM_THREADS=1
+export MKL_NUM_THREADS=1
+export OPENBLAS_NUM_THREADS=1
+source /shared/vbi/.venv/bin/activate
+"""
+
+
+def test_the_documented_slurm_example_gives_the_documented_job_script():
+    from vbi.sweep.compose import compose_plan
+
+    docs = (Path(__file__).resolve().parents[1] / "docs" / "sweep.md").read_text()
+    for override in DOC_EXAMPLE:
+        assert override in docs, override
+    _, config = compose_plan(["sweep=smoke", *DOC_EXAMPLE])
+    cfg = check(config["cluster"])
+    script = _script(cfg)
+    assert script.startswith(DOC_SCRIPT), script
+    worker = _worker_line(script)
+    assert worker.startswith(sys.executable)
+    tail = ("--nthreads 1 --nworkers 8 --memory-limit 2.00GiB --name dummy-name --nanny "
+            "--death-timeout 60 --preload vbi.sweep.preload --lifetime 110m "
+            "--lifetime-stagger 4m")
+    assert worker.endswith(tail), worker
+    assert DOC_SCRIPT.strip() in docs and tail in docs
+
+
+FAKE_SBATCH = """#!/usr/bin/env bash
+# a fake sbatch: run the job script in the background here, as SLURM would on a node
+n=$(ls "$FAKE_SLURM_DIR"/job-*.sh 2>/dev/null | wc -l)
+cp "$1" "$FAKE_SLURM_DIR/job-$n.sh"
+setsid bash "$FAKE_SLURM_DIR/job-$n.sh" > "$FAKE_SLURM_DIR/job-$n.log" 2>&1 < /dev/null &
+echo "Submitted batch job $!"
+"""
+FAKE_SCANCEL = """#!/usr/bin/env bash
+for job in "$@"; do kill -TERM -- "-$job" 2>/dev/null; done
+exit 0
+"""
+
+
+@pytest.mark.slow
+def test_a_fake_slurm_run_survives_workers_retiring_at_their_lifetime(tmp_path, request):
+    """The generated job script run for real (a fake sbatch): workers with a 6 s lifetime
+    retire mid-sweep, adaptive scaling submits new jobs, the sweep completes."""
+    if "slow" not in (request.config.getoption("markexpr") or ""):
+        pytest.skip("a fake SLURM run is slow: run it with -m slow")
+    bindir = tmp_path / "bin"
+    bindir.mkdir()
+    for name, text in (("sbatch", FAKE_SBATCH), ("scancel", FAKE_SCANCEL)):
+        (bindir / name).write_text(text)
+        (bindir / name).chmod(0o755)
+    jobs = tmp_path / "jobs"
+    jobs.mkdir()
+    env = {**os.environ, "PATH": f"{bindir}:{os.environ['PATH']}", "FAKE_SLURM_DIR": str(jobs)}
+    store = tmp_path / "s.zarr"
+    out = subprocess.run([str(BIN / "vbi-sweep"), *AXES, "cluster=slurm", "cluster.cores=1",
+                          "cluster.processes=1", "cluster.memory=2GB", "cluster.lifetime=6s",
+                          "cluster.adapt={minimum_jobs:1,maximum_jobs:1}",
+                          "cluster.wait_timeout=120", f"store.path={store}"],
+                         env=env, capture_output=True, text=True, timeout=900)
+    assert out.returncode == 0, out.stderr
+    ds = xr.open_zarr(store)
+    assert (ds["status"].values == 1).all()
+    expected = _expected(AXES)
+    for name in PEAKS:
+        np.testing.assert_allclose(ds[name].values, expected[name], rtol=1e-12, err_msg=name)
+    scripts = sorted(jobs.glob("job-*.sh"))
+    assert len(scripts) >= 2, "no worker retired: the sweep was shorter than the lifetime"
+    assert "--lifetime 6s" in scripts[0].read_text()

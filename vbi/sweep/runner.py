@@ -399,11 +399,12 @@ def run_with_cluster(plan: Plan, found: Mapping[str, Any] | None, config: Mappin
     """
     from vbi.sweep import cluster as clusters
 
-    path = Path(plan.store["path"]).absolute()
-    new_store = found is None and not path.exists()
+    where = locate(plan.store["path"])
+    path = Path(where.root).absolute()
+    new_store = found is None and not where.exists()
     parents = []  # the store's parent directories this run creates, innermost first
     parent = path.parent
-    while not parent.exists():
+    while where.local and not parent.exists():
         parents.append(parent)
         parent = parent.parent
     with ThreadPoolExecutor(1, thread_name_prefix="vbi-template") as pool:
@@ -414,12 +415,18 @@ def run_with_cluster(plan: Plan, found: Mapping[str, Any] | None, config: Mappin
         except BaseException:
             if template is not None:
                 template.exception()  # wait for it
-                shutil.rmtree(path, ignore_errors=True)
+                if where.local:
+                    shutil.rmtree(path, ignore_errors=True)
+                else:
+                    where.delete(where.list(""))
                 for directory in parents:  # only while empty: a job's logs may be there
                     with contextlib.suppress(OSError):
                         directory.rmdir()
             raise
         with stack:
+            link = clusters.dashboard_link(client, cluster_cfg)
+            if link:
+                print(f"vbi-sweep: dashboard {link}", file=sys.stderr)
             if template is not None:
                 pending, status = template.result()
             elif found is None:

@@ -527,8 +527,10 @@ async def _write_region(location: Location, where: tuple[slice, ...],
     # the variables concurrently (one event-loop round trip instead of one per array:
     # about half the time), then status alone, so a chunk is marked done only once its
     # data are on disk; the record last, so a recorded chunk is a finished one
+    # locally each array's own zarr.json (cheap); on an object store the root's consolidated
+    # copy, one request instead of one per array (a resume checked both against the template)
     group = await zarr_async.open_group(store=await location.async_store(), mode="r+",
-                                        use_consolidated=False)
+                                        use_consolidated=not location.local)
     targets: dict[str, Any] = {}
 
     async def put(name: str, values: np.ndarray) -> None:
