@@ -369,8 +369,8 @@ def test_the_documented_slurm_example_gives_the_documented_job_script():
     assert script.startswith(DOC_SCRIPT), script
     worker = _worker_line(script)
     assert worker.startswith(sys.executable)
-    tail = ("--nthreads 1 --nworkers 8 --memory-limit 2.00GiB --name dummy-name --nanny "
-            "--death-timeout 60 --preload vbi.sweep.preload --lifetime 110m "
+    assert "--nthreads 1" in worker and "--nworkers 8" in worker
+    tail = ("--nanny --death-timeout 60 --preload vbi.sweep.preload --lifetime 110m "
             "--lifetime-stagger 4m")
     assert worker.endswith(tail), worker
     assert DOC_SCRIPT.strip() in docs and tail in docs

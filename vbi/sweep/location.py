@@ -12,9 +12,9 @@ fsspec's config files), never from the sweep config, which is copied into the st
 
 Exclusive create (the lock, see :mod:`vbi.sweep.lock`) is ``O_CREAT | O_EXCL`` on a local
 disk and fsspec's ``pipe_file(mode="create")`` elsewhere: a conditional put with
-``If-None-Match: *`` on S3 (AWS, and servers that implement it, such as moto and MinIO),
-``ifGenerationMatch=0`` on Google Cloud Storage, a check under the interpreter lock for
-``memory://``. Protocols without such a primitive are refused.
+``If-None-Match: *`` on S3 (AWS, and servers that implement it, such as moto), gcsfs's own
+create on Google Cloud Storage, a check-and-create in one process for ``memory://``. A
+filesystem package without its own create mode is refused (:func:`locate`).
 
 Asynchronous Zarr calls (a task's concurrent writes, the chunk checks) run on one event
 loop per process in a daemon thread (:func:`run_async`), so object-store connections are
@@ -269,6 +269,10 @@ def locate(path: str | os.PathLike, workers_in_process: bool = True) -> Location
         except ImportError:
             raise ConfigError("store.path", text, f"{protocol}:// needs the {package} package "
                               f"(pip install {package})") from None
+        if not _has_exclusive_create(protocol):
+            raise ConfigError("store.path", text, f"this {package} has no exclusive create "
+                              "(pipe_file mode='create'), which the store's lock needs; "
+                              f"upgrade it (pip install -U {package})")
     root = rest.strip("/")
     if protocol == "memory":
         if not workers_in_process:
@@ -281,6 +285,22 @@ def locate(path: str | os.PathLike, workers_in_process: bool = True) -> Location
                           f"{protocol}://{root or 'bucket'}/sweep.zarr (the lock lives beside "
                           "the store)")
     return Location(url=f"{protocol}://{root.lstrip('/')}", protocol=protocol, root=root)
+
+
+def _has_exclusive_create(protocol: str) -> bool:
+    """Whether the protocol's filesystem implements ``pipe_file(mode="create")`` itself
+    (fsspec's generic fallback checks, then writes: not atomic)."""
+    import inspect
+
+    import fsspec
+
+    cls = fsspec.get_filesystem_class(protocol)
+    method = getattr(cls, "_pipe_file", None) or getattr(cls, "pipe_file", None)
+    try:
+        return method is not None and "mode" in inspect.signature(method).parameters and \
+            method.__qualname__.split(".")[0] == cls.__name__
+    except (TypeError, ValueError):
+        return False
 
 
 # ---------------------------------------------------------------------------------------
