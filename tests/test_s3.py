@@ -152,7 +152,7 @@ def test_kill_9_midway_into_s3_then_rerun_equals_a_local_run(s3, tmp_path):
     assert clean.returncode == 0, err
 
     url, prefix = f"s3://{BUCKET}/runs/s.zarr", f"{BUCKET}/runs/s.zarr"
-    killed = _run(url)
+    killed = _run(url, cwd=tmp_path)
     seen, deadline = 0, time.monotonic() + 300
     while killed.poll() is None and time.monotonic() < deadline:
         with contextlib.suppress(FileNotFoundError):
@@ -170,7 +170,7 @@ def test_kill_9_midway_into_s3_then_rerun_equals_a_local_run(s3, tmp_path):
     assert 2 <= left < N_CHUNKS, left  # killed midway: some chunks done, not all
     assert s3.exists(f"{BUCKET}/runs/.s.zarr.lock")  # a kill leaves its lock
 
-    rerun = _run(url)
+    rerun = _run(url, cwd=tmp_path)
     out, err = rerun.communicate(timeout=600)
     assert rerun.returncode == 0, err
     assert "took over a stale lock" in err and "Traceback" not in err
@@ -185,12 +185,13 @@ def test_kill_9_midway_into_s3_then_rerun_equals_a_local_run(s3, tmp_path):
     for name in theirs.variables:
         np.testing.assert_array_equal(ours[name].values, theirs[name].values, err_msg=name)
     assert (ours["status"].values == 1).all()
-    def attrs(ds):  # all but the creation time and the config's store.path
-        out = {k: v for k, v in ds.attrs.items() if k != "created"}
+    def attrs(ds):  # all but when and from which tree state it was made, and store.path
+        out = {k: v for k, v in ds.attrs.items() if k not in ("created", "git_revision")}
         out["config"] = yaml.safe_load(out["config"])
         out["config"]["store"].pop("path")
         return out
 
     assert attrs(ours) == attrs(theirs)
     assert _s3_records(s3, prefix) == _local_records(local)
+    assert not (tmp_path / "s3:").exists()  # (it used to be a local folder named s3:)
     shutil.rmtree(local)

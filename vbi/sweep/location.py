@@ -68,6 +68,8 @@ class Location:
         """The (synchronous, cached) fsspec filesystem of a non-local store."""
         import fsspec
 
+        if self.protocol in REMOTE:  # other processes write the store: no stale listings
+            return fsspec.filesystem(self.protocol, use_listings_cache=False)
         return fsspec.filesystem(self.protocol)
 
     def key(self, name: str) -> str:
@@ -153,7 +155,8 @@ class Location:
             return self.root
         from zarr.storage import FsspecStore
 
-        return FsspecStore.from_url(self.url, read_only=read_only)
+        options = {"use_listings_cache": False} if self.protocol in REMOTE else None
+        return FsspecStore.from_url(self.url, read_only=read_only, storage_options=options)
 
     async def async_store(self, read_only: bool = False) -> Any:
         """A Zarr store for :func:`run_async` coroutines (one per location and process)."""
@@ -167,6 +170,7 @@ class Location:
             options: dict[str, Any] = {"skip_instance_cache": True}
             if self.protocol in REMOTE:
                 options["loop"] = asyncio.get_running_loop()
+                options["use_listings_cache"] = False
             store = zarr.storage.FsspecStore.from_url(self.url, storage_options=options,
                                                       read_only=read_only)
             _ASYNC_STORES[cache_key] = store
