@@ -1,6 +1,7 @@
-"""The Hydra config tree conf/: its defaults equal vbi.config.DEFAULTS (the paper's case),
-every group option composes and describes valid physics, and the sweep options parse into
-the grids docs/sweep.md promises. Compose API only; no Dask, no store."""
+"""The Hydra config tree vbi/conf: composed without overrides it resolves to the scenario
+vbi.simulate runs by default (vbi.config reads its defaults from the same files, so there is
+no copy to compare), every group option composes and describes valid physics, and the sweep
+options parse into the grids docs/sweep.md promises. Compose API only; no Dask, no store."""
 
 from __future__ import annotations
 
@@ -11,14 +12,7 @@ import pytest
 from hydra import compose, initialize_config_dir
 from omegaconf import OmegaConf
 
-from vbi.config import (
-    DEFAULTS,
-    PAPER_TMD_DEVICES,
-    controller_defaults,
-    resolve,
-    scenario_from_resolved,
-)
-from vbi.model import paper_tmds
+from vbi.config import resolve, scenario_from_resolved
 from vbi.sweep.grid import split_base
 from vbi.sweep.plan import build_plan
 
@@ -44,14 +38,10 @@ def _loader(group: str, option: str) -> dict:
     return _compose(f"{group}={option}")[group]
 
 
-def test_defaults_equal_vbi_config_defaults(hydra_conf):
-    cfg = _compose()
-    base, extra = split_base(cfg)
+def test_hydra_composition_is_the_default_scenario(hydra_conf):
+    """Hydra's defaults list and vbi.defaults' reading of it pick the same options."""
+    base, extra = split_base(_compose())
     assert extra == {"history_dt": None}
-    for section in ("bridge", "vehicle", "tmd", "solver", "road"):
-        assert base[section] == DEFAULTS[section], section
-    assert {**base["output"], **extra} == DEFAULTS["output"]
-    assert base["controller"] == {**DEFAULTS["controller"], "name": "passive"}
     assert resolve(base) == resolve({})
 
 
@@ -96,12 +86,6 @@ def test_tmd_options_are_valid_layouts(hydra_conf, option):
     assert len(scenario.tmds) == len(section["devices"])
 
 
-def test_tmd_paper_is_table_1(hydra_conf):
-    assert _compose("tmd=paper")["tmd"]["devices"] == PAPER_TMD_DEVICES
-    scenario = scenario_from_resolved(resolve({"tmd": _compose("tmd=paper")["tmd"]}))
-    assert scenario.tmds == paper_tmds()
-
-
 def test_single_midspan_is_tuned_to_mode_1(hydra_conf):
     scenario = scenario_from_resolved(resolve({"tmd": _compose("tmd=single_midspan")["tmd"]}))
     (tmd,) = scenario.tmds
@@ -110,11 +94,10 @@ def test_single_midspan_is_tuned_to_mode_1(hydra_conf):
 
 
 @pytest.mark.parametrize("option", _options("controller"))
-def test_controller_options_carry_their_documented_defaults(hydra_conf, option):
+def test_controller_options_build_their_law(hydra_conf, option):
     section = _compose(f"controller={option}")["controller"]
     assert section["kind"] == option and section["name"] == option
-    params = {k: v for k, v in section.items() if k not in ("kind", "name")}
-    assert params == controller_defaults(option)
+    assert scenario_from_resolved(resolve({"controller": section})).controller.kind == option
 
 
 @pytest.mark.parametrize("option", _options("cluster"))

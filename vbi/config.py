@@ -7,10 +7,11 @@ that name the full dotted path. Knows nothing of Hydra beyond accepting a DictCo
 from __future__ import annotations
 
 import copy
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from typing import Any
 
-from vbi.control.laws import PD, Passive, Skyhook
+from vbi.control import LAWS, Controller, controller_defaults
+from vbi.defaults import option, paper_case
 from vbi.engine.scenario import Scenario, Solver
 from vbi.errors import ConfigError, check_keys, check_number
 from vbi.model import Bridge
@@ -18,50 +19,19 @@ from vbi.road import build_road, resolve_road
 from vbi.tuning import build_devices, resolve_device
 from vbi.vehicle import FLAT_MODELS, Axle, Body, Suspension, Vehicle, Wheel
 
-DEFAULTS: dict[str, Any] = {
-    "bridge": {
-        "length": 100.0,
-        "youngs_modulus": 207.0e9,
-        "second_moment": 0.174,
-        "mass_per_length": 20000.0,
-        "damping": 1750.0,
-        "n_modes": 2,
-        "damping_ratio": None,
-    },
-    "vehicle": {
-        "model": "quarter_car",
-        "mass": 2172.0,
-        "stiffness": 85439.6,
-        "damping": 2219.6,
-        "speed": 90.0,
-    },
-    "tmd": {"name": "none", "devices": []},
-    "controller": {"kind": "passive"},
-    "solver": {"dt": None, "free_vibration": None, "convective": True, "steps_per_period": 30.0,
-               "max_steps": 10_000_000, "max_memory": 2 * 2**30},
-    "output": {"histories": False, "history_dt": None, "points": [0.5]},
-    "road": {"kind": "smooth"},  # kinds and their defaults: vbi.road.ROAD_DEFAULTS
-}
+#: the paper's case, read from the shipped config tree (vbi/conf/config.yaml and the
+#: options its defaults list picks): the one source, see docs/architecture.md
+DEFAULTS: dict[str, Any] = paper_case()
 #: a vehicle given by its axles (any model name outside FLAT_MODELS)
-GENERIC_VEHICLE_DEFAULTS: dict[str, Any] = {"model": None, "speed": 90.0, "axles": None,
-                                            "bodies": []}
+GENERIC_VEHICLE_DEFAULTS: dict[str, Any] = {"model": None, "speed": DEFAULTS["vehicle"]["speed"],
+                                            "axles": None, "bodies": []}
 AXLE_KEYS = ("offset", "load", "suspension", "wheel")
 SUSPENSION_KEYS = ("stiffness", "damping")
 WHEEL_KEYS = ("mass", "stiffness", "damping")
 BODY_KEYS = ("mass", "pitch_inertia", "position", "axles")
 
-PAPER_TMD_DEVICES = [
-    {"span_fraction": 0.25, "mass": 1.0e4, "stiffness": 280401.59, "damping": 0.0},
-    {"span_fraction": 0.50, "mass": 1.0e4, "stiffness": 17525.08, "damping": 0.0},
-    {"span_fraction": 0.75, "mass": 1.0e4, "stiffness": 280401.59, "damping": 0.0},
-]
-
-CONTROLLER_DEFAULTS: dict[str, dict[str, Any]] = {
-    "passive": {},
-    "skyhook": {"sky_damping": 5000.0, "force_limit": 2000.0, "time_constant": 0.0},
-    "pd": {"kp": 20000.0, "kd": 2000.0, "signal": "suspension", "force_limit": 2000.0,
-           "time_constant": 0.0},
-}
+#: the paper's Table 1 (vbi/conf/tmd/paper.yaml)
+PAPER_TMD_DEVICES: list[dict[str, Any]] = option("tmd", "paper")["devices"]
 
 # sections a full pipeline config carries that a single scenario ignores
 PIPELINE_SECTIONS = ("sweep", "cluster", "store", "hydra", "report")
@@ -110,7 +80,7 @@ def resolve(config: Mapping | None = None) -> dict[str, Any]:
     ctrl = given.get("controller", {}) or {}
     if not isinstance(ctrl, Mapping):
         raise ConfigError("controller", ctrl, "must be a mapping")
-    kind = ctrl.get("kind", "passive")
+    kind = ctrl.get("kind", DEFAULTS["controller"]["kind"])
     ctrl_defaults = controller_defaults(kind)
     defaults = copy.deepcopy(DEFAULTS)
     defaults["controller"] = {"kind": kind, "name": kind, **ctrl_defaults}
@@ -256,32 +226,15 @@ def build_vehicle(section: Mapping[str, Any]) -> Vehicle:
     return Vehicle(model, section["speed"], tuple(axles), bodies)
 
 
-def controller_defaults(kind: object) -> dict[str, Any]:
-    """Documented defaults of one controller kind (without ``kind``)."""
-    if kind == "fuzzy":
-        from vbi.control.fuzzy_law import FUZZY_DEFAULTS
+def build_controller(cfg: Mapping[str, Any]) -> Controller:
+    """The controller of a resolved ``controller`` section (its law's class).
 
-        return copy.deepcopy(FUZZY_DEFAULTS)
-    if kind not in CONTROLLER_DEFAULTS:
-        raise ConfigError(
-            "controller.kind", kind, f"must be one of {[*CONTROLLER_DEFAULTS, 'fuzzy']}"
-        )
-    return copy.deepcopy(CONTROLLER_DEFAULTS[kind])
-
-
-def build_controller(cfg: Mapping[str, Any]) -> object:
-    """Controller spec from a resolved ``controller`` section."""
+    Parameters
+    ----------
+    cfg : the section, with ``kind`` naming a law of :data:`vbi.control.LAWS`
+    """
     params = {k: v for k, v in cfg.items() if k not in ("kind", "name")}
-    kind = cfg["kind"]
-    if kind == "passive":
-        return Passive()
-    if kind == "skyhook":
-        return Skyhook(**params)
-    if kind == "pd":
-        return PD(**params)
-    from vbi.control.fuzzy_law import Fuzzy
-
-    return Fuzzy.from_config(params)
+    return LAWS[cfg["kind"]].from_config(params)
 
 
 def scenario_from_config(config: Mapping | None = None) -> Scenario:
@@ -295,11 +248,37 @@ def solver_arguments(section: Mapping[str, Any]) -> dict[str, Any]:
     return {k: v for k, v in section.items() if k not in SOLVER_LIMITS}
 
 
+#: resolved section -> its object; the tmd section stays its device list until the bridge
+#: is known (:func:`vbi.tuning.build_devices` tunes the devices against its modes). The
+#: one recipe: :func:`scenario_from_resolved` and the sweep grid both build with it.
+SECTION_BUILDERS: dict[str, Callable[[Mapping[str, Any]], Any]] = {
+    "bridge": lambda section: Bridge(**section),
+    "vehicle": build_vehicle,
+    "tmd": lambda section: section["devices"],
+    "solver": lambda section: Solver(**solver_arguments(section)),
+    "controller": build_controller,
+    "road": build_road,
+}
+
+
+def scenario_from_parts(parts: Mapping[str, Any], tmds: tuple) -> Scenario:
+    """The Scenario of built sections (:data:`SECTION_BUILDERS`) and tuned devices.
+
+    Parameters
+    ----------
+    parts : section name -> its built object
+    tmds : the TMDs, resolved against ``parts["bridge"]``
+    """
+    return Scenario(parts["bridge"], parts["vehicle"], tmds, parts["controller"],
+                    parts["solver"], parts["road"])
+
+
 def scenario_from_resolved(r: Mapping[str, Any]) -> Scenario:
-    """Scenario from an already resolved mapping (see :func:`resolve`)."""
-    bridge = Bridge(**r["bridge"])
-    vehicle = build_vehicle(r["vehicle"])
-    tmds = build_devices(bridge, r["tmd"]["devices"])  # tuned devices against its modes
-    solver = Solver(**solver_arguments(r["solver"]))
-    return Scenario(bridge, vehicle, tmds, build_controller(r["controller"]), solver,
-                    build_road(r.get("road", {"kind": "smooth"})))
+    """Scenario from an already resolved mapping (see :func:`resolve`).
+
+    Parameters
+    ----------
+    r : the resolved config (every section present)
+    """
+    parts = {name: build(r[name]) for name, build in SECTION_BUILDERS.items()}
+    return scenario_from_parts(parts, build_devices(parts["bridge"], parts["tmd"]))

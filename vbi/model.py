@@ -13,21 +13,15 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from vbi.defaults import option, paper_case
 from vbi.errors import ConfigError, check_number
 from vbi.vehicle import FLAT_MODELS, GRAVITY, Axle, Body, Suspension, Vehicle, Wheel
 
 __all__ = ["FLAT_MODELS", "GRAVITY", "TMD", "Axle", "Body", "Bridge", "Suspension", "Vehicle",
            "Wheel", "paper_tmds"]
 
-
-
-
-def _positive(key: str, value: float) -> float:
-    return check_number(key, value)
-
-
-def _non_negative(key: str, value: float) -> float:
-    return check_number(key, value, strict=False)
+#: the paper's bridge (vbi/conf/config.yaml): the dataclass defaults below read it
+_PAPER_BRIDGE = paper_case()["bridge"]
 
 
 @dataclass(frozen=True)
@@ -47,17 +41,17 @@ class Bridge:
         ``damping``; giving both is an error
     """
 
-    length: float = 100.0
-    youngs_modulus: float = 207.0e9
-    second_moment: float = 0.174
-    mass_per_length: float = 20000.0
-    damping: float | None = 1750.0
-    n_modes: int = 2
-    damping_ratio: float | None = None
+    length: float = _PAPER_BRIDGE["length"]
+    youngs_modulus: float = _PAPER_BRIDGE["youngs_modulus"]
+    second_moment: float = _PAPER_BRIDGE["second_moment"]
+    mass_per_length: float = _PAPER_BRIDGE["mass_per_length"]
+    damping: float | None = _PAPER_BRIDGE["damping"]
+    n_modes: int = _PAPER_BRIDGE["n_modes"]
+    damping_ratio: float | None = _PAPER_BRIDGE["damping_ratio"]
 
     def __post_init__(self) -> None:
         for name in ("length", "youngs_modulus", "second_moment", "mass_per_length"):
-            object.__setattr__(self, name, _positive(f"bridge.{name}", getattr(self, name)))
+            object.__setattr__(self, name, check_number(f"bridge.{name}", getattr(self, name)))
         if self.damping is not None and self.damping_ratio is not None:
             raise ConfigError("bridge.damping_ratio", self.damping_ratio,
                               f"give either bridge.damping (c_eq, here {self.damping!r}) or "
@@ -66,7 +60,8 @@ class Bridge:
             object.__setattr__(self, "damping_ratio", check_number(
                 "bridge.damping_ratio", self.damping_ratio, strict=False))
         else:
-            object.__setattr__(self, "damping", _non_negative("bridge.damping", self.damping))
+            object.__setattr__(self, "damping", check_number("bridge.damping", self.damping,
+                                                                    strict=False))
         n = self.n_modes
         if isinstance(n, bool) or not isinstance(n, int | np.integer) or n < 1:
             raise ConfigError("bridge.n_modes", n, "must be an integer >= 1")
@@ -174,9 +169,9 @@ class TMD:
         p = f"tmd.devices[{self.index}]"
         object.__setattr__(self, "span_fraction",
                            check_span_fraction(f"{p}.span_fraction", self.span_fraction))
-        object.__setattr__(self, "mass", _positive(f"{p}.mass", self.mass))
-        object.__setattr__(self, "stiffness", _positive(f"{p}.stiffness", self.stiffness))
-        object.__setattr__(self, "damping", _non_negative(f"{p}.damping", self.damping))
+        object.__setattr__(self, "mass", check_number(f"{p}.mass", self.mass))
+        object.__setattr__(self, "stiffness", check_number(f"{p}.stiffness", self.stiffness))
+        object.__setattr__(self, "damping", check_number(f"{p}.damping", self.damping, strict=False))
 
     @property
     def frequency(self) -> float:
@@ -185,9 +180,7 @@ class TMD:
 
 
 def paper_tmds() -> tuple[TMD, ...]:
-    """The paper's Table 1: undamped TMDs at L/4 and 3L/4 (tuned to mode 2) and L/2 (mode 1)."""
-    return (
-        TMD(0.25, 1.0e4, 280401.59, 0.0, index=0),
-        TMD(0.50, 1.0e4, 17525.08, 0.0, index=1),
-        TMD(0.75, 1.0e4, 280401.59, 0.0, index=2),
-    )
+    """The paper's Table 1 (vbi/conf/tmd/paper.yaml): undamped TMDs at L/4 and 3L/4 (tuned
+    to mode 2) and L/2 (mode 1)."""
+    return tuple(TMD(**device, index=i)
+                 for i, device in enumerate(option("tmd", "paper")["devices"]))

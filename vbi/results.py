@@ -8,10 +8,17 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 import yaml
 
-from vbi.engine import BatchResult, Scenario
-
-if TYPE_CHECKING:  # xarray loads lazily: sweep workers need only the names below
+if TYPE_CHECKING:  # xarray and the engine load lazily: analysis reads only the names below
     import xarray as xr
+
+    from vbi.engine import BatchResult, Scenario
+
+#: a scenario's ``status`` in a sweep store (int8, one byte per scenario), by name
+STATUS: dict[str, int] = {"pending": 0, "done": 1, "failed": 2}
+STATUS_PENDING, STATUS_DONE, STATUS_FAILED = STATUS["pending"], STATUS["done"], STATUS["failed"]
+STATUS_ATTRS: dict[str, Any] = {"units": "1", "long_name": "scenario status",
+                                "flag_values": list(STATUS.values()),
+                                "flag_meanings": " ".join(STATUS)}
 
 # name: (units, long_name)
 PEAKS: dict[str, tuple[str, str]] = {
@@ -147,10 +154,7 @@ def scenario_dataset(scenario: Scenario, result: BatchResult, index: int,
         attrs={"units": "1", "long_name": "speed parameter alpha = v / (2 f_1 L)"},
     )
     ds["status"] = xr.DataArray(
-        np.int8(1 if result.ok[index] else 2),
-        attrs={"long_name": "scenario status", "flag_values": [0, 1, 2],
-               "flag_meanings": "pending done failed"},
-    )
+        np.int8(STATUS_DONE if result.ok[index] else STATUS_FAILED), attrs=dict(STATUS_ATTRS))
     if result.time is not None:
         t = result.time[index]
         ds = ds.assign_coords(time=("time", t, attrs("time")))

@@ -22,6 +22,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from vbi.defaults import option
 from vbi.errors import ConfigError, check_number
 
 GRAVITY = 9.81  # m/s^2
@@ -118,6 +119,10 @@ class Body:
         return self.pitch_inertia is not None
 
 
+#: the paper's quarter car (vbi/conf/vehicle/quarter_car.yaml): the defaults below read it
+_PAPER_CAR = option("vehicle", "quarter_car")
+
+
 @dataclass(frozen=True)
 class VehicleMatrices:
     """The vehicle's linear form (see the module docstring); A axles, D dofs, S suspensions.
@@ -170,9 +175,10 @@ class Vehicle:
     """
 
     model: str = "quarter_car"
-    speed: float = 90.0
-    axles: tuple[Axle, ...] = (Axle(0.0, None, Suspension(85439.6, 2219.6)),)
-    bodies: tuple[Body, ...] = (Body(2172.0, (0,)),)
+    speed: float = _PAPER_CAR["speed"]
+    axles: tuple[Axle, ...] = (Axle(0.0, None, Suspension(_PAPER_CAR["stiffness"],
+                                                          _PAPER_CAR["damping"])),)
+    bodies: tuple[Body, ...] = (Body(_PAPER_CAR["mass"], (0,)),)
 
     def __post_init__(self) -> None:
         if not isinstance(self.model, str) or not self.model:
@@ -185,8 +191,9 @@ class Vehicle:
 
     # -- the first wave's models ------------------------------------------------------
     @classmethod
-    def quarter_car(cls, mass: float = 2172.0, stiffness: float = 85439.6,
-                    damping: float = 2219.6, speed: float = 90.0,
+    def quarter_car(cls, mass: float = _PAPER_CAR["mass"],
+                    stiffness: float = _PAPER_CAR["stiffness"],
+                    damping: float = _PAPER_CAR["damping"], speed: float = _PAPER_CAR["speed"],
                     model: str = "quarter_car") -> Vehicle:
         """One body of ``mass`` [kg] on one suspension (k [N/m], c [N s/m])."""
         mass = check_number("vehicle.mass", mass)
@@ -194,7 +201,7 @@ class Vehicle:
         return cls(model, speed, (Axle(0.0, None, susp),), (Body(mass, (0,)),))
 
     @classmethod
-    def moving_force(cls, mass: float = 2172.0, speed: float = 90.0,
+    def moving_force(cls, mass: float = _PAPER_CAR["mass"], speed: float = _PAPER_CAR["speed"],
                      model: str = "moving_force") -> Vehicle:
         """The weight m g [N] of ``mass`` as one moving force."""
         mass = check_number("vehicle.mass", mass)

@@ -12,6 +12,8 @@ from typing import Any
 import numpy as np
 import xarray as xr
 
+from vbi.results import STATUS_DONE
+
 #: Dimensions that are part of a variable's shape, not sweep axes.
 NON_SWEEP_DIMS = ("mode", "tmd_index", "time")
 
@@ -27,8 +29,6 @@ DEFAULT_COORD_LABELS: dict[str, tuple[str, str]] = {
     "mode": ("mode", ""),
     "tmd_index": ("TMD index", ""),
 }
-
-STATUS_DONE = 1
 
 
 def _names(items: Iterable[Hashable]) -> str:

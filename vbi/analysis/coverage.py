@@ -14,9 +14,10 @@ import numpy as np
 import pandas as pd
 import xarray as xr
 
-from vbi.analysis._validate import STATUS_DONE, coord_values, to_python
+from vbi.analysis._validate import coord_values, to_python
+from vbi.results import STATUS, STATUS_DONE
 
-STATUS_NAMES = {0: "pending", 1: "done", 2: "failed"}
+STATUS_NAMES = {code: name for name, code in STATUS.items()}
 
 
 def status_array(ds: xr.Dataset) -> xr.DataArray | None:

@@ -60,6 +60,7 @@ from vbi.analysis.mapplots import (
     plot_reduction_map,
     plot_speed_map,
 )
+from vbi.results import STATUS_DONE, STATUS_FAILED
 
 #: Dimensions drawn as one panel per value (structural, not options to compare).
 FACET_DIMS = ("n_modes", "length")
@@ -127,8 +128,8 @@ def _missing(ds: xr.Dataset, curves: xr.DataArray, speed_dim: str) -> tuple[np.n
     scalar = {d: curves[d].values.item() for d in status.dims if d in curves.coords and not curves[d].ndim}
     part = status.sel(scalar).sel(shared).sortby(speed_dim).load()
     other = [d for d in part.dims if d != speed_dim]
-    missing = (part != 1).any(other) if other else part != 1
-    failed = (part == 2).any(other) if other else part == 2
+    missing = (part != STATUS_DONE).any(other) if other else part != STATUS_DONE
+    failed = (part == STATUS_FAILED).any(other) if other else part == STATUS_FAILED
     return np.asarray(missing.values, bool), np.asarray(failed.values, bool)
 
 

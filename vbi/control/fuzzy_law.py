@@ -12,27 +12,20 @@ from __future__ import annotations
 import functools
 from collections.abc import Mapping
 from dataclasses import dataclass, field
-from typing import Any
+from typing import ClassVar
 
 import numpy as np
 
+from vbi.control.base import Active, gain, law_defaults, positive
 from vbi.control.fuzzy import FuzzyMembership, FuzzySurface, surface_max_slopes, tabulate
-from vbi.control.laws import _Active, _gain, _positive, _signal
 from vbi.errors import ConfigError
 
-# Defaults from the paper's case at 90 m/s (passive run, docs/control.md): peak
-# suspension stroke 3.4 mm (5.3 mm at worst over 10-200 m/s), peak stroke rate 25 mm/s,
-# body displacement 3.7 mm, body velocity 20 mm/s. The universes' edges sit at about
-# 2-3x those, so the controller works inside its rule base and saturates gracefully.
-FUZZY_DEFAULTS: dict[str, Any] = {
-    "signal": "suspension",
-    "error_scale": 0.01,
-    "rate_scale": 0.05,
-    "force_scale": 1000.0,
-    "force_limit": 1000.0,
-    "time_constant": 0.0,
-    "membership": {},
-}
+# Defaults (vbi/conf/controller/fuzzy.yaml) from the paper's case at 90 m/s (passive run,
+# docs/control.md): peak suspension stroke 3.4 mm (5.3 mm at worst over 10-200 m/s), peak
+# stroke rate 25 mm/s, body displacement 3.7 mm, body velocity 20 mm/s. The universes'
+# edges sit at about 2-3x those, so the controller works inside its rule base and
+# saturates gracefully.
+_FUZZY = law_defaults("fuzzy")
 
 
 @functools.lru_cache(maxsize=16)
@@ -50,7 +43,7 @@ def _origin_slopes(membership: FuzzyMembership) -> tuple[float, float]:
 
 
 @dataclass(frozen=True)
-class Fuzzy(_Active):
+class Fuzzy(Active):
     """The paper's Mamdani controller (Table 2) with physical input/output gains.
 
     Parameters
@@ -64,23 +57,29 @@ class Fuzzy(_Active):
     membership : triangular MFs on the normalised universes
     """
 
-    signal: str = "suspension"
-    error_scale: float = 0.01
-    rate_scale: float = 0.05
-    force_scale: float = 1000.0
+    force_limit: float = _FUZZY["force_limit"]
+    time_constant: float = _FUZZY["time_constant"]
+    signal: str = _FUZZY["signal"]
+    error_scale: float = _FUZZY["error_scale"]
+    rate_scale: float = _FUZZY["rate_scale"]
+    force_scale: float = _FUZZY["force_scale"]
     membership: FuzzyMembership = field(default_factory=FuzzyMembership)
-    kind = "fuzzy"
+    kind: ClassVar[str] = "fuzzy"
 
     def __post_init__(self) -> None:
         self._validate_common()
-        object.__setattr__(self, "signal", _signal(self.signal))
         for name in ("error_scale", "rate_scale"):
-            object.__setattr__(self, name, _positive(f"controller.{name}", getattr(self, name)))
-        object.__setattr__(self, "force_scale", _gain("controller.force_scale", self.force_scale))
+            object.__setattr__(self, name, positive(f"controller.{name}", getattr(self, name)))
+        object.__setattr__(self, "force_scale", gain("controller.force_scale", self.force_scale))
 
     @classmethod
-    def from_config(cls, params: Mapping[str, Any]) -> Fuzzy:
-        """Build from a resolved ``controller`` section (without ``kind``/``name``)."""
+    def from_config(cls, params: Mapping[str, object]) -> Fuzzy:
+        """Build from a resolved ``controller`` section (without ``kind``/``name``).
+
+        Parameters
+        ----------
+        params : the law's parameters by name; ``membership`` as a mapping of MF triples
+        """
         params = dict(params)
         membership = params.pop("membership", None) or {}
         if not isinstance(membership, Mapping):
@@ -95,17 +94,42 @@ class Fuzzy(_Active):
         """The table the engine interpolates, on the uniform grid over [-1, 1]^2."""
         return self.surface().table
 
-    def equivalent_gains(self, where: str = "max") -> tuple[float, float]:
-        """Local stiffness [N/m] and damping [N s/m] of the law: the largest anywhere on
-        the surface (``where="max"``, which sets the engine's step) or its small-signal
-        linearisation at e = de = 0 (``"origin"``)."""
+    def signal_gains(self, where: str = "max") -> tuple[float, float]:
+        """Local stiffness [N/m] and damping [N s/m] of the law on its signal.
+
+        Parameters
+        ----------
+        where : ``"max"`` for the largest anywhere on the surface (which sets the
+            engine's step) or ``"origin"`` for its small-signal linearisation at e = de = 0
+        """
         s_e, s_r = _max_slopes(self.membership) if where == "max" else _origin_slopes(
             self.membership
         )
         return self.force_scale * s_e / self.error_scale, self.force_scale * s_r / self.rate_scale
 
+    #: the name the first wave gave :meth:`signal_gains`
+    equivalent_gains = signal_gains
+
+    def parameter_row(self) -> np.ndarray:
+        """Limit, lag, signal, then 1 / error_scale, 1 / rate_scale (multiplications in
+        the loop) and force_scale; the surface table travels beside the rows."""
+        return self._row(1.0 / self.error_scale, 1.0 / self.rate_scale, self.force_scale)
+
+    def structure(self) -> tuple:
+        """Kind and membership: one surface table per batch."""
+        return (self.kind, self.membership)
+
+    def _law(self, e: float, de: float, yd: float) -> float:
+        return float(self.force(e, de))
+
     def force(self, e: np.ndarray, de: np.ndarray) -> np.ndarray:
-        """Saturated actuator force [N] for physical e [m], de [m/s] (numpy reference)."""
+        """Saturated actuator force [N] (numpy reference).
+
+        Parameters
+        ----------
+        e : error [m]
+        de : its rate [m/s]
+        """
         u = self.force_scale * self.surface().evaluate(np.asarray(e) / self.error_scale,
                                                        np.asarray(de) / self.rate_scale)
         return np.clip(u, -self.force_limit, self.force_limit)

@@ -1,77 +1,132 @@
-"""Force laws for the suspension actuator, as frozen validated specifications.
+"""The linear force laws: passive (no actuator), skyhook and PD.
 
-The actuator acts between body and contact point: +U on the body, -U on the deck.
-Each active law has a saturation ``force_limit`` [N] and an optional first-order lag
-``time_constant`` [s] (tau U' = U_cmd - U). The feedback signal is either the
-suspension deflection r = y - w_c (the paper: e = 0 - r) or the body displacement
-(e = -y); de/dt comes from the state, never from finite differences.
+Each is one frozen dataclass implementing :class:`vbi.control.base.Controller`; its
+defaults are read from its YAML option (``vbi/conf/controller/<kind>.yaml``).
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import ClassVar
 
-from vbi.errors import ConfigError, check_number
+import numpy as np
 
-SIGNALS = ("suspension", "body")
+from vbi.control.base import ROW_SIZE, SIGNALS, Active, Controller, gain, law_defaults
 
+__all__ = ["PD", "SIGNALS", "Passive", "Skyhook"]
 
-def _gain(key: str, value: object) -> float:
-    return check_number(key, value, strict=False)
-
-
-def _positive(key: str, value: object) -> float:
-    return check_number(key, value)
-
-
-def _signal(value: object) -> str:
-    if value not in SIGNALS:
-        raise ConfigError("controller.signal", value, f"must be one of {list(SIGNALS)}")
-    return str(value)
+_SKYHOOK = law_defaults("skyhook")
+_PD = law_defaults("pd")
 
 
 @dataclass(frozen=True)
-class Passive:
+class Passive(Controller):
     """No actuator: U = 0."""
 
-    kind = "passive"
+    kind: ClassVar[str] = "passive"
+    active: ClassVar[bool] = False
+
+    def parameter_row(self) -> np.ndarray:
+        """The kernel's parameter row: zeros (no actuator)."""
+        return np.zeros(ROW_SIZE)
+
+    def gains(self, where: str = "max") -> tuple[float, float, float, float]:
+        """No gains: zeros.
+
+        Parameters
+        ----------
+        where : ``"max"`` or ``"origin"`` (the same here)
+        """
+        return 0.0, 0.0, 0.0, 0.0
+
+    def command(self, r: float, rd: float, y: float, yd: float) -> float:
+        """U = 0 [N].
+
+        Parameters
+        ----------
+        r : suspension deflection [m] (unused)
+        rd : its rate [m/s] (unused)
+        y : body displacement [m] (unused)
+        yd : body velocity [m/s] (unused)
+        """
+        return 0.0
 
 
 @dataclass(frozen=True)
-class _Active:
-    force_limit: float = 2000.0
-    time_constant: float = 0.0
+class Skyhook(Active):
+    """Skyhook damper U = -c_sky dy/dt, saturated, with an optional first-order lag.
 
-    def _validate_common(self) -> None:
-        object.__setattr__(self, "force_limit", _gain("controller.force_limit", self.force_limit))
-        object.__setattr__(
-            self, "time_constant", _gain("controller.time_constant", self.time_constant)
-        )
+    Parameters
+    ----------
+    force_limit : saturation [N]
+    time_constant : actuator lag [s] (0 = none)
+    sky_damping : c_sky [N s/m]
+    """
 
-
-@dataclass(frozen=True)
-class Skyhook(_Active):
-    """Skyhook damper U = -c_sky dy/dt [N], with c_sky = ``sky_damping`` [N s/m]."""
-
-    sky_damping: float = 5000.0
-    kind = "skyhook"
+    force_limit: float = _SKYHOOK["force_limit"]
+    time_constant: float = _SKYHOOK["time_constant"]
+    sky_damping: float = _SKYHOOK["sky_damping"]
+    kind: ClassVar[str] = "skyhook"
 
     def __post_init__(self) -> None:
         self._validate_common()
-        object.__setattr__(self, "sky_damping", _gain("controller.sky_damping", self.sky_damping))
+        object.__setattr__(self, "sky_damping", gain("controller.sky_damping", self.sky_damping))
+
+    def parameter_row(self) -> np.ndarray:
+        """Limit, lag, signal, then c_sky."""
+        return self._row(self.sky_damping)
+
+    def gains(self, where: str = "max") -> tuple[float, float, float, float]:
+        """(0, 0, 0, c_sky): damping on the body only, zeros when it saturates at 0.
+
+        Parameters
+        ----------
+        where : ``"max"`` or ``"origin"`` (the same for a linear law)
+        """
+        return (0.0, 0.0, 0.0, 0.0) if self.force_limit == 0.0 else (0.0, 0.0, 0.0,
+                                                                      self.sky_damping)
+
+    def _law(self, e: float, de: float, yd: float) -> float:
+        return -self.sky_damping * yd
 
 
 @dataclass(frozen=True)
-class PD(_Active):
-    """PD law U = kp e + kd de/dt on the chosen signal; kp [N/m], kd [N s/m]."""
+class PD(Active):
+    """PD law U = kp e + kd de/dt on the chosen signal, saturated.
 
-    kp: float = 20000.0
-    kd: float = 2000.0
-    signal: str = "suspension"
-    kind = "pd"
+    Parameters
+    ----------
+    force_limit : saturation [N]
+    time_constant : actuator lag [s] (0 = none)
+    kp : proportional gain [N/m]
+    kd : derivative gain [N s/m]
+    signal : ``suspension`` (e = -(y - w_c)) or ``body`` (e = -y)
+    """
+
+    force_limit: float = _PD["force_limit"]
+    time_constant: float = _PD["time_constant"]
+    kp: float = _PD["kp"]
+    kd: float = _PD["kd"]
+    signal: str = _PD["signal"]
+    kind: ClassVar[str] = "pd"
 
     def __post_init__(self) -> None:
         self._validate_common()
-        object.__setattr__(self, "kp", _gain("controller.kp", self.kp))
-        object.__setattr__(self, "kd", _gain("controller.kd", self.kd))
-        object.__setattr__(self, "signal", _signal(self.signal))
+        object.__setattr__(self, "kp", gain("controller.kp", self.kp))
+        object.__setattr__(self, "kd", gain("controller.kd", self.kd))
+
+    def parameter_row(self) -> np.ndarray:
+        """Limit, lag, signal, then kp and kd."""
+        return self._row(self.kp, self.kd)
+
+    def signal_gains(self, where: str = "max") -> tuple[float, float]:
+        """(kp, kd) on the law's signal.
+
+        Parameters
+        ----------
+        where : ``"max"`` or ``"origin"`` (the same for a linear law)
+        """
+        return self.kp, self.kd
+
+    def _law(self, e: float, de: float, yd: float) -> float:
+        return self.kp * e + self.kd * de

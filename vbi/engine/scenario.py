@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-from vbi.control.laws import Passive
+from vbi.control import Controller, Passive
 from vbi.errors import ConfigError, check_number
 from vbi.model import TMD, Bridge, Vehicle
 from vbi.road import Road, Smooth
@@ -41,17 +41,30 @@ class Solver:
 
 @dataclass(frozen=True)
 class Scenario:
-    """Everything needed to integrate one crossing."""
+    """Everything needed to integrate one crossing.
+
+    Parameters
+    ----------
+    bridge : the beam
+    vehicle : the vehicle and its speed
+    tmds : the deck's tuned mass dampers, resolved against the bridge's modes
+    controller : the suspension actuator's law (:data:`vbi.control.LAWS`)
+    solver : the RK4 settings
+    road : the road profile under the wheels
+    """
 
     bridge: Bridge = field(default_factory=Bridge)
     vehicle: Vehicle = field(default_factory=Vehicle)
     tmds: tuple[TMD, ...] = ()
-    controller: object = field(default_factory=Passive)
+    controller: Controller = field(default_factory=Passive)
     solver: Solver = field(default_factory=Solver)
     road: Road = field(default_factory=Smooth)
 
     def __post_init__(self) -> None:
-        if not self.vehicle.has_body and getattr(self.controller, "kind", "passive") != "passive":
+        if not isinstance(self.controller, Controller):
+            raise ConfigError("controller", self.controller, "must be a vbi.control law "
+                              "(Passive, Skyhook, PD, Fuzzy)")
+        if not self.vehicle.has_body and self.controller.active:
             raise ConfigError(
                 "controller.kind", self.controller.kind,
                 "an actuator needs a body on a suspension: use a vehicle with one "
@@ -76,13 +89,7 @@ class Scenario:
             len(self.tmds),
             self.vehicle.structure(),
             self.solver.convective,
-            _controller_structure(self.controller),
+            self.controller.structure(),
             self.road.kind != "smooth",  # seeds and profile parameters share a batch
         )
 
-
-def _controller_structure(controller: object) -> tuple:
-    kind = getattr(controller, "kind", "passive")
-    if kind == "fuzzy":
-        return (kind, controller.membership)
-    return (kind,)

@@ -28,17 +28,14 @@ from typing import Any
 import numpy as np
 
 from vbi.config import (
-    build_controller,
-    build_vehicle,
+    SECTION_BUILDERS,
     resolve,
+    scenario_from_parts,
     scenario_from_resolved,
-    solver_arguments,
     to_plain,
 )
-from vbi.engine import Scenario, Solver
+from vbi.engine import Scenario
 from vbi.errors import ConfigError
-from vbi.model import Bridge
-from vbi.road import build_road
 from vbi.sweep.axes import Scalar, coordinate_array, describe, parse_values
 from vbi.tuning import build_devices
 
@@ -283,8 +280,7 @@ class Grid:
             tmds = cache.get(tkey)
             if tmds is None:
                 tmds = cache[tkey] = build_devices(parts["bridge"], parts["tmd"])
-            out.append(Scenario(parts["bridge"], parts["vehicle"], tmds,
-                                parts["controller"], parts["solver"], parts["road"]))
+            out.append(scenario_from_parts(parts, tmds))
         return out
 
     def _resolve_groups(self, index: Sequence[int], group_dims: Sequence[int]) -> dict[str, Any]:
@@ -293,18 +289,6 @@ class Grid:
             axis = self.axes[k]
             cfg[axis.path[0]] = copy.deepcopy(to_plain(axis.options[axis.values[index[k]]]))
         return resolve(cfg)
-
-
-#: resolved section -> its object, as in :func:`vbi.config.scenario_from_resolved`
-#: (the tmd section's devices become TMDs with the bridge: :func:`vbi.tuning.build_devices`)
-SECTION_BUILDERS: dict[str, Callable[[Mapping[str, Any]], Any]] = {
-    "bridge": lambda section: Bridge(**section),
-    "vehicle": build_vehicle,
-    "tmd": lambda section: section["devices"],
-    "solver": lambda section: Solver(**solver_arguments(section)),
-    "controller": build_controller,
-    "road": build_road,
-}
 
 
 # ---------------------------------------------------------------------------------------

@@ -66,6 +66,8 @@ from vbi.results import (
     MODAL,
     PEAKS,
     POINT_PEAKS,
+    STATUS_ATTRS,
+    STATUS_PENDING,
     TMD_CONSTANTS,
     TMD_PEAKS,
     attrs,
@@ -75,9 +77,6 @@ from vbi.sweep.grid import Grid
 if TYPE_CHECKING:  # xarray and dask.array load lazily: workers only write with zarr
     import xarray as xr
 
-STATUS_PENDING, STATUS_DONE, STATUS_FAILED = 0, 1, 2
-STATUS_ATTRS = {"units": "1", "long_name": "scenario status",
-                "flag_values": [0, 1, 2], "flag_meanings": "pending done failed"}
 SERIES = tuple(name for name in HISTORIES if name != "tmd_disp")
 MODAL_NAMES = tuple(MODAL)
 SWEPT = "<swept>"

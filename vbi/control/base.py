@@ -1,0 +1,217 @@
+"""The interface every actuator law implements, and its shared validation.
+
+A law is a frozen dataclass subclassing :class:`Controller`: its fields are its
+parameters (defaults read from ``vbi/conf/controller/<kind>.yaml``, the one source),
+``__post_init__`` validates them, and four methods tell the engine all it needs:
+:meth:`Controller.parameter_row` (the kernel's parameter row), :meth:`Controller.gains`
+(small-signal and largest local gains, which set the time step),
+:meth:`Controller.command` (the force law in numpy, the reference integration's) and
+:meth:`Controller.structure` (what scenarios of one batch must share). The laws are
+registered in one place, :data:`vbi.control.LAWS`; docs/control.md shows how to add one.
+
+The actuator acts between body and contact point: +U on the body, -U on the deck. An
+active law saturates at ``force_limit`` [N] and may lag by ``time_constant`` [s]
+(tau U' = U_cmd - U). Its feedback signal is the suspension deflection r = y - w_c (the
+paper: e = -r) or the body displacement (e = -y); de/dt comes from the state.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any, ClassVar
+
+import numpy as np
+
+from vbi.defaults import option
+from vbi.errors import ConfigError, check_number
+
+SIGNALS = ("suspension", "body")
+#: columns of the kernel's parameter row shared by every active law; a law's own
+#: parameters follow from LAW_COLUMN on (at most ROW_SIZE - LAW_COLUMN of them)
+ROW_LIMIT, ROW_TAU, ROW_SIGNAL, LAW_COLUMN = 0, 1, 2, 3
+ROW_SIZE = 8
+
+
+def law_defaults(kind: str) -> dict[str, Any]:
+    """A law's documented parameters, from its YAML option (without ``kind``, ``name``).
+
+    Parameters
+    ----------
+    kind : the law's name, which is also its option under ``vbi/conf/controller``
+    """
+    return {k: v for k, v in option("controller", kind).items() if k not in ("kind", "name")}
+
+
+def gain(key: str, value: object) -> float:
+    """A finite number >= 0 as float; ConfigError naming ``key`` otherwise.
+
+    Parameters
+    ----------
+    key : dotted config key for the message (``controller.kp``)
+    value : the given value (a gain in its own unit)
+    """
+    return check_number(key, value, strict=False)
+
+
+def positive(key: str, value: object) -> float:
+    """A finite number > 0 as float; ConfigError naming ``key`` otherwise.
+
+    Parameters
+    ----------
+    key : dotted config key for the message
+    value : the given value
+    """
+    return check_number(key, value)
+
+
+def signal(value: object) -> str:
+    """The feedback signal's name, one of :data:`SIGNALS`.
+
+    Parameters
+    ----------
+    value : the given ``controller.signal``
+    """
+    if value not in SIGNALS:
+        raise ConfigError("controller.signal", value, f"must be one of {list(SIGNALS)}")
+    return str(value)
+
+
+@dataclass(frozen=True)
+class Controller:
+    """An actuator law (abstract): see the module docstring for the interface.
+
+    Subclasses set ``kind`` (their config name) and implement the methods below; the
+    passive law is the one with no actuator.
+    """
+
+    kind: ClassVar[str] = ""
+    #: False for the passive law: no actuator force and no actuator state
+    active: ClassVar[bool] = True
+
+    @classmethod
+    def defaults(cls) -> dict[str, Any]:
+        """The law's documented parameters (its YAML option)."""
+        return law_defaults(cls.kind)
+
+    @classmethod
+    def from_config(cls, params: Mapping[str, Any]) -> Controller:
+        """The law from a resolved ``controller`` section without ``kind`` and ``name``.
+
+        Parameters
+        ----------
+        params : the law's parameters by name (each in the unit its field documents)
+        """
+        return cls(**params)
+
+    def parameter_row(self) -> np.ndarray:
+        """The kernel's parameter row (ROW_SIZE floats; zeros for the passive law)."""
+        raise NotImplementedError
+
+    def gains(self, where: str = "max") -> tuple[float, float, float, float]:
+        """Equivalent (suspension stiffness [N/m], suspension damping [N s/m], body
+        stiffness [N/m], body damping [N s/m]) the law adds.
+
+        Parameters
+        ----------
+        where : ``"max"`` for its largest local gains (they set the stability bound and
+            the accuracy step) or ``"origin"`` for its small-signal linearisation
+        """
+        raise NotImplementedError
+
+    def command(self, r: float, rd: float, y: float, yd: float) -> float:
+        """Saturated force command U [N]: the numpy reference of the kernel's switch.
+
+        Parameters
+        ----------
+        r : suspension deflection y - w_c [m]
+        rd : its rate [m/s]
+        y : body displacement [m]
+        yd : body velocity [m/s]
+        """
+        raise NotImplementedError
+
+    def structure(self) -> tuple:
+        """What the scenarios of one batch must share (the kernel compiles per kind)."""
+        return (self.kind,)
+
+    @property
+    def lag(self) -> float:
+        """The actuator's time constant [s] as integrated: 0 when no force can act."""
+        return 0.0
+
+
+@dataclass(frozen=True)
+class Active(Controller):
+    """Shared fields of the active laws.
+
+    Parameters
+    ----------
+    force_limit : saturation |U| <= force_limit [N]
+    time_constant : first-order actuator lag [s] (0 = none)
+    """
+
+    force_limit: float = 0.0
+    time_constant: float = 0.0
+
+    def _validate_common(self) -> None:
+        object.__setattr__(self, "force_limit", gain("controller.force_limit", self.force_limit))
+        object.__setattr__(self, "time_constant",
+                           gain("controller.time_constant", self.time_constant))
+        if hasattr(self, "signal"):
+            object.__setattr__(self, "signal", signal(self.signal))
+
+    def command(self, r: float, rd: float, y: float, yd: float) -> float:
+        """Saturated force command U [N]: the numpy reference of the kernel's switch.
+
+        Parameters
+        ----------
+        r : suspension deflection y - w_c [m]
+        rd : its rate [m/s]
+        y : body displacement [m]
+        yd : body velocity [m/s]
+        """
+        on_suspension = getattr(self, "signal", "suspension") == "suspension"
+        e, de = (-r, -rd) if on_suspension else (-y, -yd)
+        return float(np.clip(self._law(e, de, yd), -self.force_limit, self.force_limit))
+
+    def gains(self, where: str = "max") -> tuple[float, float, float, float]:
+        """Equivalent (suspension stiffness [N/m], suspension damping [N s/m], body
+        stiffness [N/m], body damping [N s/m]) the law adds; zeros when it saturates at 0.
+
+        Parameters
+        ----------
+        where : ``"max"`` for its largest local gains (they set the stability bound and
+            the accuracy step) or ``"origin"`` for its small-signal linearisation
+        """
+        if self.force_limit == 0.0:
+            return 0.0, 0.0, 0.0, 0.0  # a saturated-at-zero actuator adds nothing
+        kp, kd = self.signal_gains(where)
+        if getattr(self, "signal", "suspension") == "suspension":
+            return kp, kd, 0.0, 0.0
+        return 0.0, 0.0, kp, kd
+
+    def signal_gains(self, where: str = "max") -> tuple[float, float]:
+        """(stiffness [N/m], damping [N s/m]) of the law on its own signal.
+
+        Parameters
+        ----------
+        where : ``"max"`` (largest local gains) or ``"origin"`` (small-signal)
+        """
+        raise NotImplementedError
+
+    def _law(self, e: float, de: float, yd: float) -> float:
+        raise NotImplementedError
+
+    def _row(self, *law: float) -> np.ndarray:
+        row = np.zeros(ROW_SIZE)
+        row[ROW_LIMIT] = self.force_limit
+        row[ROW_TAU] = self.time_constant
+        row[ROW_SIGNAL] = 0.0 if getattr(self, "signal", "suspension") == "suspension" else 1.0
+        row[LAW_COLUMN:LAW_COLUMN + len(law)] = law
+        return row
+
+    @property
+    def lag(self) -> float:
+        """The actuator's time constant [s] as integrated: 0 when no force can act."""
+        return self.time_constant if self.force_limit > 0 else 0.0
