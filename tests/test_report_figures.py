@@ -21,6 +21,7 @@ import numpy as np
 import pytest
 import xarray as xr
 
+import vbi.analysis.report
 from vbi.cli import report
 
 pytestmark = pytest.mark.filterwarnings(
@@ -246,7 +247,7 @@ def test_output_is_all_or_nothing(tmp_path, monkeypatch, capsys):
     def broken(*args, **kwargs):
         raise OSError("disk full")
 
-    monkeypatch.setattr(report, "plot_reduction_map", broken)
+    monkeypatch.setattr(vbi.analysis.report, "plot_reduction_map", broken)
     with pytest.raises(SystemExit) as info:
         report.main([str(store), "--out", str(out), "--var", "daf", "body_acc_max"])
     assert info.value.code == 2 and "disk full" in capsys.readouterr().err

@@ -41,7 +41,12 @@ SOLVER_LIMITS = ("max_steps", "max_memory")
 
 
 def to_plain(config: Any) -> Any:
-    """A DictConfig/ListConfig (or plain containers) as plain dicts and lists."""
+    """A DictConfig/ListConfig (or plain containers) as plain dicts and lists.
+
+    Parameters
+    ----------
+    config : a DictConfig, ListConfig or plain containers
+    """
     try:
         from omegaconf import DictConfig, ListConfig, OmegaConf
 
@@ -72,7 +77,12 @@ def _merge(defaults: dict, given: Mapping, path: str) -> dict:
 
 
 def resolve(config: Mapping | None = None) -> dict[str, Any]:
-    """Merge a (partial) nested config onto DEFAULTS, checking every key."""
+    """Merge a (partial) nested config onto DEFAULTS, checking every key.
+
+    Parameters
+    ----------
+    config : the given (partial) config; None for the paper's case
+    """
     given = to_plain(config) if config is not None else {}
     if not isinstance(given, Mapping):
         raise ConfigError("<config>", given, "must be a mapping")
@@ -118,7 +128,12 @@ def resolve(config: Mapping | None = None) -> dict[str, Any]:
 
 
 def check_points(points: Any) -> list[float]:
-    """``output.points``: a non-empty list of distinct span fractions in [0, 1]."""
+    """``output.points``: a non-empty list of distinct span fractions in [0, 1].
+
+    Parameters
+    ----------
+    points : the given ``output.points``
+    """
     if not isinstance(points, list | tuple) or not points:
         raise ConfigError("output.points", points, "must be a non-empty list of span "
                           "fractions x / L, e.g. [0.25, 0.5]")
@@ -145,7 +160,12 @@ def _section(key: str, value: Any, known: tuple[str, ...], required: tuple[str, 
 
 def resolve_vehicle(given: Any) -> dict[str, Any]:
     """The ``vehicle`` section with its defaults: the flat keys of ``quarter_car`` and
-    ``moving_force``, or (any other model name) an axle list and optional bodies."""
+    ``moving_force``, or (any other model name) an axle list and optional bodies.
+
+    Parameters
+    ----------
+    given : the given ``vehicle`` section (None: the defaults)
+    """
     given = {} if given is None else given
     if not isinstance(given, Mapping):
         raise ConfigError("vehicle", given, "must be a mapping")
@@ -201,7 +221,12 @@ def resolve_vehicle(given: Any) -> dict[str, Any]:
 
 
 def build_vehicle(section: Mapping[str, Any]) -> Vehicle:
-    """Vehicle from a resolved ``vehicle`` section (see :func:`resolve_vehicle`)."""
+    """Vehicle from a resolved ``vehicle`` section (see :func:`resolve_vehicle`).
+
+    Parameters
+    ----------
+    section : the resolved ``vehicle`` section
+    """
     model = section["model"]
     if model == "quarter_car":
         return Vehicle.quarter_car(section["mass"], section["stiffness"], section["damping"],
@@ -238,13 +263,23 @@ def build_controller(cfg: Mapping[str, Any]) -> Controller:
 
 
 def scenario_from_config(config: Mapping | None = None) -> Scenario:
-    """Validated Scenario from a nested config mapping (defaults fill the gaps)."""
+    """Validated Scenario from a nested config mapping (defaults fill the gaps).
+
+    Parameters
+    ----------
+    config : the given (partial) config; None for the paper's case
+    """
     r = resolve(config)
     return scenario_from_resolved(r)
 
 
 def solver_arguments(section: Mapping[str, Any]) -> dict[str, Any]:
-    """A resolved ``solver`` section without the work limits (the Solver's fields)."""
+    """A resolved ``solver`` section without the work limits (the Solver's fields).
+
+    Parameters
+    ----------
+    section : the resolved ``solver`` section
+    """
     return {k: v for k, v in section.items() if k not in SOLVER_LIMITS}
 
 

@@ -126,17 +126,33 @@ class Bridge:
         return 2.0 * self.frequencies * self.length / self.mode_numbers
 
     def static_midspan_deflection(self, force: float) -> float:
-        """P L^3 / (48 EI) [m] for a point force P [N] at mid-span (magnitude)."""
+        """P L^3 / (48 EI) [m] for a point force P [N] at mid-span (magnitude).
+
+        Parameters
+        ----------
+        force : the point force P [N]
+        """
         return force * self.length**3 / (48.0 * self.flexural_rigidity)
 
     def mode_shapes(self, x: np.ndarray | float) -> np.ndarray:
-        """phi_j(x) for j = 1..n, shape (..., n_modes)."""
+        """phi_j(x) for j = 1..n, shape (..., n_modes).
+
+        Parameters
+        ----------
+        x : positions along the span [m]
+        """
         x = np.asarray(x, dtype=float)[..., None]
         return np.sin(self.mode_numbers * np.pi * x / self.length)
 
 
 def check_span_fraction(key: str, value: object) -> float:
-    """A position x / L in [0, 1] as float; ConfigError naming ``key`` otherwise."""
+    """A position x / L in [0, 1] as float; ConfigError naming ``key`` otherwise.
+
+    Parameters
+    ----------
+    key : dotted config key for the message
+    value : the given position x / L
+    """
     if isinstance(value, bool) or not isinstance(value, int | float | np.floating | np.integer) or not (
         math.isfinite(float(value)) and 0.0 <= float(value) <= 1.0
     ):
@@ -150,6 +166,7 @@ class TMD:
 
     Parameters
     ----------
+    index : the device's place in ``tmd.devices`` (named in errors; not compared)
     span_fraction : position x / L, in [0, 1]
     mass : m_t [kg]
     stiffness : k_t [N/m]

@@ -83,14 +83,25 @@ ALL_VARIABLES = {**PEAKS, **POINT_PEAKS, **ENVELOPES, **BODY_PEAKS, **TMD_PEAKS,
 
 
 def attrs(name: str) -> dict[str, str]:
-    """``units`` and ``long_name`` of a contract variable."""
+    """``units`` and ``long_name`` of a contract variable.
+
+    Parameters
+    ----------
+    name : a variable of the contract
+    """
     units, long_name = ALL_VARIABLES[name]
     return {"units": units, "long_name": long_name}
 
 
 def tmd_constants(scenarios: Sequence[Scenario], width: int) -> dict[str, np.ndarray]:
     """``tmd_mass``, ``tmd_stiffness``, ``tmd_damping`` of each scenario, shape
-    (len(scenarios), width), NaN past a scenario's last device."""
+    (len(scenarios), width), NaN past a scenario's last device.
+
+    Parameters
+    ----------
+    scenarios : the scenarios
+    width : number of TMD slots (the most devices of any scenario)
+    """
     out = {name: np.full((len(scenarios), width), np.nan) for name in TMD_CONSTANTS}
     for b, s in enumerate(scenarios):
         for k, t in enumerate(s.tmds):
@@ -101,7 +112,12 @@ def tmd_constants(scenarios: Sequence[Scenario], width: int) -> dict[str, np.nda
 
 
 def modal_dataset(scenario: Scenario) -> xr.Dataset:
-    """frequency(mode) and both critical-speed definitions."""
+    """frequency(mode) and both critical-speed definitions.
+
+    Parameters
+    ----------
+    scenario : the scenario (its bridge)
+    """
     import xarray as xr
 
     br = scenario.bridge
@@ -119,14 +135,27 @@ def modal_dataset(scenario: Scenario) -> xr.Dataset:
 
 
 def per_body(scenario: Scenario) -> bool:
-    """Whether a scenario's dataset carries the per-body peaks (several bodies or pitch)."""
+    """Whether a scenario's dataset carries the per-body peaks (several bodies or pitch).
+
+    Parameters
+    ----------
+    scenario : the scenario (its vehicle)
+    """
     vm = scenario.vehicle.matrices
     return len(vm.body_dofs) > 1 or bool((vm.body_dofs[:, 1] >= 0).any())
 
 
 def scenario_dataset(scenario: Scenario, result: BatchResult, index: int,
                      resolved: dict[str, Any] | None = None) -> xr.Dataset:
-    """One scenario of a batch result as a Dataset following the contract."""
+    """One scenario of a batch result as a Dataset following the contract.
+
+    Parameters
+    ----------
+    scenario : the scenario
+    result : the batch's result
+    index : the scenario's place in the batch
+    resolved : its resolved config, stored in the attrs (None: not stored)
+    """
     import xarray as xr
 
     ds = modal_dataset(scenario)

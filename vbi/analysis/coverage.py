@@ -21,7 +21,12 @@ STATUS_NAMES = {code: name for name, code in STATUS.items()}
 
 
 def status_array(ds: xr.Dataset) -> xr.DataArray | None:
-    """The loaded ``status`` variable, or None for a store without one."""
+    """The loaded ``status`` variable, or None for a store without one.
+
+    Parameters
+    ----------
+    ds : a sweep store (or a Dataset following the contract)
+    """
     if "status" not in ds.variables:
         return None
     return ds["status"].load()
@@ -66,7 +71,13 @@ def coverage_table(ds: xr.Dataset, keep: Sequence[str]) -> pd.DataFrame:
 
 
 def coverage_line(ds: xr.Dataset, keep: Sequence[str]) -> str:
-    """One Markdown line: totals, and how many combinations are incomplete."""
+    """One Markdown line: totals, and how many combinations are incomplete.
+
+    Parameters
+    ----------
+    ds : the store
+    keep : dims whose combinations are counted (the rest are summed over)
+    """
     status = status_array(ds)
     if status is None:
         return "- scenarios: no `status` variable (a single result?)"
@@ -84,14 +95,25 @@ def coverage_line(ds: xr.Dataset, keep: Sequence[str]) -> str:
 
 
 def incomplete(table: pd.DataFrame) -> pd.DataFrame:
-    """The rows of a :func:`coverage_table` with a failed or pending scenario."""
+    """The rows of a :func:`coverage_table` with a failed or pending scenario.
+
+    Parameters
+    ----------
+    table : a :func:`coverage_table`
+    """
     if table.empty:
         return table
     return table[table["done"] < table["total"]]
 
 
 def done_mask(ds: xr.Dataset, like: xr.DataArray) -> xr.DataArray | None:
-    """True where the scenario is done, broadcast to ``like``'s sweep dims (or None)."""
+    """True where the scenario is done, broadcast to ``like``'s sweep dims (or None).
+
+    Parameters
+    ----------
+    ds : the store
+    like : the array whose sweep dims the mask takes
+    """
     status = status_array(ds)
     if status is None:
         return None

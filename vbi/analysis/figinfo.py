@@ -31,7 +31,12 @@ def _is_colorbar(ax: Axes) -> bool:
 
 
 def describe_panel(ax: Axes) -> dict[str, Any]:
-    """Labels, counts of tagged artists, top-axis ticks and the colour limits of one panel."""
+    """Labels, counts of tagged artists, top-axis ticks and the colour limits of one panel.
+
+    Parameters
+    ----------
+    ax : the matplotlib Axes
+    """
     gids = _gids(ax)
     crit = _secondary(ax, "critical-axis")
     alpha = _secondary(ax, "alpha-axis")

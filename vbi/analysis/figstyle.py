@@ -31,7 +31,14 @@ PENDING_COLOR = "0.82"
 def panel_grid(
     n: int, panel: tuple[float, float] = (4.6, 3.2), sharey: bool = True
 ) -> tuple[Figure, list[Axes]]:
-    """A figure with ``n`` panels (1, 2, 2x2, 2x3, ...) sharing x (and y)."""
+    """A figure with ``n`` panels (1, 2, 2x2, 2x3, ...) sharing x (and y).
+
+    Parameters
+    ----------
+    n : number of panels
+    panel : width and height of one panel [inch]
+    sharey : whether the panels share the y axis
+    """
     ncols = n if n <= 3 else 2 if n == 4 else 3
     nrows = int(np.ceil(n / ncols))
     fig = Figure(figsize=(panel[0] * ncols + 0.6, panel[1] * nrows + 1.0), layout="constrained")
@@ -43,7 +50,13 @@ def panel_grid(
 
 
 def is_bottom(axes: Sequence[Axes], ax: Axes) -> bool:
-    """True if no visible panel sits below ``ax`` (it carries the x labels)."""
+    """True if no visible panel sits below ``ax`` (it carries the x labels).
+
+    Parameters
+    ----------
+    axes : every panel of the figure
+    ax : the panel asked about
+    """
     spec = ax.get_subplotspec()
     below = [
         a
@@ -81,7 +94,13 @@ def _critical_groups(
 
 
 def critical_text(names: list[tuple[str, int]]) -> str:
-    """Tick label: ``2f₁L`` (mode 1, both definitions), ``2f₂L/2``, ``2f₂L = 2f₄L/4``."""
+    """Tick label: ``2f₁L`` (mode 1, both definitions), ``2f₂L/2``, ``2f₂L = 2f₄L/4``.
+
+    Parameters
+    ----------
+    names : (definition, mode) of each critical speed at one tick (``paper`` or
+        ``resonance``, j)
+    """
     parts = []
     for name, j in sorted(names, key=lambda n: (n[0] != "paper", n[1])):
         sub = str(j).translate(SUBSCRIPT)
@@ -102,6 +121,15 @@ def mark_critical_speeds(
 ) -> list[float]:
     """Critical speeds as faint vertical guides plus labelled ticks on the top axis.
 
+    Parameters
+    ----------
+    ax : the panel
+    ds : the store (its modal variables)
+    lo, hi : the speed range drawn [m/s]
+    max_modes : highest mode number marked
+    sel : selection of the modal variables (a fixed bridge), or None
+    label_ticks : whether the top-axis ticks get labels
+
     Ticks replace text under the curves (which the curves overran). Returns the speeds.
     """
     groups = _critical_groups(ds, lo, hi, max_modes, dict(sel or {}))
@@ -118,12 +146,23 @@ def mark_critical_speeds(
 
 
 def store_modes(ds: xr.Dataset) -> int:
-    """Highest mode number whose frequency the store holds (10 if it has none)."""
+    """Highest mode number whose frequency the store holds (10 if it has none).
+
+    Parameters
+    ----------
+    ds : the store
+    """
     return int(np.max(coord_values(ds, "mode"))) if "mode" in ds.coords else 10
 
 
 def first_critical_speed(ds: xr.Dataset, sel: Mapping[str, Any] | None = None) -> float | None:
-    """2 f_1 L [m/s] if it is one number for the selection (the bridge is fixed), else None."""
+    """2 f_1 L [m/s] if it is one number for the selection (the bridge is fixed), else None.
+
+    Parameters
+    ----------
+    ds : the store
+    sel : selection (e.g. one span length), or None
+    """
     crit = analytic_critical_speeds(ds)
     if crit is None:
         return None
@@ -136,7 +175,13 @@ def first_critical_speed(ds: xr.Dataset, sel: Mapping[str, Any] | None = None) -
 
 
 def add_alpha_axis(ax: Axes, v1: float) -> None:
-    """A secondary x axis below the speed axis in alpha = v / (2 f_1 L) [-]."""
+    """A secondary x axis below the speed axis in alpha = v / (2 f_1 L) [-].
+
+    Parameters
+    ----------
+    ax : the panel
+    v1 : 2 f_1 L [m/s], the speed at alpha = 1
+    """
     sec = ax.secondary_xaxis(-0.2, functions=(lambda v: v / v1, lambda a: a * v1))
     sec.set_xlabel("α = v / (2 f₁ L) [-]", fontsize=8)
     sec.tick_params(axis="x", labelsize=7)
@@ -144,7 +189,15 @@ def add_alpha_axis(ax: Axes, v1: float) -> None:
 
 
 def shade_missing(ax: Axes, speeds: np.ndarray, missing: np.ndarray, failed: np.ndarray) -> None:
-    """Grey spans where a scenario of the panel is pending, red ticks where one failed."""
+    """Grey spans where a scenario of the panel is pending, red ticks where one failed.
+
+    Parameters
+    ----------
+    ax : the panel
+    speeds : the speeds drawn [m/s]
+    missing : per speed, whether a scenario is pending or failed
+    failed : per speed, whether a scenario failed
+    """
     step = np.diff(speeds).min() if speeds.size > 1 else 1.0
     for i in np.flatnonzero(missing):
         ax.axvspan(
@@ -160,6 +213,13 @@ def shade_missing(ax: Axes, speeds: np.ndarray, missing: np.ndarray, failed: np.
 
 def limit_line(ax: Axes, limit: float | None, units: str, data_max: float | None = None) -> None:
     """A horizontal limit (e.g. 3.5 m/s^2 deck acceleration) labelled in the legend.
+
+    Parameters
+    ----------
+    ax : the panel
+    limit : the limit in the variable's units, or None (nothing drawn)
+    units : its units for the legend
+    data_max : the largest value drawn, or None
 
     A limit far above the data (more than twice its maximum) would squash the curves
     to the bottom of the panel: it is then stated in the legend instead, with the
@@ -177,18 +237,36 @@ def limit_line(ax: Axes, limit: float | None, units: str, data_max: float | None
 
 
 def note_right(ax: Axes, text: str) -> None:
-    """Add a short note to the panel's right-hand title (after any note already there)."""
+    """Add a short note to the panel's right-hand title (after any note already there).
+
+    Parameters
+    ----------
+    ax : the panel
+    text : the note
+    """
     old = ax.get_title(loc="right")
     ax.set_title(f"{old}; {text}" if old else text, loc="right", fontsize=7, color="0.3")
 
 
 def limit_text(limit: float, units: str) -> str:
-    """Legend text of a limit line, ``limit 3.5 m/s^2``."""
+    """Legend text of a limit line, ``limit 3.5 m/s^2``.
+
+    Parameters
+    ----------
+    limit : the limit in the variable's units
+    units : its units
+    """
     return f"limit {limit:g}" + (f" {units}" if units != "-" else "")
 
 
 def short_title(text: str, width: int = 70) -> str:
-    """Wrap a title so it never runs past the figure edge."""
+    """Wrap a title so it never runs past the figure edge.
+
+    Parameters
+    ----------
+    text : the title
+    width : characters per line
+    """
     import textwrap
 
     return "\n".join(textwrap.wrap(text, width)) or text

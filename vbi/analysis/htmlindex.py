@@ -14,7 +14,15 @@ from pathlib import Path
 
 @dataclass(frozen=True)
 class FigureEntry:
-    """One figure of a report: its files (first = shown), caption and metadata."""
+    """One figure of a report: its files (first = shown), caption and metadata.
+
+    Parameters
+    ----------
+    name : file stem
+    files : the written files (first = the one shown)
+    caption : what the figure shows
+    info : metadata (:func:`vbi.analysis.figinfo.describe_figure`)
+    """
 
     name: str
     files: tuple[Path, ...]

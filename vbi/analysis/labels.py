@@ -10,6 +10,12 @@ from __future__ import annotations
 
 import xarray as xr
 
+from vbi.defaults import default_options
+
+#: The reference option of each group dim in comparisons (reduction maps, baseline cells):
+#: the one the primary config picks, no actuator and no TMD.
+BASELINES: dict[str, str] = {dim: default_options()[dim] for dim in ("controller", "tmd")}
+
 #: Short symbol and plain-language title of each contract variable.
 SHORT: dict[str, tuple[str, str]] = {
     "daf": ("DAF", "dynamic amplification of the mid-span deflection"),
@@ -36,13 +42,23 @@ DIM_SHORT: dict[str, tuple[str, str]] = {
 
 
 def units_text(units: object) -> str:
-    """Units for a bracket: dimensionless ``1`` (or none) becomes ``-``."""
+    """Units for a bracket: dimensionless ``1`` (or none) becomes ``-``.
+
+    Parameters
+    ----------
+    units : the ``units`` attribute (any value, None for none)
+    """
     text = "" if units is None else str(units)
     return "-" if text in ("", "1") else text
 
 
 def short_label(da: xr.DataArray, name: str | None = None) -> str:
     """``symbol [units]`` for a response variable, e.g. ``DAF [-]``.
+
+    Parameters
+    ----------
+    da : the variable
+    name : its name if ``da`` has none
 
     Unknown variables fall back to their name; the units come from the attrs.
     """
@@ -52,7 +68,13 @@ def short_label(da: xr.DataArray, name: str | None = None) -> str:
 
 
 def title_of(da: xr.DataArray, name: str | None = None) -> str:
-    """Plain-language title of a variable (the ``long_name`` for unknown ones)."""
+    """Plain-language title of a variable (the ``long_name`` for unknown ones).
+
+    Parameters
+    ----------
+    da : the variable
+    name : its name if ``da`` has none
+    """
     key = str(name if name is not None else da.name)
     if key in SHORT:
         return SHORT[key][1]
@@ -60,7 +82,13 @@ def title_of(da: xr.DataArray, name: str | None = None) -> str:
 
 
 def dim_label(da: xr.DataArray | xr.Dataset, dim: str) -> str:
-    """Axis label of a sweep dimension with units, e.g. ``v [m/s]``, ``n_modes``."""
+    """Axis label of a sweep dimension with units, e.g. ``v [m/s]``, ``n_modes``.
+
+    Parameters
+    ----------
+    da : an array or dataset holding the dimension's coordinate
+    dim : the dimension
+    """
     symbol, units = DIM_SHORT.get(dim, (dim, ""))
     if dim in da.coords and da[dim].attrs.get("units") not in (None, ""):
         units = units_text(da[dim].attrs["units"])
@@ -68,7 +96,13 @@ def dim_label(da: xr.DataArray | xr.Dataset, dim: str) -> str:
 
 
 def value_text(dim: str, value: object) -> str:
-    """``n_modes=8``, ``TMD=paper``, ``x_TMD / L=0.5`` for legends and panel titles."""
+    """``n_modes=8``, ``TMD=paper``, ``x_TMD / L=0.5`` for legends and panel titles.
+
+    Parameters
+    ----------
+    dim : the dimension
+    value : its label
+    """
     symbol = DIM_SHORT.get(dim, (dim, ""))[0]
     if isinstance(value, float):
         value = f"{value:.4g}"

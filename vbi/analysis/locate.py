@@ -10,7 +10,12 @@ DEFAULT_STORE = Path("results") / "sweep.zarr"
 
 
 def repository_root(start: str | Path | None = None) -> Path | None:
-    """The nearest folder at or above ``start`` (default: cwd) holding vbi's pyproject.toml."""
+    """The nearest folder at or above ``start`` (default: cwd) holding vbi's pyproject.toml.
+
+    Parameters
+    ----------
+    start : folder to search from (None: the current directory)
+    """
     here = Path.cwd() if start is None else Path(start)
     for folder in (here.resolve(), *here.resolve().parents):
         if (folder / "pyproject.toml").is_file() and (folder / "vbi").is_dir():
@@ -20,6 +25,10 @@ def repository_root(start: str | Path | None = None) -> Path | None:
 
 def default_store(start: str | Path | None = None) -> Path:
     """``$VBI_STORE`` if set, else ``<repository root>/results/sweep.zarr``.
+
+    Parameters
+    ----------
+    start : folder to search from (None: the current directory)
 
     So a notebook finds the main job's store whether it runs from the repository root
     or from ``notebooks/``; outside a checkout it falls back to ``results/sweep.zarr``

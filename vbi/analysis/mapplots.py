@@ -138,7 +138,12 @@ def plot_map(
 
 
 def map_title(da: xr.DataArray) -> str:
-    """Variable title plus what was selected and what was maxed over."""
+    """Variable title plus what was selected and what was maxed over.
+
+    Parameters
+    ----------
+    da : the mapped array (its attrs say what was selected and maxed over)
+    """
     title = title_of(da)
     notes = []
     if da.attrs.get("selection"):
@@ -327,7 +332,12 @@ def plot_category_map(
 
 
 def change_limits(values: np.ndarray) -> float:
-    """Symmetric colour limit [%]: the 95 % quantile of |change|, at least 1 %."""
+    """Symmetric colour limit [%]: the 95 % quantile of |change|, at least 1 %.
+
+    Parameters
+    ----------
+    values : changes [%] (NaN ignored)
+    """
     finite = np.abs(values[np.isfinite(values)])
     q = float(np.quantile(finite, CHANGE_QUANTILE)) if finite.size else 0.0
     return max(q, MIN_CHANGE_LIMIT)

@@ -11,6 +11,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 import xarray as xr
+import yaml
 from matplotlib.figure import Figure
 
 from vbi.config import PAPER_TMD_DEVICES
@@ -57,7 +58,14 @@ MODE_STYLES = (
 
 
 def case_config(case: str, n_modes: int = 2, histories: bool = True) -> dict[str, Any]:
-    """Config of one of the paper's cases (see CASE_LABELS)."""
+    """Config of one of the paper's cases (see CASE_LABELS).
+
+    Parameters
+    ----------
+    case : one of CASE_LABELS
+    n_modes : bridge modes kept
+    histories : whether the time histories are kept
+    """
     tmd = {"name": "none", "devices": []}
     if case != "neither":
         tmd = {"name": "paper", "devices": PAPER_TMD_DEVICES}
@@ -73,12 +81,22 @@ def case_config(case: str, n_modes: int = 2, histories: bool = True) -> dict[str
 
 
 def run_cases(n_modes: int = 2) -> dict[str, xr.Dataset]:
-    """Every case of CASE_LABELS at 90 m/s, with histories."""
+    """Every case of CASE_LABELS at 90 m/s, with histories.
+
+    Parameters
+    ----------
+    n_modes : bridge modes kept
+    """
     return {case: simulate(case_config(case, n_modes)) for case in CASE_LABELS}
 
 
 def comparison_table(results: dict[str, xr.Dataset]) -> pd.DataFrame:
-    """Our peaks beside the paper's, one row per case and quantity."""
+    """Our peaks beside the paper's, one row per case and quantity.
+
+    Parameters
+    ----------
+    results : case -> its dataset (:func:`run_cases`)
+    """
     rows = []
     for case, ds in results.items():
         for q in COMPARED:
@@ -91,7 +109,12 @@ def comparison_table(results: dict[str, xr.Dataset]) -> pd.DataFrame:
 
 
 def mode_count_study(modes: tuple[int, ...] = (2, 3, 8)) -> dict[int, xr.Dataset]:
-    """Fig. 3: the no-TMD passive case at 90 m/s with n modes, with histories."""
+    """Fig. 3: the no-TMD passive case at 90 m/s with n modes, with histories.
+
+    Parameters
+    ----------
+    modes : the mode counts
+    """
     return {n: simulate(case_config("neither", n)) for n in modes}
 
 
@@ -100,9 +123,15 @@ def _axes(nrows: int, ncols: int = 1, size=(10.0, 3.0)) -> tuple[Figure, np.ndar
     return fig, np.atleast_1d(fig.subplots(nrows, ncols))
 
 
-def _leaves(ax, t_exit: float) -> None:
+def _exit_time(ds: xr.Dataset) -> float:
+    """t = L / v [s] of one case, from the span and speed its dataset was run with."""
+    config = yaml.safe_load(ds.attrs["config"])
+    return config["bridge"]["length"] / config["vehicle"]["speed"]
+
+
+def _leaves(ax, ds: xr.Dataset) -> None:
     """The moment the vehicle leaves the span, with its legend entry."""
-    ax.axvline(t_exit, color="0.35", lw=0.9, ls=":", label=LEAVES)
+    ax.axvline(_exit_time(ds), color="0.35", lw=0.9, ls=":", label=LEAVES)
 
 
 def _label(case: str, results: dict[str, xr.Dataset], series: str, scale: float,
@@ -122,7 +151,12 @@ def _label(case: str, results: dict[str, xr.Dataset], series: str, scale: float,
 
 
 def figure_mode_count(studies: dict[int, xr.Dataset]) -> Figure:
-    """Mid-span deflection against time for several mode counts (the paper's Fig. 3)."""
+    """Mid-span deflection against time for several mode counts (the paper's Fig. 3).
+
+    Parameters
+    ----------
+    studies : mode count -> its dataset (:func:`mode_count_study`)
+    """
     fig, (ax,) = _axes(1)
     for i, (n, ds) in enumerate(studies.items()):
         ax.plot(ds["time"], 1e3 * ds["midspan_disp"], **MODE_STYLES[i % len(MODE_STYLES)],
@@ -131,13 +165,18 @@ def figure_mode_count(studies: dict[int, xr.Dataset]) -> Figure:
     ax.set_xlabel("time [s]")
     ax.set_ylabel("mid-span deflection [mm]")
     ax.set_title(f"Mode count, no TMD, passive, v = {SPEED:g} m/s (cf. paper Fig. 3)")
-    _leaves(ax, 100.0 / SPEED)
+    _leaves(ax, next(iter(studies.values())))
     ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0)
     return fig
 
 
 def figure_vehicle(results: dict[str, xr.Dataset]) -> Figure:
-    """Body displacement and acceleration of each case (the paper's Fig. 9a-b)."""
+    """Body displacement and acceleration of each case (the paper's Fig. 9a-b).
+
+    Parameters
+    ----------
+    results : case -> its dataset (:func:`run_cases`)
+    """
     fig, axes = _axes(2)
     for case, ds in results.items():
         style = STYLES.get(case, {})
@@ -148,7 +187,7 @@ def figure_vehicle(results: dict[str, xr.Dataset]) -> Figure:
     axes[0].set_ylabel("body displacement [mm]")
     axes[1].set_ylabel("body acceleration [m/s^2]")
     for ax in axes:
-        _leaves(ax, 100.0 / SPEED)
+        _leaves(ax, next(iter(results.values())))
         ax.set_xlabel("time [s]")
         ax.legend(fontsize=7.5, loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0)
     axes[0].set_title(f"Vehicle body, v = {SPEED:g} m/s (cf. paper Fig. 9)")
@@ -156,7 +195,13 @@ def figure_vehicle(results: dict[str, xr.Dataset]) -> Figure:
 
 
 def figure_bridge(results: dict[str, xr.Dataset], tmd_case: str = "tmd_fuzzy") -> Figure:
-    """Mid-span deflection of each case and the TMD displacements of one (Fig. 10a-b)."""
+    """Mid-span deflection of each case and the TMD displacements of one (Fig. 10a-b).
+
+    Parameters
+    ----------
+    results : case -> its dataset (:func:`run_cases`)
+    tmd_case : the case whose TMD displacements are drawn
+    """
     fig, axes = _axes(2)
     for case, ds in results.items():
         axes[0].plot(ds["time"], 1e3 * ds["midspan_disp"],
@@ -170,7 +215,7 @@ def figure_bridge(results: dict[str, xr.Dataset], tmd_case: str = "tmd_fuzzy") -
     axes[1].set_ylabel("TMD displacement [mm]")
     axes[1].set_title(f"TMDs, {LEGEND[tmd_case]}")
     for ax in axes:
-        _leaves(ax, 100.0 / SPEED)
+        _leaves(ax, ds)
         ax.set_xlabel("time [s]")
         ax.legend(fontsize=7.5, loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0)
     axes[0].set_title(f"Bridge, v = {SPEED:g} m/s (cf. paper Fig. 10)")

@@ -53,7 +53,7 @@ from vbi.analysis.figstyle import (
     short_title,
     store_modes,
 )
-from vbi.analysis.labels import dim_label, short_label, title_of, units_text, value_text
+from vbi.analysis.labels import BASELINES, dim_label, short_label, title_of, units_text, value_text
 from vbi.analysis.mapplots import (
     plot_category_map,
     plot_map,
@@ -65,8 +65,6 @@ from vbi.results import STATUS_DONE, STATUS_FAILED
 #: Dimensions drawn as one panel per value (structural, not options to compare).
 FACET_DIMS = ("n_modes", "length")
 MAX_PANELS = 6
-#: Option labels that are the reference in comparisons.
-BASELINES = {"controller": "passive", "tmd": "none"}
 
 __all__ = [
     "plot_category_map",
@@ -358,7 +356,13 @@ def _percent(label: str) -> float:
 
 
 def figure_legend(fig: Figure, entries: Sequence[tuple[Any, str]]) -> None:
-    """One legend below all panels, in as many columns as fit the figure's width."""
+    """One legend below all panels, in as many columns as fit the figure's width.
+
+    Parameters
+    ----------
+    fig : the figure
+    entries : (handle, label) of each legend entry
+    """
     longest = max(len(t) for _, t in entries)
     fit = int(fig.get_figwidth() // (0.065 * longest + 0.7))  # ~0.065 in per 8-pt character
     fig.legend([h for h, _ in entries], [t for _, t in entries], loc="outside lower center",
@@ -366,7 +370,14 @@ def figure_legend(fig: Figure, entries: Sequence[tuple[Any, str]]) -> None:
 
 
 def missing_any(ds: xr.Dataset, curves: xr.DataArray, speed_dim: str) -> bool:
-    """True if any scenario behind ``curves`` is pending or failed."""
+    """True if any scenario behind ``curves`` is pending or failed.
+
+    Parameters
+    ----------
+    ds : the store
+    curves : the curves drawn
+    speed_dim : the speed dimension
+    """
     return bool(np.isnan(np.asarray(curves.values, dtype=float)).any()) and "status" in ds.variables
 
 
@@ -394,6 +405,15 @@ def plot_peak_envelope(
     limit: float | None = None,
 ) -> Figure:
     """Worst case over every other dimension against speed, one line per value of ``by``.
+
+    Parameters
+    ----------
+    ds : the store
+    var : response variable (e.g. ``daf`` [1], ``midspan_acc_max`` [m/s^2])
+    speed_dim : the speed dimension [m/s]
+    by : one line per value of this dim (None: one line)
+    sel : labels selected first, or None
+    limit : a limit line in the variable's units, or None
 
     The band is the range (min to max) over the other dimensions at the last value of
     ``by`` (the finest model for ``n_modes``); where a speed has a pending or failed
@@ -458,6 +478,14 @@ def plot_mode_convergence(
 ) -> Figure:
     """Peak over speed against the number of modes, and its change from the finest model.
 
+    Parameters
+    ----------
+    ds : the store
+    var : response variable
+    speed_dim : the speed dimension [m/s]
+    sel : labels selected first, or None
+    max_lines : beyond this many lines, an envelope
+
     Left: max over speed of ``var`` per n_modes, one line per combination of the other
     dims (an envelope beyond ``max_lines``). Right: ``100 (p(n) - p(n_max)) / p(n_max)``
     [%]. A point whose speed range has a pending or failed scenario is left out.
@@ -501,7 +529,13 @@ def plot_mode_convergence(
 
 
 def plot_history(ds: xr.Dataset, variables: Sequence[str] = ("midspan_disp", "body_acc")) -> Figure:
-    """Time histories of one scenario (a store selected down to one point), one panel each."""
+    """Time histories of one scenario (a store selected down to one point), one panel each.
+
+    Parameters
+    ----------
+    ds : one scenario's dataset with histories
+    variables : history variables, one panel each
+    """
     present = [v for v in variables if v in ds.variables]
     if not present:
         raise ValueError(f"no histories {list(variables)} in the dataset (run with output.histories=true)")
@@ -517,7 +551,14 @@ def plot_history(ds: xr.Dataset, variables: Sequence[str] = ("midspan_disp", "bo
 
 
 def save_figure(fig: Figure, path: str | Path, dpi: int = 120) -> Path:
-    """Write ``fig`` in the format of ``path``'s suffix (PNG by default); dirs are created."""
+    """Write ``fig`` in the format of ``path``'s suffix (PNG by default); dirs are created.
+
+    Parameters
+    ----------
+    fig : the figure
+    path : file path (its suffix is the format)
+    dpi : PNG resolution [dots per inch]
+    """
     path = Path(path)
     if not path.suffix:
         path = path.with_suffix(".png")
@@ -528,5 +569,13 @@ def save_figure(fig: Figure, path: str | Path, dpi: int = 120) -> Path:
 
 
 def save_figures(fig: Figure, stem: str | Path, formats: Sequence[str] = ("png",), dpi: int = 120) -> list[Path]:
-    """Write ``fig`` once per format (``png``, ``svg``, ``pdf``); returns the paths."""
+    """Write ``fig`` once per format (``png``, ``svg``, ``pdf``); returns the paths.
+
+    Parameters
+    ----------
+    fig : the figure
+    stem : path without suffix
+    formats : formats, from ``png``, ``svg``, ``pdf``
+    dpi : PNG resolution [dots per inch]
+    """
     return [save_figure(fig, Path(f"{stem}.{fmt}"), dpi) for fmt in formats]

@@ -82,6 +82,14 @@ def band_curve(ds: xr.Dataset | xr.DataArray, var: str | None = None, *, dim: st
                level: float = 0.95) -> xr.Dataset:
     """Mean and central ``level`` band of one variable against speed.
 
+    Parameters
+    ----------
+    ds : a sweep store or one of its variables
+    var : the variable (None when ``ds`` is a DataArray)
+    dim : the Monte Carlo dimension the statistics run over
+    speed_dim : the speed dimension [m/s]
+    level : the central band's probability (0.95: the 2.5 % and 97.5 % quantiles)
+
     Returns
     -------
     xarray.Dataset
@@ -112,7 +120,14 @@ def band_curve(ds: xr.Dataset | xr.DataArray, var: str | None = None, *, dim: st
 def plot_band(curve: xr.Dataset, ax: Any = None, speed_dim: str = "speed") -> Any:
     """Draw a :func:`band_curve`: the mean against speed and its band, one line per
     combination of the other dims. Returns the matplotlib Figure (matplotlib imported here,
-    so importing this module does not need it)."""
+    so importing this module does not need it).
+
+    Parameters
+    ----------
+    curve : a :func:`band_curve`
+    ax : matplotlib Axes to draw into (None: a new figure)
+    speed_dim : the speed dimension [m/s]
+    """
     import matplotlib.pyplot as plt
 
     if ax is None:

@@ -33,6 +33,10 @@ def _config_length(ds: xr.Dataset) -> float | None:
 def analytic_critical_speeds(ds: xr.Dataset) -> xr.Dataset | None:
     """Both analytic critical speeds per mode [m/s], or None if they cannot be found.
 
+    Parameters
+    ----------
+    ds : a sweep store
+
     Uses ``critical_speed_paper`` (2 f_j L) and ``critical_speed_resonance``
     (2 f_j L / j) when stored; otherwise derives them from ``frequency`` [Hz] and the
     span L (a ``length`` coordinate, else ``bridge.length`` in the ``config`` attr).

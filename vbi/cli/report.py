@@ -22,7 +22,8 @@ or nothing (a temporary folder beside DIR, renamed at the end):
 - ``summary.md``: store facts, coverage, the critical-speed table, the figure list;
 - ``index.html``: every figure with its caption; ``figures.json``: what each shows.
 
-Bad input (not a store, missing variable, unknown dimension or label, a numeric axis
+Every decision lives in :mod:`vbi.analysis.report`; this module parses arguments and
+prints. Bad input (not a store, missing variable, unknown dimension or label, a numeric axis
 that cannot be drawn) prints one line on stderr and exits with status 2, before
 anything is written.
 """
@@ -30,63 +31,25 @@ anything is written.
 from __future__ import annotations
 
 import argparse
-import json
-import os
-import re
-import shutil
 import sys
 from collections.abc import Sequence
-from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, NoReturn
+from typing import NoReturn
 
-import numpy as np
-import pandas as pd
-import xarray as xr
+from vbi.analysis import open_store
+from vbi.analysis.report import (
+    DEFAULT_LIMIT_VAR,
+    FORMATS,
+    MAIN_VARIABLES,
+    default_out_dir,
+    make_plan,
+    parse_selection,
+    write_report,
+)
 
-from vbi.analysis import (
-    StoreError,
-    critical_speed_table,
-    markdown_table,
-    open_store,
-    peak_response_map,
-    reduction_map,
-)
-from vbi.analysis._validate import (
-    coord_values,
-    is_numeric,
-    mask_unfinished,
-    match_label,
-    require_dim,
-    require_var,
-    select,
-    sweep_dims,
-)
-from vbi.analysis.coverage import coverage_line, coverage_table, incomplete
-from vbi.analysis.figinfo import describe_figure
-from vbi.analysis.htmlindex import FigureEntry, write_index
-from vbi.analysis.labels import dim_label, short_label
-from vbi.analysis.plots import (
-    plot_category_map,
-    plot_critical_speed_curves,
-    plot_mode_convergence,
-    plot_peak_envelope,
-    plot_reduction_map,
-    plot_speed_map,
-    save_figures,
-)
-from vbi.analysis.stats import MONTE_CARLO_DIM, band_curve, plot_band
+__all__ = ["build_parser", "default_out_dir", "main", "run"]
 
 PROG = "vbi-report"
-MAIN_VARIABLES = ("daf", "midspan_acc_max", "body_acc_max")
-#: Baseline option per group dimension, for reduction maps.
-BASELINES = {"controller": "passive", "tmd": "none"}
-MAX_SUMMARY_ROWS = 200
-FORMATS = ("png", "svg", "pdf")
-#: The variable a bare ``--limit VALUE`` applies to (deck acceleration, e.g. 3.5 m/s^2).
-DEFAULT_LIMIT_VAR = "midspan_acc_max"
-#: Largest magnitude of a numeric axis value that figures can place (edges, ranges).
-MAX_AXIS_MAGNITUDE = 1e100
 
 
 class _Parser(argparse.ArgumentParser):
@@ -103,7 +66,7 @@ def _fail(message: str) -> NoReturn:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    """The command-line interface of ``vbi-report``."""
+    """The command-line interface of ``vbi-report`` (argument parsing only)."""
     parser = _Parser(
         prog=PROG, description="Figures, critical-speed table and summary for a vbi sweep store."
     )
@@ -167,529 +130,18 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-def default_out_dir(store: Path) -> Path:
-    """``<store parent>/report/<store name>`` with a ``.zarr`` suffix dropped."""
-    store = Path(store).resolve()
-    name = store.stem if store.suffix == ".zarr" else store.name
-    return store.parent / "report" / name
-
-
-def _parse_sel(items: Sequence[str]) -> dict[str, str]:
-    sel: dict[str, str] = {}
-    for item in items:
-        dim, sep, value = item.partition("=")
-        if not sep or not dim or not value:
-            raise ValueError(f"--sel expects DIM=VALUE, got {item!r}")
-        sel[dim.strip()] = value.strip()
-    return sel
-
-
-def _parse_limits(items: Sequence[str], variables: Sequence[str]) -> dict[str, float]:
-    """``["3.5", "daf=1.5"]`` -> ``{"midspan_acc_max": 3.5, "daf": 1.5}``."""
-    limits: dict[str, float] = {}
-    for item in items:
-        var, sep, value = item.rpartition("=")
-        var = var.strip() if sep else DEFAULT_LIMIT_VAR
-        try:
-            number = float(value)
-        except ValueError:
-            raise ValueError(f"--limit expects [VAR=]NUMBER, got {item!r}") from None
-        if not np.isfinite(number):
-            raise ValueError(f"--limit {item!r}: the limit must be a finite number")
-        if var not in variables:
-            raise ValueError(
-                f"--limit {item!r}: {var} is not reported (reported: {', '.join(variables)})"
-            )
-        limits[var] = number
-    return limits
-
-
-def _parse_formats(text: str) -> tuple[str, ...]:
-    formats = tuple(f.strip().lower().lstrip(".") for f in text.split(",") if f.strip())
-    bad = [f for f in formats if f not in FORMATS]
-    if bad or not formats:
-        raise ValueError(f"--format {text!r}: choose from {', '.join(FORMATS)}")
-    return formats
-
-
-def check_axes(ds: xr.Dataset, dims: Sequence[str]) -> None:
-    """Refuse numeric sweep coordinates that no figure can place (inf, NaN, 1e308).
-
-    Raises
-    ------
-    ValueError
-        Naming the dimension and the value.
-    """
-    for dim in dims:
-        if dim not in ds.coords:
-            continue
-        values = np.asarray(ds[dim].values)
-        if not is_numeric(values):
-            continue
-        x = values.astype(float)
-        bad = x[~np.isfinite(x) | (np.abs(x) > MAX_AXIS_MAGNITUDE)]
-        if bad.size:
-            raise ValueError(
-                f"dimension {dim!r} holds {bad[0]!r}, which cannot be drawn on an axis "
-                f"(numeric labels must be finite and within +-{MAX_AXIS_MAGNITUDE:g})"
-            )
-
-
-def _slug(*parts: Any) -> str:
-    return "_".join(re.sub(r"[^A-Za-z0-9._-]+", "-", str(p)).strip("-") for p in parts)
-
-
-@dataclass
-class Plan:
-    """What the report will draw, validated against the store before any work starts."""
-
-    variables: list[str]
-    speed_dim: str | None
-    sel: dict[str, Any]
-    maps: list[tuple[str, str]]
-    reductions: list[tuple[str, Any, Any]]
-    dims: list[str] = field(default_factory=list)
-    limits: dict[str, float] = field(default_factory=dict)
-    formats: tuple[str, ...] = ("png",)
-
-
-def make_plan(
-    ds: xr.Dataset,
-    variables: Sequence[str] | None,
-    speed_dim: str,
-    speed_dim_given: bool,
-    map_dims: Sequence[str] | None,
-    sel: dict[str, str],
-    limits: Sequence[str] = (),
-    formats: str = "png",
-) -> Plan:
-    """Check every name against the store and decide which figures to draw.
-
-    Raises
-    ------
-    ValueError
-        For an unknown variable, dimension or label (one line, naming it).
-    """
-    if variables is None:
-        variables = [v for v in MAIN_VARIABLES if v in ds.data_vars]
-        if not variables:
-            raise StoreError(
-                f"the store has none of the main variables {', '.join(MAIN_VARIABLES)}"
-                f"; pass --var (it has: {', '.join(map(str, ds.data_vars))})"
-            )
-    first = require_var(ds, variables[0])
-    for var in variables:
-        require_var(ds, var)
-    dims = sweep_dims(ds)
-    check_axes(ds, dims)
-    labels = {}
-    for dim, value in sel.items():
-        require_dim(first, dim)
-        labels[dim] = match_label(first, dim, value)
-    if speed_dim in labels:
-        raise ValueError(f"--sel cannot select the speed dimension {speed_dim!r}")
-    if speed_dim not in first.dims:
-        if speed_dim_given:
-            require_dim(first, speed_dim)
-        speed: str | None = None
-    else:
-        speed = speed_dim
-    free = [d for d in dims if d in first.dims and d not in labels and d != speed]
-    # numerical-resolution dims go last: they are selected at their best value in maps
-    free.sort(key=lambda d: d == "n_modes")
-    maps: list[tuple[str, str]] = []
-    if map_dims is not None:
-        x, y = map_dims
-        for d in (x, y):
-            require_dim(first, d)
-        if x == y or x in labels or y in labels:
-            raise ValueError(f"--map needs two different, unselected dimensions, got {x} {y}")
-        maps.append((x, y))
-    else:
-        drawn = [d for d in free if first.sizes[d] > 1]
-        numeric = [d for d in drawn if is_numeric(coord_values(first, d)) and d != MONTE_CARLO_DIM]
-        numeric.sort(key=lambda d: d != "n_modes")  # the most telling map first
-        options = [d for d in drawn if d not in numeric]
-        if speed is not None:
-            maps.extend((speed, d) for d in numeric)
-        if len(options) >= 2:
-            maps.append((options[0], options[1]))
-    reductions = []
-    for dim, base in BASELINES.items():
-        if dim in free:
-            options = [str(v) for v in first[dim].values]
-            if base in options:
-                reductions.extend((dim, opt, base) for opt in options if opt != base)
-    return Plan(
-        list(variables), speed, labels, maps, reductions, dims,
-        _parse_limits(limits, list(variables)), _parse_formats(formats),
-    )
-
-
-def _auto_sel(ds: xr.Dataset, var: str, keep: Sequence[str], plan: Plan) -> dict[str, Any]:
-    """User selection plus n_modes at its largest value when n_modes is not drawn."""
-    sel = dict(plan.sel)
-    da = ds[var]
-    if "n_modes" in da.dims and "n_modes" not in keep and "n_modes" not in sel:
-        sel["n_modes"] = int(np.max(da["n_modes"].values))
-    return sel
-
-
-def _reduction_axes(ds: xr.Dataset, var: str, dim: str, plan: Plan) -> list[str]:
-    others = [
-        d
-        for d in ds[var].dims
-        if d in plan.dims and d != dim and d not in plan.sel and d != "n_modes"
-    ]
-    axes = []
-    if plan.speed_dim is not None:
-        axes.append(plan.speed_dim)
-    preferred = [d for d in others if d in BASELINES] + [d for d in others if d not in BASELINES]
-    axes.extend(d for d in preferred if d not in axes)
-    return axes[:2]
-
-
-def _complete(ds: xr.Dataset, var: str, keep: Sequence[str], sel: dict[str, Any]) -> xr.DataArray:
-    """True where every scenario under a cell of a (keep) map is done."""
-    da = select(mask_unfinished(ds, ds[var]), sel)
-    other = [d for d in da.dims if d not in keep]
-    ok = da.notnull().all(other) if other else da.notnull()
-    return ok.transpose(*reversed(list(keep))).compute()
-
-
-def _speed_of_max(ds: xr.Dataset, var: str, keep: Sequence[str], sel: dict[str, Any],
-                  speed_dim: str | None) -> xr.DataArray | None:
-    """Speed [m/s] at which each cell's maximum occurs (None without a speed dim)."""
-    if speed_dim is None or speed_dim in keep:
-        return None
-    da = select(mask_unfinished(ds, ds[var]), sel)
-    other = [d for d in da.dims if d not in (*keep, speed_dim)]
-    with np.errstate(invalid="ignore"):
-        worst = da.max(other, skipna=True) if other else da
-    worst = worst.fillna(-np.inf).compute()
-    at = worst[speed_dim][worst.argmax(speed_dim)]
-    return at.where(np.isfinite(worst.max(speed_dim))).transpose(*reversed(list(keep)))
-
-
-def _figure_specs(ds: xr.Dataset, plan: Plan, var: str) -> list[tuple[str, Any, str]]:
-    """(file stem, figure factory, caption) of every figure for one variable."""
-    da = ds[var]
-    sym = short_label(da, var)
-    limit = plan.limits.get(var)
-    lim = f" Dash-dotted red: the limit {limit:g}." if limit is not None else ""
-    grey = " Grey: pending or failed scenarios (never bridged)."
-    specs: list[tuple[str, Any, str]] = []
-    speed = plan.speed_dim
-    if speed is not None:
-        specs.append((
-            f"curves_{_slug(var)}",
-            lambda: plot_critical_speed_curves(ds, var, speed, sel=plan.sel or None, limit=limit),
-            f"{sym} against speed, one panel per n_modes where it is swept; colour and line "
-            "style for the other dims (beyond 8 lines: the range over all curves plus the "
-            "highest, lowest and baseline curves). Top-axis ticks: analytic critical speeds "
-            "2f_jL (paper) and 2f_jL/j (single-load resonance) for the modes of the panel; "
-            "lower axis: alpha = v/(2f1L). Dot: each curve's maximum; hollow triangle: a "
-            "maximum at an end of the speed range (the true peak may lie beyond)." + grey + lim,
-        ))
-        others = [d for d in da.dims if d in plan.dims and d != speed and d not in plan.sel]
-        if others:
-            specs.append((
-                f"envelope_{_slug(var)}",
-                lambda: plot_peak_envelope(ds, var, speed, sel=plan.sel or None, limit=limit),
-                f"Worst case of {sym} over {', '.join(others)} against speed (one line per "
-                "n_modes where swept), and the range at the finest model. Speeds with a "
-                "pending or failed scenario are left out (the worst case would be "
-                "understated)." + lim,
-            ))
-        if MONTE_CARLO_DIM in others and da.sizes[MONTE_CARLO_DIM] > 1:
-            specs.append((
-                f"band_{_slug(var)}",
-                lambda: plot_band(band_curve(ds.sel(plan.sel) if plan.sel else ds, var,
-                                             speed_dim=speed), speed_dim=speed),
-                f"Monte Carlo statistics of {sym} over the {da.sizes[MONTE_CARLO_DIM]} road "
-                "seeds against speed: the mean (line) and the central 95 % band (shaded, "
-                "the 2.5 % and 97.5 % quantiles), one line per combination of the other "
-                "dims; pending or failed scenarios do not count.",
-            ))
-        if "n_modes" in others and da.sizes["n_modes"] > 1:
-            specs.append((
-                f"convergence_{_slug(var)}",
-                lambda: plot_mode_convergence(ds, var, speed, sel=plan.sel or None),
-                f"Mode-count convergence: the maximum of {sym} over speed against n_modes "
-                "(left) and its change from the finest model [%] (right), one line per "
-                "combination of the other dims.",
-            ))
-    for x, y in plan.maps:
-        if speed is not None and speed in (x, y):
-            other = y if x == speed else x  # speed always runs along x
-            specs.append((
-                f"map_{_slug(var, x, y)}",
-                lambda x=x, y=y, other=other: plot_speed_map(
-                    ds, var, other, speed, sel=_auto_sel(ds, var, (x, y), plan), limit=limit),
-                f"Peak {sym} over speed and {dim_label(ds, other)}, one panel per combination of "
-                "the option dims (worst case over them beyond 4), shared colour scale; "
-                "critical speeds on the top axis." + grey,
-            ))
-            continue
-        sel = _auto_sel(ds, var, (x, y), plan)
-        base = {d: BASELINES[d] for d in (x, y) if d in BASELINES}
-        specs.append((
-            f"map_{_slug(var, x, y)}",
-            lambda x=x, y=y, sel=sel, base=base: plot_category_map(
-                peak_response_map(ds, var, x, y, **sel), base or None,
-                where=_speed_of_max(ds, var, (x, y), sel, speed),
-                complete=_complete(ds, var, (x, y), sel)),
-            f"Peak {sym} per {x} and {y} (max over the other dims"
-            + (", n_modes at its largest" if "n_modes" in sel and "n_modes" not in plan.sel else "")
-            + "), the value and the speed of the maximum written in each cell, with the change "
-            "from the baseline cell; the colour scale starts at 0.",
-        ))
-    for dim, on, off in plan.reductions:
-        axes = _reduction_axes(ds, var, dim, plan)
-        keep = [dim, *axes]
-        sel = _auto_sel(ds, var, keep, plan)
-        xa, ya = [*axes, None, None][:2]
-        specs.append((
-            f"reduction_{_slug(var, dim, on)}_vs_{_slug(off)}",
-            lambda dim=dim, on=on, off=off, xa=xa, ya=ya, sel=sel: plot_reduction_map(
-                reduction_map(ds, var, dim, on, off, x=xa, y=ya, **sel)),
-            f"Change of {sym} with {dim}={on} against {dim}={off} [%] = 100 ({on} - {off}) / "
-            f"{off}, worst case over the dims not drawn; negative = {on} lower. Diverging "
-            "scale centred on 0, symmetric limits at the 95 % quantile of |change| (at "
-            "least 1 %); the colorbar arrows hold what lies beyond.",
-        ))
-    return specs
-
-
-def write_figures(
-    ds: xr.Dataset, plan: Plan, out: Path, dpi: int = 120
-) -> list[FigureEntry]:
-    """Draw and save every planned figure in every format; returns them in order."""
-    entries: list[FigureEntry] = []
-    for var in plan.variables:
-        for stem, make, caption in _figure_specs(ds, plan, var):
-            fig = make()
-            files = save_figures(fig, out / stem, plan.formats, dpi)
-            info = describe_figure(fig, drawn=True)
-            entries.append(FigureEntry(stem, tuple(files), caption, info))
-    return entries
-
-
-def critical_speeds(ds: xr.Dataset, plan: Plan, min_prominence: float) -> pd.DataFrame:
-    """The critical-speed table of every reported variable, concatenated."""
-    if plan.speed_dim is None:
-        return pd.DataFrame()
-    view = ds.sel(plan.sel) if plan.sel else ds
-    tables = [
-        critical_speed_table(view, var, plan.speed_dim, min_prominence=min_prominence)
-        for var in plan.variables
-    ]
-    return pd.concat(tables, ignore_index=True) if tables else pd.DataFrame()
-
-
-def _coverage_column(ds: xr.Dataset, part: pd.DataFrame, dims: list[str]) -> list[str]:
-    """``96/96`` per row, or ``90/96 (6 pending)`` for a curve with missing scenarios."""
-    table = coverage_table(ds, dims)
-    if table.empty:
-        return [""] * len(part)
-    index = table.set_index(dims) if dims else table
-    out = []
-    for _, row in part.iterrows():
-        key = tuple(row[d] for d in dims)
-        counts = index.loc[key if len(key) > 1 else key[0]] if dims else index.iloc[0]
-        text = f"{counts['done']}/{counts['total']}"
-        missing = [f"{counts[k]} {k}" for k in ("pending", "failed") if counts[k]]
-        out.append(text + (f" ({', '.join(missing)})" if missing else ""))
-    return out
-
-
-def _summary_rows(ds: xr.Dataset, table: pd.DataFrame, var: str, speed_dim: str) -> pd.DataFrame:
-    part = table[table["variable"] == var]
-    dims = [c for c in part.columns if c in ds.dims and c != speed_dim]
-    units = ds[var].attrs.get("units", "")
-    status_dims = [d for d in dims if "status" in ds.variables and d in ds["status"].dims]
-
-    def nearest(row: pd.Series, d: str) -> str:
-        if pd.isna(row[f"{d}_mode"]):
-            return ""
-        return (
-            f"j={row[f'{d}_mode']}: {row[f'{d}_speed']:.2f} m/s ({100 * row[f'{d}_offset']:+.1f} %)"
-        )
-
-    return pd.DataFrame(
-        {
-            **{d: part[d] for d in dims},
-            f"{speed_dim} [m/s]": part[speed_dim],
-            "alpha": part["alpha"],
-            f"peak [{units}]" if units else "peak": part["value"],
-            "global max": part["is_global"],
-            "nearest 2 f_j L": [nearest(r, "paper") for _, r in part.iterrows()],
-            "nearest 2 f_j L / j": [nearest(r, "resonance") for _, r in part.iterrows()],
-            "at range end": part["at_edge"],
-            "scenarios done": _coverage_column(ds, part, status_dims),
-        }
-    )
-
-
-def facts(ds: xr.Dataset, store: Path, plan: Plan) -> list[str]:
-    """Store facts for the summary and the index page (one line each, Markdown)."""
-    combo_dims = [d for d in plan.dims if d != plan.speed_dim]
-    lines = [
-        f"- store: `{store}`",
-        f"- vbi version: {ds.attrs.get('vbi_version', 'unknown')}",
-        f"- fingerprint: `{ds.attrs.get('fingerprint', 'unknown')}`",
-        "- dimensions: " + (", ".join(f"{d} ({ds.sizes[d]})" for d in plan.dims) or "none"),
-        coverage_line(ds, combo_dims),
-    ]
-    if plan.sel:
-        lines.append("- selection: " + ", ".join(f"{k}={v}" for k, v in plan.sel.items()))
-    return lines
-
-
-def _coverage_section(ds: xr.Dataset, plan: Plan) -> list[str]:
-    """The incomplete combinations (failed or pending scenarios), or nothing."""
-    combo_dims = [d for d in plan.dims if d != plan.speed_dim]
-    short = incomplete(coverage_table(ds, combo_dims))
-    if short.empty:
-        return []
-    shown = short.head(MAX_SUMMARY_ROWS)
-    lines = [
-        "## Coverage",
-        "",
-        f"{len(short)} combination(s) have failed or pending scenarios. Their curves are "
-        "broken where a scenario is missing and the gaps are shaded grey in the figures; "
-        "map cells over them are grey; a worst case over them is not drawn.",
-        "",
-        markdown_table(shown),
-    ]
-    if len(short) > len(shown):
-        lines += [f"({len(short) - len(shown)} more incomplete combinations)", ""]
-    return lines
-
-
-def write_summary(
-    ds: xr.Dataset,
-    store: Path,
-    plan: Plan,
-    table: pd.DataFrame,
-    figures: Sequence[FigureEntry],
-    out: Path,
-) -> Path:
-    """Write ``summary.md``: store facts, coverage, critical speeds per variable, figures."""
-    lines = [f"# vbi report: {store.name}", "", *facts(ds, store, plan), ""]
-    lines += _coverage_section(ds, plan)
-    lines += [
-        "Maps take the maximum over dimensions not drawn (worst case), except "
-        "`n_modes`, which is taken at its largest value. Failed and pending scenarios "
-        "are left out and marked. `index.html` shows every figure with its caption.",
-        "",
-        "## Critical speeds",
-        "",
-    ]
-    if plan.speed_dim is None or table.empty:
-        lines += ["No speed dimension or no peaks: no critical speeds detected.", ""]
-        scalars = [v for v in ds.data_vars if ds[v].ndim == 0 and v != "status"]
-        if scalars:
-            lines += [
-                "## Peak values",
-                "",
-                markdown_table(
-                    pd.DataFrame(
-                        {
-                            "variable": scalars,
-                            "value": [float(ds[v].values) for v in scalars],
-                            "units": [ds[v].attrs.get("units", "") for v in scalars],
-                            "meaning": [ds[v].attrs.get("long_name", "") for v in scalars],
-                        }
-                    )
-                ),
-            ]
-    else:
-        lines += [
-            "Local maxima of each response versus speed (3-point parabola refinement), "
-            "with alpha = v / (2 f1 L) and the nearest analytic critical speed by both "
-            "definitions: the paper's 2 f_j L and the single-load resonance 2 f_j L / j. "
-            "All peaks are in `critical_speeds.csv`.",
-            "",
-        ]
-        for var in plan.variables:
-            rows = _summary_rows(ds, table, var, plan.speed_dim)
-            long_name = ds[var].attrs.get("long_name", var)
-            lines += [f"### `{var}` ({long_name})", ""]
-            if rows.empty:
-                lines += ["No peaks (all scenarios failed or pending?).", ""]
-                continue
-            shown = rows.head(MAX_SUMMARY_ROWS)
-            lines.append(markdown_table(shown))
-            if len(rows) > len(shown):
-                lines += [f"({len(rows) - len(shown)} more rows in `critical_speeds.csv`)", ""]
-    lines += ["## Figures", ""]
-    lines += [
-        f"- [{f.files[0].name}]({f.files[0].name})"
-        + "".join(f" ([{g.suffix[1:]}]({g.name}))" for g in f.files[1:])
-        + f": {f.caption}"
-        for f in figures
-    ] or ["(none)"]
-    lines += [
-        "",
-        "## Files",
-        "",
-        "- `critical_speeds.csv`: every detected peak",
-        "- `index.html`: the figures with their captions",
-        "- `figures.json`: per figure, what it shows (labels, lines per panel, colour limits)",
-        "",
-    ]
-    path = out / "summary.md"
-    path.write_text("\n".join(lines), encoding="utf-8")
-    return path
-
-
-def _replace_dir(tmp: Path, out: Path) -> None:
-    """Move the finished report ``tmp`` to ``out``, replacing a previous report."""
-    old = out.parent / f".{out.name}.old-{os.getpid()}"
-    if out.exists():
-        out.rename(old)
-    tmp.rename(out)
-    shutil.rmtree(old, ignore_errors=True)
-
-
-def write_report(ds: xr.Dataset, store: Path, plan: Plan, out: Path, min_prominence: float,
-                 dpi: int) -> Path:
-    """Write every file into a temporary folder beside ``out``, then rename it to ``out``.
-
-    A failure part-way leaves a previous report at ``out`` untouched.
-    """
-    out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = out.parent / f".{out.name}.tmp-{os.getpid()}"
-    shutil.rmtree(tmp, ignore_errors=True)
-    tmp.mkdir()
-    try:
-        table = critical_speeds(ds, plan, min_prominence)
-        table.to_csv(tmp / "critical_speeds.csv", index=False)
-        entries = write_figures(ds, plan, tmp, dpi)
-        write_summary(ds, store, plan, table, entries, tmp)
-        (tmp / "figures.json").write_text(
-            json.dumps({e.name: {"files": [f.name for f in e.files], "caption": e.caption,
-                                 **e.info} for e in entries}, indent=1, ensure_ascii=False),
-            encoding="utf-8",
-        )
-        write_index(tmp, f"vbi report: {store.name}",
-                    [f.removeprefix("- ").replace("`", "") for f in facts(ds, store, plan)],
-                    entries)
-        _replace_dir(tmp, out)
-    except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
-        raise
-    return out
-
-
 def run(args: argparse.Namespace) -> Path:
-    """Validate everything, then write the report; returns the output directory."""
+    """Validate everything, then write the report; returns the output directory.
+
+    Parameters
+    ----------
+    args : the parsed command line (:func:`build_parser`)
+    """
     ds = open_store(args.store)
     speed_dim = args.speed_dim if args.speed_dim is not None else "speed"
     plan = make_plan(
-        ds, args.var, speed_dim, args.speed_dim is not None, args.map, _parse_sel(args.sel),
-        args.limit, args.format,
+        ds, args.var, speed_dim, args.speed_dim is not None, args.map,
+        parse_selection(args.sel), args.limit, args.format,
     )
     out = args.out if args.out is not None else default_out_dir(args.store)
     if out.exists() and not out.is_dir():
@@ -699,6 +151,10 @@ def run(args: argparse.Namespace) -> Path:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of ``vbi-report``.
+
+    Parameters
+    ----------
+    argv : the arguments after the program name (None: ``sys.argv``)
 
     Returns 0 on success; raises ``SystemExit(2)`` after one line on stderr for bad
     input (not a store, missing variable, unknown dimension or label, unwritable

@@ -32,6 +32,12 @@ from vbi.errors import ConfigError
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of ``vbi-reproduce``: the paper's cases, figures and tables.
+
+    Parameters
+    ----------
+    argv : the arguments after the program name (None: ``sys.argv``)
+    """
     parser = argparse.ArgumentParser(prog="vbi-reproduce", description=__doc__.splitlines()[0])
     parser.add_argument("--out", default="results/reproduce", help="output folder")
     parser.add_argument("--modes", type=int, default=2, help="modes for Fig. 8-10 (default 2)")

@@ -169,7 +169,7 @@ class FuzzyMembership:
     ----------
     error : five MFs XNB, XNS, XZ, XPS, XPB of the normalised error e.
     rate : three MFs VN, VZ, VP of the normalised error rate de/dt.
-    force : nine MFs UNB, UNM, UNS, UNVS, UZ, UPVS, UPS, UPM, UPB of the output;
+    force : nine MFs UNB, UNM, UNS, UNVS, UZ, UPVS, UPS, UPM, UPB of the output [-1, 1];
         UNVS and UPVS are not used by Table 2.
     """
 
@@ -199,6 +199,11 @@ class FuzzyMembership:
     ) -> FuzzyMembership:
         """Build from a nested mapping ``{"error": {"XNS": [-1, -0.5, 0]}, ...}``.
 
+        Parameters
+        ----------
+        mapping : variable -> term -> [a, b, c]; None or empty for the defaults
+        prefix : config key named in errors
+
         Missing variables / terms take the defaults. Unknown variable or term names and
         malformed triples raise :class:`~vbi.errors.ConfigError` naming ``prefix.var.TERM``.
         """
@@ -226,7 +231,13 @@ class FuzzyMembership:
         return cls(**fields)
 
     def term(self, variable: str, name: str) -> Triple:
-        """The (a, b, c) triple of MF ``name`` of ``variable`` ("error", "rate", "force")."""
+        """The (a, b, c) triple of MF ``name`` of ``variable`` ("error", "rate", "force").
+
+        Parameters
+        ----------
+        variable : ``error``, ``rate`` or ``force``
+        name : the term (e.g. ``XNS``)
+        """
         return getattr(self, variable)[_VARIABLES[variable].index(name)]
 
     def as_mapping(self) -> dict[str, dict[str, list[float]]]:
@@ -486,6 +497,9 @@ class FuzzySurface:
 
     Attributes
     ----------
+    error_grid : (n_error,) uniform nodes of the normalised error, -1 .. 1
+    rate_grid : (n_rate,) uniform nodes of the normalised rate, -1 .. 1
+    table : (n_error, n_rate) surface values
     error_grid : (n_error,) uniform nodes of the normalised error, -1 .. 1.
     rate_grid : (n_rate,) uniform nodes of the normalised rate, -1 .. 1.
     table : (n_error, n_rate) surface values S(error_grid[i], rate_grid[j]).
@@ -507,6 +521,11 @@ class FuzzySurface:
 
     def evaluate(self, e: np.ndarray | float, de: np.ndarray | float) -> np.ndarray:
         """Bilinear interpolation of the table at normalised (e, de), clipped to [-1, 1].
+
+        Parameters
+        ----------
+        e : normalised error (clipped to [-1, 1])
+        de : normalised rate (clipped to [-1, 1])
 
         The reference for the numba engine: i = min(int((x + 1) / h), n - 2),
         t = (x + 1) / h - i, per axis.
@@ -535,6 +554,13 @@ def tabulate(
 ) -> FuzzySurface:
     """Tabulate :func:`mamdani_surface` on a uniform ``n_error`` x ``n_rate`` grid (cached).
 
+    Parameters
+    ----------
+    membership : the MFs
+    n_error : grid nodes along the error
+    n_rate : grid nodes along the rate
+    resolution : samples of the output universe in the centroid
+
     Odd sizes keep 0 on a node; choose ``n - 1`` divisible by 8 so MF breakpoints at
     multiples of 0.25 are nodes (the surface has kinks along them). The default 601
     (h = 1/300) puts every multiple of 0.01 on a node. Results are cached on the hashable
@@ -562,6 +588,10 @@ tabulate.cache_clear = _tabulate.cache_clear  # type: ignore[attr-defined]
 
 def surface_max_slopes(surface: FuzzySurface) -> tuple[float, float]:
     """(max |dS/de|, max |dS/dde|) of the table by forward differences (normalised units).
+
+    Parameters
+    ----------
+    surface : the tabulated surface
 
     Multiply by force_scale / error_scale (resp. / rate_scale) for physical gains.
     """
