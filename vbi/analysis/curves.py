@@ -250,41 +250,17 @@ def detect_peaks(
     values = np.asarray(da.values, dtype=float).reshape(-1, speeds.size)
     labels = [coord_values(da, d) for d in others]
     shape = tuple(da.sizes[d] for d in others)
+    peak_keys = {speed_dim: "speed", "value": "value", f"grid_{speed_dim}": "grid_speed",
+                 "grid_value": "grid_value", "prominence": "prominence",
+                 "is_global": "is_global", "at_edge": "at_edge"}
     rows = []
     for flat, index in enumerate(np.ndindex(*shape)):
-        found = curve_peaks(
-            speeds,
-            values[flat],
-            min_prominence=min_prominence,
-            include_global=include_global,
-            refine=refine,
-        )
-        if not found:
-            continue
+        found = curve_peaks(speeds, values[flat], min_prominence=min_prominence,
+                            include_global=include_global, refine=refine)
         coords = {d: to_python(labels[k][index[k]]) for k, d in enumerate(others)}
-        for peak in found:
-            rows.append(
-                {
-                    **coords,
-                    speed_dim: peak["speed"],
-                    "value": peak["value"],
-                    f"grid_{speed_dim}": peak["grid_speed"],
-                    "grid_value": peak["grid_value"],
-                    "prominence": peak["prominence"],
-                    "is_global": peak["is_global"],
-                    "at_edge": peak["at_edge"],
-                }
-            )
-    columns = [
-        *others,
-        speed_dim,
-        "value",
-        f"grid_{speed_dim}",
-        "grid_value",
-        "prominence",
-        "is_global",
-        "at_edge",
-    ]
+        rows += [{**coords, **{col: peak[key] for col, key in peak_keys.items()}}
+                 for peak in found]
+    columns = [*others, *peak_keys]
     df = pd.DataFrame(rows, columns=columns)
     df = df.astype({"is_global": bool, "at_edge": bool})
     df.attrs = {

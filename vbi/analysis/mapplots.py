@@ -216,11 +216,7 @@ def plot_speed_map(
         psel = {**dict(sel or {}), **labels}
         mark_critical_speeds(ax, ds, float(speeds.min()), float(speeds.max()), store_modes(ds), psel)
         if limit is not None and part.shape[0] > 1 and np.isfinite(part.values).any():
-            xs = speeds if _axis(part, speed_dim)[1] is None else np.arange(speeds.size)
-            ys = np.arange(part.shape[0]) if _axis(part, y)[1] is not None else coord_values(part, y).astype(float)
-            cs = ax.contour(xs, ys, np.asarray(part.values, float), levels=[limit], colors="white",
-                            linewidths=1.5, linestyles="-.")
-            cs.set_gid("limit")
+            _limit_contour(ax, part, speeds, speed_dim, y, limit)
         if labels:
             ax.set_title(", ".join(value_text(d, v) for d, v in labels.items()), fontsize=9, loc="left")
         if is_bottom(axes, ax):
@@ -231,6 +227,25 @@ def plot_speed_map(
     cbar = fig.colorbar(mesh, ax=axes, label=short_label(ds[var], var), shrink=0.9)
     if limit is not None:
         cbar.ax.axhline(limit, color="white", lw=1.5, ls="-.")
+    notes = _speed_map_notes(ds, sel, reduced, complete)
+    fig.suptitle(short_title(f"{title_of(ds[var], var)}" + (f" ({'; '.join(notes)})" if notes else ""), 110),
+                 fontsize=10)
+    return fig
+
+
+def _limit_contour(ax: Axes, part: xr.DataArray, speeds: np.ndarray, speed_dim: str, y: str,
+                   limit: float) -> None:
+    """The limit as a white dash-dotted contour over one panel's cells."""
+    xs = speeds if _axis(part, speed_dim)[1] is None else np.arange(speeds.size)
+    ys = np.arange(part.shape[0]) if _axis(part, y)[1] is not None else coord_values(part, y).astype(float)
+    cs = ax.contour(xs, ys, np.asarray(part.values, float), levels=[limit], colors="white",
+                    linewidths=1.5, linestyles="-.")
+    cs.set_gid("limit")
+
+
+def _speed_map_notes(ds: xr.Dataset, sel: Mapping[str, Any] | None, reduced: Sequence[str],
+                     complete: xr.DataArray) -> list[str]:
+    """What the title says beside the variable: selection, reduction, gaps, 2 f_1 L."""
     notes = [value_text(k, v) for k, v in (sel or {}).items()]
     red = [d for d in reduced if d != "tmd_index"]
     if red:
@@ -240,9 +255,19 @@ def plot_speed_map(
     v1 = first_critical_speed(ds, sel)
     if v1 is not None:
         notes.append(f"2f₁L = {v1:.1f} m/s")
-    fig.suptitle(short_title(f"{title_of(ds[var], var)}" + (f" ({'; '.join(notes)})" if notes else ""), 110),
-                 fontsize=10)
-    return fig
+    return notes
+
+
+def _cell_text(v: float, units: str, ref: float | None, at: float) -> str:
+    """A map cell's value, its change from the baseline ``ref`` and the speed ``at``."""
+    if not np.isfinite(v):
+        return "pending"
+    text = f"{v:.4g} {units}".replace(" -", "")
+    if ref is not None and ref != 0:
+        text += "\n(baseline)" if v == ref else f"\n{100 * (v - ref) / ref:+.2f} %"
+    if np.isfinite(at):
+        text += f"\nat {at:.1f} m/s"
+    return text
 
 
 def plot_category_map(
@@ -306,20 +331,11 @@ def plot_category_map(
         cbar_label = f"{short_label(da)} (colour from {vmin:g})"
         norm = (values - vmin) / max(vmax - vmin, 1e-300)
     _mask_cells(ax, da, complete)
+    units = units_text(da.attrs.get("units"))
     for i in range(ny):
         for j in range(nx):
-            v = values[i, j]
-            if not np.isfinite(v):
-                text = "pending"
-            else:
-                text = f"{v:.4g} {units_text(da.attrs.get('units'))}".replace(" -", "")
-                if ref is not None and ref != 0:
-                    same = v == ref
-                    text += "\n(baseline)" if same else f"\n{100 * (v - ref) / ref:+.2f} %"
-                if where is not None:
-                    at = float(where.values[i, j])
-                    if np.isfinite(at):
-                        text += f"\nat {at:.1f} m/s"
+            at = float(where.values[i, j]) if where is not None else float("nan")
+            text = _cell_text(values[i, j], units, ref, at)
             dark = bool(np.isfinite(norm[i, j]) and norm[i, j] > 0.6)
             ax.text(j, i, text, ha="center", va="center", fontsize=8,
                     color="white" if dark else "black", gid="cell-value")

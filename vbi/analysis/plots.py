@@ -280,16 +280,12 @@ def plot_critical_speed_curves(
     matplotlib.figure.Figure
     """
     curves = select(critical_speed_curves(ds, var, speed_dim), sel)
-    title = title_of(curves, var)
     fixed = {str(d): to_python(curves[d].values[0]) for d in curves.dims if curves.sizes[d] == 1 and d != speed_dim}
     fixed_all = {**{k: match_label(ds[var], k, v) for k, v in (sel or {}).items()}, **fixed}
     curves = curves.isel({d: 0 for d in fixed})
     fdim = None if ax is not None else _facet(curves, speed_dim, facet)
     panels = [None] if fdim is None else [to_python(v) for v in coord_values(curves, fdim)]
-    if ax is not None:
-        fig, axes = ax.figure, [ax]
-    else:
-        fig, axes = panel_grid(len(panels))
+    fig, axes = (ax.figure, [ax]) if ax is not None else panel_grid(len(panels))
     speeds = coord_values(curves, speed_dim).astype(float)
     v1 = first_critical_speed(ds, fixed_all)
     legend: dict[str, Any] = {}
@@ -299,29 +295,56 @@ def plot_critical_speed_curves(
         psel = dict(fixed_all) if fdim is None else {**fixed_all, fdim: value}
         handles, e = _draw_panel(panel_ax, part, speed_dim, max_lines, mark_peaks)
         edge |= e
-        for h, text in handles:
-            legend.setdefault(text, h)
-        missing, failed = _missing(ds, part.assign_coords(psel) if psel else part, speed_dim)
-        if missing.any():
-            shade_missing(panel_ax, speeds, missing, failed)
-        if mark_critical and speeds.size:
-            modes = max_modes
-            if modes is None:
-                nm = psel.get("n_modes")
-                modes = int(nm) if nm is not None else store_modes(ds)
-            mark_critical_speeds(panel_ax, ds, float(speeds.min()), float(speeds.max()), modes, psel)
+        legend.update({text: h for h, text in handles if text not in legend})
+        _shade_and_mark(panel_ax, ds, part, psel, speeds, speed_dim,
+                        max_modes if mark_critical else 0)
         limit_line(panel_ax, limit, units_text(curves.attrs.get("units")), _nanmax(curves))
-        if fdim is not None:
-            panel_ax.set_title(value_text(fdim, value), fontsize=9, loc="left")
-        panel_ax.grid(True, alpha=0.25)
-        if is_bottom(axes, panel_ax):
-            panel_ax.xaxis.set_tick_params(labelbottom=True)
-            panel_ax.set_xlabel(dim_label(ds, speed_dim))
-            if v1 is not None:
-                add_alpha_axis(panel_ax, v1)
-        if panel_ax.get_subplotspec().colspan.start == 0:
-            panel_ax.set_ylabel(short_label(curves, var))
-    extra = []
+        _label_panel(panel_ax, axes, ds, curves, var, speed_dim, v1,
+                     None if fdim is None else value_text(fdim, value))
+    entries = [*[(h, t) for t, h in legend.items()],
+               *_legend_extras(ds, curves, axes, speed_dim, edge, limit)]
+    if len(entries) > 1 or fixed_all:
+        figure_legend(fig, entries)
+    notes = ", ".join(value_text(k, v) for k, v in fixed_all.items())
+    fig.suptitle(short_title(title_of(curves, var) + (f" ({notes})" if notes else "")), fontsize=10)
+    return fig
+
+
+def _shade_and_mark(panel_ax: Axes, ds: xr.Dataset, part: xr.DataArray, psel: Mapping[str, Any],
+                    speeds: np.ndarray, speed_dim: str, max_modes: int | None) -> None:
+    """Grey where a scenario of the panel is missing; the critical speeds of its modes
+    up to ``max_modes`` (None: its n_modes, else every mode of the store; 0: none)."""
+    missing, failed = _missing(ds, part.assign_coords(psel) if psel else part, speed_dim)
+    if missing.any():
+        shade_missing(panel_ax, speeds, missing, failed)
+    if max_modes == 0 or not speeds.size:
+        return
+    modes = max_modes
+    if modes is None:
+        nm = psel.get("n_modes")
+        modes = int(nm) if nm is not None else store_modes(ds)
+    mark_critical_speeds(panel_ax, ds, float(speeds.min()), float(speeds.max()), modes, psel)
+
+
+def _label_panel(panel_ax: Axes, axes: Sequence[Axes], ds: xr.Dataset, curves: xr.DataArray,
+                 var: str, speed_dim: str, v1: float | None, title: str | None) -> None:
+    """Title, grid and axis labels (speed and alpha below the bottom panels, y on the left)."""
+    if title is not None:
+        panel_ax.set_title(title, fontsize=9, loc="left")
+    panel_ax.grid(True, alpha=0.25)
+    if is_bottom(axes, panel_ax):
+        panel_ax.xaxis.set_tick_params(labelbottom=True)
+        panel_ax.set_xlabel(dim_label(ds, speed_dim))
+        if v1 is not None:
+            add_alpha_axis(panel_ax, v1)
+    if panel_ax.get_subplotspec().colspan.start == 0:
+        panel_ax.set_ylabel(short_label(curves, var))
+
+
+def _legend_extras(ds: xr.Dataset, curves: xr.DataArray, axes: Sequence[Axes], speed_dim: str,
+                   edge: bool, limit: float | None) -> list[tuple[Any, str]]:
+    """Legend entries beyond the curves: missing scenarios, range-end peaks, the limit."""
+    extra: list[tuple[Any, str]] = []
     if missing_any(ds, curves, speed_dim):
         extra.append((Line2D([], [], color="0.82", lw=6), "pending or failed"))
     if edge:
@@ -334,12 +357,7 @@ def plot_critical_speed_curves(
         off = [ln for a in axes for ln in a.get_lines() if ln.get_gid() == "limit-off-scale"]
         if off:
             extra.append((off[0], max((ln.get_label() for ln in off), key=_percent)))
-    entries = [*[(h, t) for t, h in legend.items()], *extra]
-    if len(entries) > 1 or fixed_all:
-        figure_legend(fig, entries)
-    notes = ", ".join(value_text(k, v) for k, v in fixed_all.items())
-    fig.suptitle(short_title(title + (f" ({notes})" if notes else "")), fontsize=10)
-    return fig
+    return extra
 
 
 def _nanmax(da: xr.DataArray) -> float:

@@ -133,37 +133,7 @@ def critical_speed_table(
     crit = analytic_critical_speeds(ds) if isinstance(ds, xr.Dataset) else None
     if crit is not None:
         crit = crit.compute()
-    cache: dict[tuple[Any, ...], tuple[np.ndarray, np.ndarray]] = {}
-    extra: dict[str, list[Any]] = {"alpha": []}
-    for d in DEFINITIONS:
-        extra.update({f"{d}_mode": [], f"{d}_speed": [], f"{d}_offset": []})
-    for _, row in peaks.iterrows():
-        coords = {d: to_python(row[d]) for d in dims}
-        v = float(row[speed_dim])
-        if crit is None:
-            extra["alpha"].append(np.nan)
-            for d in DEFINITIONS:
-                extra[f"{d}_mode"].append(None)
-                extra[f"{d}_speed"].append(np.nan)
-                extra[f"{d}_offset"].append(np.nan)
-            continue
-        for d in DEFINITIONS:
-            key = (
-                d,
-                *sorted(
-                    (k, val) for k, val in coords.items() if k in crit[d].dims or k == "n_modes"
-                ),
-            )
-            if key not in cache:
-                cache[key] = _speeds_for(crit[d], coords)
-            values, modes = cache[key]
-            mode, speed, offset = _nearest(v, values, modes)
-            extra[f"{d}_mode"].append(mode)
-            extra[f"{d}_speed"].append(speed)
-            extra[f"{d}_offset"].append(offset)
-            if d == "paper":
-                first = values[modes == 1] if np.any(modes == 1) else np.array([np.nan])
-                extra["alpha"].append(v / first[0] if np.isfinite(first[0]) else np.nan)
+    extra = _analytic_columns(peaks, dims, speed_dim, crit)
     out = peaks.copy()
     out.insert(0, "variable", str(var if isinstance(ds, xr.Dataset) else peaks.attrs["name"]))
     pos = out.columns.get_loc("value") + 1
@@ -179,6 +149,39 @@ def critical_speed_table(
     out = out[[c for c in out.columns if c not in tail] + tail]
     out.attrs = dict(peaks.attrs)
     return out
+
+
+def _analytic_columns(peaks: pd.DataFrame, dims: list[str], speed_dim: str,
+                      crit: xr.Dataset | None) -> dict[str, list[Any]]:
+    """Per peak: alpha, and the nearest analytic critical speed of each definition."""
+    cache: dict[tuple[Any, ...], tuple[np.ndarray, np.ndarray]] = {}
+    extra: dict[str, list[Any]] = {"alpha": []}
+    for d in DEFINITIONS:
+        extra.update({f"{d}_mode": [], f"{d}_speed": [], f"{d}_offset": []})
+    for _, row in peaks.iterrows():
+        coords = {d: to_python(row[d]) for d in dims}
+        v = float(row[speed_dim])
+        if crit is None:
+            extra["alpha"].append(np.nan)
+            for d in DEFINITIONS:
+                extra[f"{d}_mode"].append(None)
+                extra[f"{d}_speed"].append(np.nan)
+                extra[f"{d}_offset"].append(np.nan)
+            continue
+        for d in DEFINITIONS:
+            key = (d, *sorted((k, val) for k, val in coords.items()
+                              if k in crit[d].dims or k == "n_modes"))
+            if key not in cache:
+                cache[key] = _speeds_for(crit[d], coords)
+            values, modes = cache[key]
+            mode, speed, offset = _nearest(v, values, modes)
+            extra[f"{d}_mode"].append(mode)
+            extra[f"{d}_speed"].append(speed)
+            extra[f"{d}_offset"].append(offset)
+            if d == "paper":
+                first = values[modes == 1] if np.any(modes == 1) else np.array([np.nan])
+                extra["alpha"].append(v / first[0] if np.isfinite(first[0]) else np.nan)
+    return extra
 
 
 def _fmt(value: Any, floatfmt: str) -> str:
