@@ -23,6 +23,7 @@ import time
 import warnings
 
 import numpy as np
+from _timing import best_of
 from numba import njit
 from skfuzzy import control as ctrl
 
@@ -39,16 +40,6 @@ from vbi.engine.assemble import choose_steps
 from vbi.engine.kernel import surface_lookup
 
 warnings.filterwarnings("ignore", "Passing more than 2 positional", DeprecationWarning)
-
-
-def best_of(fn, repeat: int = 5) -> float:
-    """Best wall time of ``repeat`` calls of ``fn``, seconds."""
-    times = []
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - t0)
-    return min(times)
 
 
 @njit(cache=True)

@@ -12,20 +12,11 @@ One core: set NUMBA_NUM_THREADS=1 OMP_NUM_THREADS=1 to be sure.
 from __future__ import annotations
 
 import argparse
-import time
 
 import numpy as np
+from _timing import best_of
 
 from vbi.road import ISO8608, ROAD_PERIOD, hermite_many
-
-
-def best(fn, repeat):
-    times = []
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - t0)
-    return min(times)
 
 
 def main() -> None:
@@ -50,10 +41,10 @@ def main() -> None:
             "cosine sum (per point)": []}
     for _ in range(repeat):  # interleaved
         rows["table build (per seed)"].append(
-            best(lambda: ISO8608(road_class="C", seed=next(seeds)).table(), 1))
-        rows["hermite eval (per point)"].append(best(lambda: hermite_many(
+            best_of(lambda: ISO8608(road_class="C", seed=next(seeds)).table(), 1))
+        rows["hermite eval (per point)"].append(best_of(lambda: hermite_many(
             table.x0, table.dx, table.period, table.values, table.slopes, x), 1) / x.size)
-        rows["cosine sum (per point)"].append(best(direct, 1) / xs.size)
+        rows["cosine sum (per point)"].append(best_of(direct, 1) / xs.size)
     print(f"ISO 8608 C, band {road.band} cycle/m: {k.size} components, table of "
           f"{table.values.size} points (dx = {table.dx:.4g} m, {2 * table.values.nbytes / 1e6:.2f}"
           " MB with slopes)")

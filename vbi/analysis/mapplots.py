@@ -126,15 +126,22 @@ def plot_map(
     """
     if da.ndim != 2:
         raise ValueError(f"a map needs exactly 2 dimensions, got {list(da.dims)}")
-    ydim, xdim = (str(d) for d in da.dims)
     fig, ax = _figure_and_axes(ax, (7.5, 4.8))
     mesh = _mesh(ax, da, cmap=cmap, vmin=vmin, vmax=vmax)
     _mask_cells(ax, da, complete)
+    _label_map(fig, ax, da, mesh, short_label(da),
+               short_title(title if title is not None else map_title(da), 60), 10)
+    return fig
+
+
+def _label_map(fig: Figure, ax: Axes, da: xr.DataArray, mesh: Any, colorbar_label: str,
+               title: str, fontsize: float) -> None:
+    """Axis labels from the map's (y, x) dims, the colorbar and the title."""
+    ydim, xdim = (str(d) for d in da.dims)
     ax.set_xlabel(dim_label(da, xdim))
     ax.set_ylabel(dim_label(da, ydim))
-    fig.colorbar(mesh, ax=ax, label=short_label(da))
-    ax.set_title(short_title(title if title is not None else map_title(da), 60), fontsize=10)
-    return fig
+    fig.colorbar(mesh, ax=ax, label=colorbar_label)
+    ax.set_title(title, fontsize=fontsize)
 
 
 def map_title(da: xr.DataArray) -> str:
@@ -339,11 +346,8 @@ def plot_category_map(
             dark = bool(np.isfinite(norm[i, j]) and norm[i, j] > 0.6)
             ax.text(j, i, text, ha="center", va="center", fontsize=8,
                     color="white" if dark else "black", gid="cell-value")
-    ydim, xdim = (str(d) for d in da.dims)
-    ax.set_xlabel(dim_label(da, xdim))
-    ax.set_ylabel(dim_label(da, ydim))
-    fig.colorbar(mesh, ax=ax, label=cbar_label)
-    ax.set_title(short_title(f"{short_label(da)}: " + map_title(da), 55), fontsize=9)
+    _label_map(fig, ax, da, mesh, cbar_label,
+               short_title(f"{short_label(da)}: " + map_title(da), 55), 9)
     return fig
 
 

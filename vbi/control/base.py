@@ -18,7 +18,7 @@ paper: e = -r) or the body displacement (e = -y); de/dt comes from the state.
 from __future__ import annotations
 
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 from typing import Any, ClassVar
 
 import numpy as np
@@ -110,12 +110,27 @@ class Controller:
 
     def gains(self, where: str = "max") -> tuple[float, float, float, float]:
         """Equivalent (suspension stiffness [N/m], suspension damping [N s/m], body
-        stiffness [N/m], body damping [N s/m]) the law adds.
+        stiffness [N/m], body damping [N s/m]) the law adds: its :meth:`signal_gains`
+        placed on its signal; zeros without an actuator or when it saturates at 0.
 
         Parameters
         ----------
         where : ``"max"`` for its largest local gains (they set the stability bound and
             the accuracy step) or ``"origin"`` for its small-signal linearisation
+        """
+        if getattr(self, "force_limit", 0.0) == 0.0:
+            return 0.0, 0.0, 0.0, 0.0  # no actuator, or one saturated at zero, adds nothing
+        kp, kd = self.signal_gains(where)
+        if getattr(self, "signal", "suspension") == "suspension":
+            return kp, kd, 0.0, 0.0
+        return 0.0, 0.0, kp, kd
+
+    def signal_gains(self, where: str = "max") -> tuple[float, float]:
+        """(stiffness [N/m], damping [N s/m]) of the law on its own signal.
+
+        Parameters
+        ----------
+        where : ``"max"`` (largest local gains) or ``"origin"`` (small-signal)
         """
         raise NotImplementedError
 
@@ -158,7 +173,7 @@ class Active(Controller):
         object.__setattr__(self, "force_limit", gain("controller.force_limit", self.force_limit))
         object.__setattr__(self, "time_constant",
                            gain("controller.time_constant", self.time_constant))
-        if hasattr(self, "signal"):
+        if "signal" in {f.name for f in fields(self)}:  # skyhook's is fixed (the body)
             object.__setattr__(self, "signal", signal(self.signal))
 
     def command(self, r: float, rd: float, y: float, yd: float) -> float:
@@ -174,31 +189,6 @@ class Active(Controller):
         on_suspension = getattr(self, "signal", "suspension") == "suspension"
         e, de = (-r, -rd) if on_suspension else (-y, -yd)
         return float(np.clip(self._law(e, de, yd), -self.force_limit, self.force_limit))
-
-    def gains(self, where: str = "max") -> tuple[float, float, float, float]:
-        """Equivalent (suspension stiffness [N/m], suspension damping [N s/m], body
-        stiffness [N/m], body damping [N s/m]) the law adds; zeros when it saturates at 0.
-
-        Parameters
-        ----------
-        where : ``"max"`` for its largest local gains (they set the stability bound and
-            the accuracy step) or ``"origin"`` for its small-signal linearisation
-        """
-        if self.force_limit == 0.0:
-            return 0.0, 0.0, 0.0, 0.0  # a saturated-at-zero actuator adds nothing
-        kp, kd = self.signal_gains(where)
-        if getattr(self, "signal", "suspension") == "suspension":
-            return kp, kd, 0.0, 0.0
-        return 0.0, 0.0, kp, kd
-
-    def signal_gains(self, where: str = "max") -> tuple[float, float]:
-        """(stiffness [N/m], damping [N s/m]) of the law on its own signal.
-
-        Parameters
-        ----------
-        where : ``"max"`` (largest local gains) or ``"origin"`` (small-signal)
-        """
-        raise NotImplementedError
 
     def _law(self, e: float, de: float, yd: float) -> float:
         raise NotImplementedError

@@ -30,15 +30,6 @@ class Passive(Controller):
         """The kernel's parameter row: zeros (no actuator)."""
         return np.zeros(ROW_SIZE)
 
-    def gains(self, where: str = "max") -> tuple[float, float, float, float]:
-        """No gains: zeros.
-
-        Parameters
-        ----------
-        where : ``"max"`` or ``"origin"`` (the same here)
-        """
-        return 0.0, 0.0, 0.0, 0.0
-
     def command(self, r: float, rd: float, y: float, yd: float) -> float:
         """U = 0 [N].
 
@@ -67,6 +58,8 @@ class Skyhook(Active):
     time_constant: float = _SKYHOOK["time_constant"]
     sky_damping: float = _SKYHOOK["sky_damping"]
     kind: ClassVar[str] = "skyhook"
+    #: skyhook feeds back the body's absolute velocity
+    signal: ClassVar[str] = "body"
 
     def __post_init__(self) -> None:
         self._validate_common()
@@ -76,15 +69,14 @@ class Skyhook(Active):
         """Limit, lag, signal, then c_sky."""
         return self._row(self.sky_damping)
 
-    def gains(self, where: str = "max") -> tuple[float, float, float, float]:
-        """(0, 0, 0, c_sky): damping on the body only, zeros when it saturates at 0.
+    def signal_gains(self, where: str = "max") -> tuple[float, float]:
+        """(0, c_sky): damping on the body.
 
         Parameters
         ----------
         where : ``"max"`` or ``"origin"`` (the same for a linear law)
         """
-        return (0.0, 0.0, 0.0, 0.0) if self.force_limit == 0.0 else (0.0, 0.0, 0.0,
-                                                                      self.sky_damping)
+        return 0.0, self.sky_damping
 
     def _law(self, e: float, de: float, yd: float) -> float:
         return -self.sky_damping * yd
