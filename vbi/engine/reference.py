@@ -99,20 +99,6 @@ def _contact_vector(s: Scenario, a: int, x: float) -> np.ndarray:
     return g
 
 
-def _command(ctrl, r, rd, y, yd):
-    kind = getattr(ctrl, "kind", "passive")
-    if kind == "passive":
-        return 0.0
-    e, de = (-r, -rd) if getattr(ctrl, "signal", "suspension") == "suspension" else (-y, -yd)
-    if kind == "skyhook":
-        u = -ctrl.sky_damping * yd
-    elif kind == "pd":
-        u = ctrl.kp * e + ctrl.kd * de
-    else:
-        return float(ctrl.force(e, de))  # already saturated
-    return float(np.clip(u, -ctrl.force_limit, ctrl.force_limit))
-
-
 def reference_rhs(s: Scenario, t_probe: float | bool | None):
     """(rhs(t, state), parts(t, state)) of one piece of the run, in which the same axles
     are on the span as at ``t_probe`` (None or False: the free phase; True: every axle on
@@ -129,8 +115,7 @@ def reference_rhs(s: Scenario, t_probe: float | bool | None):
     else:
         on = np.isfinite(_positions(s, t_probe))
     ctrl = s.controller
-    kind = getattr(ctrl, "kind", "passive")
-    tau = getattr(ctrl, "time_constant", 0.0) if kind != "passive" else 0.0
+    tau = ctrl.lag
     off_mats = system_matrices(s, None)
 
     def parts(t, state):
@@ -167,7 +152,7 @@ def reference_rhs(s: Scenario, t_probe: float | bool | None):
             else:
                 lo, lod = vm.lower[k] @ qv, vm.lower[k] @ qvd
             r[k], rd[k] = y - lo, yd - lod
-            cmd = _command(ctrl, r[k], rd[k], y, yd)
+            cmd = ctrl.command(r[k], rd[k], y, yd)
             if tau > 0:
                 u[k], dua[k] = ua[k], (cmd - ua[k]) / tau
             else:
