@@ -55,14 +55,18 @@ DEFAULT_LIMIT_VAR = "midspan_acc_max"
 MAX_AXIS_MAGNITUDE = 1e100
 
 
-def default_out_dir(store: Path) -> Path:
-    """``<store parent>/report/<store name>`` with a ``.zarr`` suffix dropped.
+def default_out_dir(store: str | Path) -> Path:
+    """``<store parent>/report/<store name>`` with a ``.zarr`` suffix dropped (for a store
+    on an object store: ``./report/<store name>``).
 
     Parameters
     ----------
-    store : path of the sweep store
+    store : path or URL of the sweep store
     """
-    store = Path(store).resolve()
+    from vbi.sweep.location import locate
+
+    where = locate(store)
+    store = Path(where.root).resolve() if where.local else Path.cwd() / where.name()
     name = store.stem if store.suffix == ".zarr" else store.name
     return store.parent / "report" / name
 

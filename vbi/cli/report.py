@@ -70,7 +70,8 @@ def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(
         prog=PROG, description="Figures, critical-speed table and summary for a vbi sweep store."
     )
-    parser.add_argument("store", type=Path, help="sweep store (Zarr directory)")
+    parser.add_argument("store", help="sweep store (Zarr directory, or a URL: file://, "
+                        "s3://, gs://)")
     parser.add_argument(
         "--out",
         type=Path,
