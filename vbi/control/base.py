@@ -22,6 +22,7 @@ from dataclasses import dataclass, fields
 from typing import Any, ClassVar
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from vbi.defaults import option
 from vbi.errors import ConfigError, check_number
@@ -134,8 +135,9 @@ class Controller:
         """
         raise NotImplementedError
 
-    def command(self, r: float, rd: float, y: float, yd: float) -> float:
-        """Saturated force command U [N]: the numpy reference of the kernel's switch.
+    def command(self, r: ArrayLike, rd: ArrayLike, y: ArrayLike, yd: ArrayLike) -> ArrayLike:
+        """Saturated force command U [N]: the numpy reference of the kernel's switch
+        (scalars, or arrays of samples).
 
         Parameters
         ----------
@@ -176,8 +178,9 @@ class Active(Controller):
         if "signal" in {f.name for f in fields(self)}:  # skyhook's is fixed (the body)
             object.__setattr__(self, "signal", signal(self.signal))
 
-    def command(self, r: float, rd: float, y: float, yd: float) -> float:
-        """Saturated force command U [N]: the numpy reference of the kernel's switch.
+    def command(self, r: ArrayLike, rd: ArrayLike, y: ArrayLike, yd: ArrayLike) -> ArrayLike:
+        """Saturated force command U [N]: the numpy reference of the kernel's switch
+        (scalars, or arrays of samples).
 
         Parameters
         ----------
@@ -187,10 +190,11 @@ class Active(Controller):
         yd : body velocity [m/s]
         """
         on_suspension = getattr(self, "signal", "suspension") == "suspension"
-        e, de = (-r, -rd) if on_suspension else (-y, -yd)
-        return float(np.clip(self._law(e, de, yd), -self.force_limit, self.force_limit))
+        e, de = (-np.asarray(r), -np.asarray(rd)) if on_suspension else (-np.asarray(y),
+                                                                         -np.asarray(yd))
+        return np.clip(self._law(e, de, np.asarray(yd)), -self.force_limit, self.force_limit)
 
-    def _law(self, e: float, de: float, yd: float) -> float:
+    def _law(self, e: np.ndarray, de: np.ndarray, yd: np.ndarray) -> np.ndarray:
         raise NotImplementedError
 
     def _row(self, *law: float) -> np.ndarray:

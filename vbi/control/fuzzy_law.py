@@ -119,8 +119,8 @@ class Fuzzy(Active):
         """Kind and membership: one surface table per batch."""
         return (self.kind, self.membership)
 
-    def _law(self, e: float, de: float, yd: float) -> float:
-        return float(self.force(e, de))
+    def _law(self, e: np.ndarray, de: np.ndarray, yd: np.ndarray) -> np.ndarray:
+        return self.force(e, de)
 
     def force(self, e: np.ndarray, de: np.ndarray) -> np.ndarray:
         """Saturated actuator force [N] (numpy reference).

@@ -10,6 +10,7 @@ from dataclasses import dataclass
 from typing import ClassVar
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from vbi.control.base import ROW_SIZE, SIGNALS, Active, Controller, gain, law_defaults
 
@@ -30,8 +31,8 @@ class Passive(Controller):
         """The kernel's parameter row: zeros (no actuator)."""
         return np.zeros(ROW_SIZE)
 
-    def command(self, r: float, rd: float, y: float, yd: float) -> float:
-        """U = 0 [N].
+    def command(self, r: ArrayLike, rd: ArrayLike, y: ArrayLike, yd: ArrayLike) -> ArrayLike:
+        """U = 0 [N], shaped like ``r``.
 
         Parameters
         ----------
@@ -40,7 +41,7 @@ class Passive(Controller):
         y : body displacement [m] (unused)
         yd : body velocity [m/s] (unused)
         """
-        return 0.0
+        return np.zeros_like(np.asarray(r, dtype=float))
 
 
 @dataclass(frozen=True)
@@ -78,7 +79,7 @@ class Skyhook(Active):
         """
         return 0.0, self.sky_damping
 
-    def _law(self, e: float, de: float, yd: float) -> float:
+    def _law(self, e: np.ndarray, de: np.ndarray, yd: np.ndarray) -> np.ndarray:
         return -self.sky_damping * yd
 
 
@@ -120,5 +121,5 @@ class PD(Active):
         """
         return self.kp, self.kd
 
-    def _law(self, e: float, de: float, yd: float) -> float:
+    def _law(self, e: np.ndarray, de: np.ndarray, yd: np.ndarray) -> np.ndarray:
         return self.kp * e + self.kd * de

@@ -53,26 +53,6 @@ class PhaseSystem:
                    phi_tmd.reshape(len(s.tmds), br.n_modes))
 
 
-def actuator_command(s: Scenario, r, rd, y, yd):
-    """Saturated actuator command [N] from the suspension (r, r') and body (y, y') state;
-    scalars or arrays of samples."""
-    ctrl = s.controller
-    kind = getattr(ctrl, "kind", "passive")
-    if kind == "passive":
-        return np.zeros_like(np.asarray(r, dtype=float))
-    if getattr(ctrl, "signal", "suspension") == "suspension":
-        e, de = -np.asarray(r), -np.asarray(rd)
-    else:
-        e, de = -np.asarray(y), -np.asarray(yd)
-    if kind == "skyhook":
-        u = -ctrl.sky_damping * np.asarray(yd)
-    elif kind == "pd":
-        u = ctrl.kp * e + ctrl.kd * de
-    else:
-        return ctrl.force(e, de)  # already saturated
-    return np.clip(u, -ctrl.force_limit, ctrl.force_limit)
-
-
 def _evaluate(system: PhaseSystem, on_span: bool, t, state):
     """(q'', u_a', w_c, r, U) at time(s) t for state(s) (2 dof + 1[, T])."""
     s = system.scenario
@@ -100,9 +80,9 @@ def _evaluate(system: PhaseSystem, on_span: bool, t, state):
     if ve.has_body:
         y, yd = q[n], qd[n]
         r, rd = y - wc, yd - wcd
-        cmd = actuator_command(s, r, rd, y, yd)
-        tau = getattr(s.controller, "time_constant", 0.0)
-        if getattr(s.controller, "kind", "passive") != "passive" and tau > 0:
+        cmd = s.controller.command(r, rd, y, yd)
+        tau = s.controller.lag
+        if tau > 0:
             u, dua = ua, (cmd - ua) / tau
         else:
             u = cmd
