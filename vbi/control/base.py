@@ -89,6 +89,19 @@ class Controller:
     kind: ClassVar[str] = ""
     #: False for the passive law: no actuator force and no actuator state
     active: ClassVar[bool] = True
+    #: the law's own numbers in its kernel row, in column order from LAW_COLUMN on
+    #: (attribute names; the kernel reads them at :meth:`column`)
+    ROW: ClassVar[tuple[str, ...]] = ()
+
+    @classmethod
+    def column(cls, name: str) -> int:
+        """The kernel row's column of one of the law's numbers (an entry of ``ROW``).
+
+        Parameters
+        ----------
+        name : the attribute's name, e.g. ``"kp"``
+        """
+        return LAW_COLUMN + cls.ROW.index(name)
 
     @classmethod
     def defaults(cls) -> dict[str, Any]:
@@ -106,8 +119,20 @@ class Controller:
         return cls(**params)
 
     def parameter_row(self) -> np.ndarray:
-        """The kernel's parameter row (ROW_SIZE floats; zeros for the passive law)."""
-        raise NotImplementedError
+        """The kernel's parameter row (ROW_SIZE floats; zeros for the passive law): the
+        force limit, the lag and the signal (0 suspension, 1 body), then ``ROW``."""
+        row = np.zeros(ROW_SIZE)
+        if not self.active:
+            return row
+        row[ROW_LIMIT] = self.force_limit
+        row[ROW_TAU] = self.time_constant
+        row[ROW_SIGNAL] = 0.0 if getattr(self, "signal", "suspension") == "suspension" else 1.0
+        row[LAW_COLUMN:LAW_COLUMN + len(self.ROW)] = [getattr(self, n) for n in self.ROW]
+        return row
+
+    def lookup_table(self) -> np.ndarray | None:
+        """A table the kernel interpolates for this law (None: the law needs none)."""
+        return None
 
     def gains(self, where: str = "max") -> tuple[float, float, float, float]:
         """Equivalent (suspension stiffness [N/m], suspension damping [N s/m], body
@@ -196,14 +221,6 @@ class Active(Controller):
 
     def _law(self, e: np.ndarray, de: np.ndarray, yd: np.ndarray) -> np.ndarray:
         raise NotImplementedError
-
-    def _row(self, *law: float) -> np.ndarray:
-        row = np.zeros(ROW_SIZE)
-        row[ROW_LIMIT] = self.force_limit
-        row[ROW_TAU] = self.time_constant
-        row[ROW_SIGNAL] = 0.0 if getattr(self, "signal", "suspension") == "suspension" else 1.0
-        row[LAW_COLUMN:LAW_COLUMN + len(law)] = law
-        return row
 
     @property
     def lag(self) -> float:

@@ -65,6 +65,7 @@ class Fuzzy(Active):
     force_scale: float = _FUZZY["force_scale"]
     membership: FuzzyMembership = field(default_factory=FuzzyMembership)
     kind: ClassVar[str] = "fuzzy"
+    ROW: ClassVar[tuple[str, ...]] = ("inverse_error_scale", "inverse_rate_scale", "force_scale")
 
     def __post_init__(self) -> None:
         self._validate_common()
@@ -110,10 +111,19 @@ class Fuzzy(Active):
     #: the name the first wave gave :meth:`signal_gains`
     equivalent_gains = signal_gains
 
-    def parameter_row(self) -> np.ndarray:
-        """Limit, lag, signal, then 1 / error_scale, 1 / rate_scale (multiplications in
-        the loop) and force_scale; the surface table travels beside the rows."""
-        return self._row(1.0 / self.error_scale, 1.0 / self.rate_scale, self.force_scale)
+    @property
+    def inverse_error_scale(self) -> float:
+        """1 / error_scale [1/m]: the kernel multiplies in its loop."""
+        return 1.0 / self.error_scale
+
+    @property
+    def inverse_rate_scale(self) -> float:
+        """1 / rate_scale [s/m]."""
+        return 1.0 / self.rate_scale
+
+    def lookup_table(self) -> np.ndarray:
+        """The normalised surface the kernel interpolates (:meth:`surface_table`)."""
+        return self.surface_table()
 
     def structure(self) -> tuple:
         """Kind and membership: one surface table per batch."""

@@ -12,7 +12,7 @@ from typing import ClassVar
 import numpy as np
 from numpy.typing import ArrayLike
 
-from vbi.control.base import ROW_SIZE, SIGNALS, Active, Controller, gain, law_defaults
+from vbi.control.base import SIGNALS, Active, Controller, gain, law_defaults
 
 __all__ = ["PD", "SIGNALS", "Passive", "Skyhook"]
 
@@ -26,10 +26,6 @@ class Passive(Controller):
 
     kind: ClassVar[str] = "passive"
     active: ClassVar[bool] = False
-
-    def parameter_row(self) -> np.ndarray:
-        """The kernel's parameter row: zeros (no actuator)."""
-        return np.zeros(ROW_SIZE)
 
     def command(self, r: ArrayLike, rd: ArrayLike, y: ArrayLike, yd: ArrayLike) -> ArrayLike:
         """U = 0 [N], shaped like ``r``.
@@ -61,14 +57,11 @@ class Skyhook(Active):
     kind: ClassVar[str] = "skyhook"
     #: skyhook feeds back the body's absolute velocity
     signal: ClassVar[str] = "body"
+    ROW: ClassVar[tuple[str, ...]] = ("sky_damping",)
 
     def __post_init__(self) -> None:
         self._validate_common()
         object.__setattr__(self, "sky_damping", gain("controller.sky_damping", self.sky_damping))
-
-    def parameter_row(self) -> np.ndarray:
-        """Limit, lag, signal, then c_sky."""
-        return self._row(self.sky_damping)
 
     def signal_gains(self, where: str = "max") -> tuple[float, float]:
         """(0, c_sky): damping on the body.
@@ -102,15 +95,12 @@ class PD(Active):
     kd: float = _PD["kd"]
     signal: str = _PD["signal"]
     kind: ClassVar[str] = "pd"
+    ROW: ClassVar[tuple[str, ...]] = ("kp", "kd")
 
     def __post_init__(self) -> None:
         self._validate_common()
         object.__setattr__(self, "kp", gain("controller.kp", self.kp))
         object.__setattr__(self, "kd", gain("controller.kd", self.kd))
-
-    def parameter_row(self) -> np.ndarray:
-        """Limit, lag, signal, then kp and kd."""
-        return self._row(self.kp, self.kd)
 
     def signal_gains(self, where: str = "max") -> tuple[float, float]:
         """(kp, kd) on the law's signal.

@@ -83,9 +83,9 @@ class Plan:
 
     def spec(self) -> dict[str, Any]:
         """What the results depend on (see :func:`vbi.sweep.store.spec`)."""
-        from vbi.sweep.store import spec
+        from vbi.sweep.store import sweep_spec
 
-        return spec(self.grid, self.history_dt)
+        return sweep_spec(self.grid, self.history_dt)
 
     @property
     def structural_dims(self) -> list[int]:

@@ -24,7 +24,16 @@ import numpy as np
 
 from vbi.engine import run_batch
 from vbi.errors import ConfigError
-from vbi.results import BODY_PEAKS, ENVELOPES, PEAKS, per_body, tmd_constants
+from vbi.results import (
+    BODY_PEAKS,
+    ENVELOPES,
+    PEAKS,
+    STATUS_DONE,
+    STATUS_FAILED,
+    STATUS_PENDING,
+    per_body,
+    tmd_constants,
+)
 from vbi.sweep import lock, store
 from vbi.sweep.grid import Grid, with_chunks
 from vbi.sweep.location import locate
@@ -110,7 +119,7 @@ def chunk_arrays(grid: Grid, region: tuple[slice, ...]) -> tuple[dict[str, np.nd
             arrays[name] = values.reshape((*shape, grid.n_tmd))
     if grid.histories:
         arrays.update(_histories(grid, result, shape))
-    status = np.where(result.ok, store.STATUS_DONE, store.STATUS_FAILED).astype(np.int8)
+    status = np.where(result.ok, STATUS_DONE, STATUS_FAILED).astype(np.int8)
     return arrays, status.reshape(shape)
 
 
@@ -146,7 +155,7 @@ def run_chunk(grid: Grid, path: str, chunk: int, record: bool = True
     region = grid.chunk_region(chunk)
     arrays, status = chunk_arrays(grid, region)
     store.write_region(path, grid, region, arrays, status, chunk if record else None)
-    done = int(np.count_nonzero(status == store.STATUS_DONE))
+    done = int(np.count_nonzero(status == STATUS_DONE))
     return chunk, done, int(status.size - done), time.perf_counter() - start
 
 
@@ -185,8 +194,8 @@ def execute(plan: Plan, client: Any, pending: list[int], status: np.ndarray | No
         for c in range(grid.n_chunks):
             if c not in pending_set:
                 block = status[grid.chunk_region(c)]
-                summary.done += int(np.count_nonzero(block == store.STATUS_DONE))
-                summary.failed += int(np.count_nonzero(block == store.STATUS_FAILED))
+                summary.done += int(np.count_nonzero(block == STATUS_DONE))
+                summary.failed += int(np.count_nonzero(block == STATUS_FAILED))
         done_before = summary.done + summary.failed
     order = sorted(pending, key=plan.chunk_cost, reverse=True)
     # unique per run: a key the scheduler still remembers from an earlier run (or an
@@ -326,7 +335,7 @@ def prepare_store(plan: Plan, in_process: bool = False) -> tuple[Plan, dict[str,
     if found is not None:
         store.check_compatible(path, found, plan.spec())
         missing = store.missing_variables(path, plan.grid)
-        if missing and not (store.read_status(path) != store.STATUS_PENDING).all():
+        if missing and not (store.read_status(path) != STATUS_PENDING).all():
             raise ConfigError("store.path", path, f"was written by an older vbi (no "
                               f"{', '.join(missing)}); finish it with that version, or "
                               "rerun with store.mode=overwrite")

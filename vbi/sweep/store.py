@@ -98,7 +98,7 @@ def _values_hash(values: Sequence[Any]) -> str:
     return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 
-def spec(grid: Grid, history_dt: float | None = None) -> dict[str, Any]:
+def sweep_spec(grid: Grid, history_dt: float | None = None) -> dict[str, Any]:
     """What the results depend on: physics, axes, history axis (not cluster or store).
 
     Swept keys of the base config are replaced by ``<swept>``, so their (unused) base
@@ -132,9 +132,9 @@ def spec(grid: Grid, history_dt: float | None = None) -> dict[str, Any]:
     return out
 
 
-def fingerprint(spec_: Mapping[str, Any]) -> str:
+def fingerprint(spec: Mapping[str, Any]) -> str:
     """A short hash of a spec."""
-    text = json.dumps(spec_, sort_keys=True, default=repr)
+    text = json.dumps(spec, sort_keys=True, default=repr)
     return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 
@@ -309,15 +309,15 @@ def template(grid: Grid, root_attrs: Mapping[str, Any]) -> tuple[xr.Dataset, dic
     return ds, encoding
 
 
-def root_attributes(config: Mapping[str, Any], spec_: Mapping[str, Any]) -> dict[str, Any]:
+def root_attributes(config: Mapping[str, Any], spec: Mapping[str, Any]) -> dict[str, Any]:
     """Root attrs: resolved config (YAML), spec (JSON), fingerprint, version, revision."""
     from vbi import __version__
 
     out = {
         "title": "vbi sweep store",
         "config": yaml.safe_dump(dict(config), sort_keys=False),
-        "fingerprint": fingerprint(spec_),
-        "sweep_spec": json.dumps(spec_, sort_keys=True, default=repr),
+        "fingerprint": fingerprint(spec),
+        "sweep_spec": json.dumps(spec, sort_keys=True, default=repr),
         "vbi_version": __version__,
         "created": _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds"),
         "integrity": INTEGRITY,
@@ -440,16 +440,16 @@ def attributes_copy(path: str | os.PathLike) -> dict[str, Any] | None:
 
 
 def check_compatible(path: str | os.PathLike, found: Mapping[str, Any],
-                     spec_: Mapping[str, Any]) -> None:
+                     spec: Mapping[str, Any]) -> None:
     """Refuse (ConfigError) if the store at ``path`` holds a different sweep."""
-    if found.get("fingerprint") == fingerprint(spec_):
+    if found.get("fingerprint") == fingerprint(spec):
         return
     try:
         old = json.loads(found.get("sweep_spec", "{}"))
     except json.JSONDecodeError:
         old = {}
     raise ConfigError("store.path", str(path),
-                      f"holds a different sweep ({describe_difference(old, spec_)}); use "
+                      f"holds a different sweep ({describe_difference(old, spec)}); use "
                       "store.mode=overwrite to replace it, or another store.path")
 
 
