@@ -44,6 +44,7 @@ from vbi.analysis.plots import (
 )
 from vbi.analysis.stats import MONTE_CARLO_DIM, band_curve, plot_band
 from vbi.analysis.store import StoreError
+from vbi.analysis.tmd import has_layouts, plot_tmd_envelope
 from vbi.analysis.tables import critical_speed_table, markdown_table
 
 MAIN_VARIABLES = ("daf", "midspan_acc_max", "body_acc_max")
@@ -386,6 +387,15 @@ def _speed_specs(ds: xr.Dataset, plan: ReportPlan, var: str) -> list[Spec]:
             f"Mode-count convergence: the maximum of {sym} over speed against n_modes "
             "(left) and its change from the finest model [%] (right), one line per "
             "combination of the other dims.",
+        ))
+    shown = ds.sel(plan.sel) if plan.sel else ds
+    if has_layouts(shown, var, speed):
+        specs.append((
+            f"tmd_envelope_{_slug(var)}",
+            lambda: plot_tmd_envelope(shown, var, speed, limit=limit),
+            f"Envelope of {sym} (worst case over the other dims) against speed for each "
+            "TMD layout, none dashed (top), and the reduction of each layout against "
+            "none [%] (bottom)." + (f" Dotted red: the limit {limit:g}." if lim else ""),
         ))
     return specs
 
