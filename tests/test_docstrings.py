@@ -34,6 +34,7 @@ PENDING: dict[tuple[str, str], str] = {
     ("vbi/engine/moving_force.py", "force_train_kernel"): "d (moving-force trains)",
     ("vbi/engine/moving_force.py", "run_force_trains"): "d (moving-force trains)",
     ("vbi/engine/moving_force.py", "_validate"): "d (moving-force trains)",
+    ("vbi/engine/batch.py", "run_forces"): "d (moving-force trains)",
     ("vbi/vehicle.py", "_matrices"): "k (vehicle layout)",
     ("vbi/sweep/plan.py", "build_plan"): "p1 (sweep plan)",
 }
@@ -41,7 +42,7 @@ PENDING: dict[tuple[str, str], str] = {
 #: every other file has none).
 UNDOCUMENTED: dict[str, int] = {
     "vbi/analysis/store.py": 1,
-    "vbi/analysis/tmd.py": 11,
+    "vbi/analysis/tmd.py": 5,
     "vbi/cli/tune.py": 2,
     "vbi/design/envelope.py": 5,
     "vbi/design/layout.py": 4,

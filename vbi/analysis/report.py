@@ -44,8 +44,8 @@ from vbi.analysis.plots import (
 )
 from vbi.analysis.stats import MONTE_CARLO_DIM, band_curve, plot_band
 from vbi.analysis.store import StoreError
-from vbi.analysis.tmd import has_layouts, plot_tmd_envelope
 from vbi.analysis.tables import critical_speed_table, markdown_table
+from vbi.analysis.tmd import has_layouts, plot_tmd_envelope
 
 MAIN_VARIABLES = ("daf", "midspan_acc_max", "body_acc_max")
 MAX_SUMMARY_ROWS = 200
