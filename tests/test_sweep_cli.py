@@ -203,3 +203,120 @@ def test_span_fraction_axis_from_the_command_line(workdir, capsys):
 ])
 def test_axis_overrides_are_rewritten(given, axes, expected):
     assert rewrite_overrides(given, axes) == expected
+
+
+# ---------------------------------------------------------------------------------------
+# config from anywhere (issue 12, "Why" bullet 3): --config-dir, Hydra's flags, hydra.*
+MY_LAYOUT = """name: my_layout
+devices:
+  - {span_fraction: 0.4, mass: 5.0e3, stiffness: 8762.54, damping: 100.0}
+"""
+MY_SWEEP = """axes:
+  vehicle:
+    speed: linspace(30,120,4)
+  tmd: [none, my_layout]
+chunk_size: 4
+progress: false
+"""
+MY_PRIMARY = """defaults:
+  - config
+  - _self_
+bridge:
+  damping: 2000.0
+"""
+
+
+@pytest.fixture
+def my_conf(workdir):
+    conf = workdir / "my_conf"
+    (conf / "tmd").mkdir(parents=True)
+    (conf / "sweep").mkdir()
+    (conf / "tmd" / "my_layout.yaml").write_text(MY_LAYOUT)
+    (conf / "sweep" / "my_sweep.yaml").write_text(MY_SWEEP)
+    (conf / "mine.yaml").write_text(MY_PRIMARY)
+    return conf
+
+
+def test_a_users_option_on_the_command_line_and_as_an_axis_value(my_conf, capsys):
+    assert main(["--config-dir", "my_conf", "sweep=smoke", "sweep.axes.tmd=[none,my_layout]",
+                 "--dry-run"]) == 0
+    assert "40 scenarios on (speed=10, n_modes=2 (structural), tmd=2" in capsys.readouterr().out
+    assert main(["-cd", "my_conf", "tmd=my_layout", "--cfg", "job"]) == 0
+    assert "span_fraction: 0.4" in capsys.readouterr().out
+    assert main(["--config-dir=my_conf", "-cn", "mine", "--cfg"]) == 0
+    assert "  damping: 2000.0\n" in capsys.readouterr().out
+    assert listing(my_conf.parent) == listing(my_conf.parent / ".")  # nothing but my_conf
+    assert not (my_conf.parent / "results").exists()
+
+
+def test_a_users_sweep_yaml_in_their_own_folder_runs(my_conf, capsys):
+    """The README's example: a sweep file in the user's folder, the package untouched."""
+    assert main(["-cd", "my_conf", "sweep=my_sweep", "store.path=my.zarr"]) == 0
+    assert capsys.readouterr().out.splitlines()[0] == \
+        "vbi-sweep: 8 scenarios: 8 done, 0 failed, 0 pending"
+    ds = xr.open_zarr(my_conf.parent / "my.zarr", consolidated=True)
+    assert list(ds["tmd"].values) == ["none", "my_layout"] and (ds["status"] == 1).all()
+    assert np.isfinite(ds["daf"].values).all()
+
+
+def test_info_shows_the_search_path_and_the_users_options(my_conf, capsys):
+    assert main(["-cd", "my_conf", "--info"]) == 0
+    out = capsys.readouterr().out
+    assert "  main: pkg://vbi.conf\n" in out
+    assert f"  command-line: file://{my_conf}\n" in out
+    assert "  tmd: mtmd_mode1, my_layout, none, paper" in out
+
+
+def test_hydra_runtime_choices_resolve(workdir, capsys):
+    assert main(["sweep=smoke", "store.path=res/${hydra:runtime.choices.sweep}.zarr",
+                 "--dry-run"]) == 0
+    assert "vbi-sweep: store res/smoke.zarr (mode resume)" in capsys.readouterr().out
+
+
+def test_the_old_searchpath_override_still_works(my_conf, capsys):
+    assert main(["hydra.searchpath=[file://my_conf]", "sweep=my_sweep", "--dry-run"]) == 0
+    assert "8 scenarios on (speed=4, tmd=2 (structural))" in capsys.readouterr().out
+
+
+REFUSED = [
+    (["-m", "vehicle.speed=60,90,120"], "-m/--multirun: vbi-sweep sweeps by itself, into one "
+     "store: give the values as axes, e.g. vbi-sweep sweep.axes.vehicle.speed=[60,90,120]"),
+    (["--multirun"], "-m/--multirun"),
+    (["--shell-completion", "install=bash"], "--shell-completion: shell completion is not"),
+    (["--cfg", "hydra"], "--cfg hydra: vbi-sweep composes with Hydra's compose API"),
+    (["--cfg", "all"], "--cfg all: vbi-sweep composes"),
+    (["--cfg=nope"], "--cfg nope: must be one of job, hydra, all"),
+    (["-cp", "somewhere"], "-cp: the primary config tree is the package's"),
+    (["-cd", "no_such_dir"], "--config-dir no_such_dir: not a directory"),
+    (["-cd"], "-cd: needs a value"),
+    (["-cn", "nope"], "--config-name nope: Cannot find primary config 'nope'"),
+    (["hydra.verbose=true"], "hydra.verbose=true: vbi-sweep does not configure logging"),
+    (["hydra.run.dir=out"], "hydra.run.dir=out: vbi-sweep writes no Hydra run directory"),
+    (["hydra.job.name=x"], "hydra.job.name=x: vbi-sweep composes its config with Hydra"),
+    (["store.path=${nope}"], "store.path: cannot resolve its interpolation: Interpolation "
+     "key 'nope' not found"),
+    (["store.path=${hydra:nope}"], "store.path=None: must be a non-empty path"),
+]
+
+
+@pytest.mark.parametrize(("args", "expected"), REFUSED, ids=[" ".join(a) for a, _ in REFUSED])
+def test_hydra_flags_are_refused_in_one_line(workdir, capsys, args, expected):
+    with pytest.raises(SystemExit) as exit_:
+        main(["sweep=smoke", *args])
+    assert exit_.value.code == 2
+    err = capsys.readouterr().err
+    assert err.startswith(f"vbi-sweep: error: {expected}") and err.count("\n") == 1, err
+    assert listing(workdir) == []
+
+
+def test_version_and_the_command_list(capsys):
+    import vbi
+    from vbi.__main__ import main as vbi_main
+
+    assert vbi_main(["--version"]) == 0 and main(["--version"]) == 0
+    assert capsys.readouterr().out == f"vbi {vbi.__version__}\n" * 2
+    assert vbi_main([]) == 0
+    out = capsys.readouterr().out
+    assert all(f"vbi-{name}" in out for name in ("sweep", "report", "reproduce", "tune"))
+    assert vbi_main(["nope"]) == 2
+    assert vbi_main(["sweep", "--version"]) == 0  # vbi COMMAND = vbi-COMMAND

@@ -67,7 +67,7 @@ def test_store_size_is_the_written_stores_bytes(tmp_path):
            "store": {"path": str(tmp_path / "s.zarr")}}
     plan = build_plan(cfg, file_option_loader())
     with LocalCluster(n_workers=1, threads_per_worker=1, processes=False,
-                      dashboard_address=None) as cluster, Client(cluster) as client:
+                      dashboard_address=":0") as cluster, Client(cluster) as client:
         run(plan, client, resolved_config(cfg))
     ds = xr.open_zarr(tmp_path / "s.zarr", consolidated=True)
     written = sum(v.nbytes for v in ds.variables.values())

@@ -254,7 +254,12 @@ def _one_line(message: str) -> str:
 
 
 def _culprit(overrides: Sequence[str], user: Sequence[str], config_name: str) -> str:
-    """The first user override whose addition makes composition fail."""
+    """The first user override whose addition makes composition fail (or the primary
+    config itself)."""
+    try:
+        _compose([], config_name)
+    except Exception:
+        return f"--config-name {config_name}"
     for i in range(1, len(overrides) + 1):
         try:
             _compose(overrides[:i], config_name)
