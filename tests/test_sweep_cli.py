@@ -2,7 +2,11 @@
 in a fresh directory and prints the summary; bad config of every kind (unknown key, bad
 value, empty axis, missing axis path, bad range string, unknown group option, Hydra's own
 errors, a mismatching store) exits 2 with one line on stderr, no traceback, and writes
-nothing; overrides of sweep.axes need no `+` and no extra quoting."""
+nothing; overrides of sweep.axes need no `+` and no extra quoting. Config from anywhere
+(issue 12, "Why" bullet 3): a user's --config-dir options work on the command line and as
+axis values, a user's sweep YAML runs, -cn/--info/--cfg job work, ${hydra:...} resolves,
+and -m, --shell-completion, --cfg hydra|all, -cp, hydra.* settings and unresolvable
+interpolations are refused in one line with exit 2."""
 
 from __future__ import annotations
 

@@ -345,18 +345,6 @@ def to_container(cfg: Any) -> dict[str, Any]:
     return out
 
 
-def hydra_node(cfg: Any) -> dict[str, Any]:
-    """The composed ``hydra`` node (unresolved: runtime paths belong to a Hydra run).
-
-    Parameters
-    ----------
-    cfg : what :func:`compose_config` returned
-    """
-    from omegaconf import OmegaConf
-
-    return OmegaConf.to_container(cfg.hydra, resolve=False) if "hydra" in cfg else {}
-
-
 def option_loader() -> Any:
     """``(group, option) -> section`` through Hydra's config repository (every directory
     of the session's search path)."""

@@ -53,7 +53,12 @@ class Estimate:
     store_bytes: int
 
     def lines(self, prog: str = "vbi-sweep") -> list[str]:
-        """The ``--dry-run`` lines."""
+        """The ``--dry-run`` lines.
+
+        Parameters
+        ----------
+        prog : the prefix of each line
+        """
         return [
             f"{prog}: estimated run time {_duration(self.wall_seconds)} on {self.workers} "
             f"worker{'s' if self.workers != 1 else ''} ({_duration(self.cpu_seconds)} of CPU; "
