@@ -17,8 +17,9 @@ create on Google Cloud Storage, a check-and-create in one process for ``memory:/
 filesystem package without its own create mode is refused (:func:`locate`).
 
 Asynchronous Zarr calls (a task's concurrent writes, the chunk checks) run on one event
-loop per process in a daemon thread (:func:`run_async`), so object-store connections are
-reused from task to task; the synchronous Zarr API (xarray, status reads) uses Zarr's own.
+loop per process in a daemon thread (:func:`run_async`); the synchronous Zarr API (xarray,
+status reads) uses Zarr's own. Both reach an object store through the process's one fsspec
+filesystem, so its connections are reused from task to task.
 """
 
 from __future__ import annotations
@@ -153,31 +154,25 @@ class Location:
         """A store for Zarr's and xarray's synchronous API (a path string when local)."""
         if self.local:
             return self.root
-        from zarr.storage import FsspecStore
-
-        options = {"use_listings_cache": False} if self.protocol in REMOTE else None
-        return FsspecStore.from_url(self.url, read_only=read_only, storage_options=options)
+        return self._fsspec_store(read_only)
 
     async def async_store(self, read_only: bool = False) -> Any:
-        """A Zarr store for :func:`run_async` coroutines (one per location and process)."""
+        """A Zarr store for :func:`run_async` coroutines."""
         import zarr.storage
 
         if self.local:
             return zarr.storage.LocalStore(self.root, read_only=read_only)
-        cache_key = (os.getpid(), self.url, read_only)
-        store = _ASYNC_STORES.get(cache_key)
-        if store is None:
-            options: dict[str, Any] = {"skip_instance_cache": True}
-            if self.protocol in REMOTE:
-                options["loop"] = asyncio.get_running_loop()
-                options["use_listings_cache"] = False
-            store = zarr.storage.FsspecStore.from_url(self.url, storage_options=options,
-                                                      read_only=read_only)
-            _ASYNC_STORES[cache_key] = store
-        return store
+        return self._fsspec_store(read_only)
 
+    def _fsspec_store(self, read_only: bool) -> Any:
+        # the process's one (synchronous, cached) filesystem behind an async wrapper: usable
+        # from any event loop, Zarr's or ours, with one connection pool that fsspec closes
+        # at exit (an asynchronous instance per loop would leave "Unclosed client session")
+        from fsspec.implementations.asyn_wrapper import AsyncFileSystemWrapper
+        from zarr.storage import FsspecStore
 
-_ASYNC_STORES: dict[tuple[int, str, bool], Any] = {}
+        return FsspecStore(AsyncFileSystemWrapper(self.fs, asynchronous=True), path=self.root,
+                           read_only=read_only)
 
 
 def read_path(location: Location, path: str) -> bytes | None:
@@ -321,7 +316,6 @@ def _loop() -> asyncio.AbstractEventLoop:
             loop = asyncio.new_event_loop()
             threading.Thread(target=loop.run_forever, name="vbi-store-io", daemon=True).start()
             _LOOP, _LOOP_PID = loop, os.getpid()
-            _ASYNC_STORES.clear()
         return _LOOP
 
 
