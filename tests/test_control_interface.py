@@ -1,8 +1,7 @@
 """The controller interface (vbi.control.base.Controller): each law's numpy command is its
 closed form (saturated, on the chosen signal), its gains sit on the signal it feeds back
-and vanish with a zero force limit, its parameter row carries the shared columns, a
-scenario takes only registered laws, and the kernel's command switch agrees with every
-law's command on random states."""
+and vanish with a zero force limit, its parameter row carries the shared columns, and a
+scenario takes only registered laws."""
 
 from __future__ import annotations
 
