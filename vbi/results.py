@@ -8,10 +8,17 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 import yaml
 
-from vbi.engine import BatchResult, Scenario
-
-if TYPE_CHECKING:  # xarray loads lazily: sweep workers need only the names below
+if TYPE_CHECKING:  # xarray and the engine load lazily: analysis reads only the names below
     import xarray as xr
+
+    from vbi.engine import BatchResult, Scenario
+
+#: a scenario's ``status`` in a sweep store (int8, one byte per scenario), by name
+STATUS: dict[str, int] = {"pending": 0, "done": 1, "failed": 2}
+STATUS_PENDING, STATUS_DONE, STATUS_FAILED = STATUS["pending"], STATUS["done"], STATUS["failed"]
+STATUS_ATTRS: dict[str, Any] = {"units": "1", "long_name": "scenario status",
+                                "flag_values": list(STATUS.values()),
+                                "flag_meanings": " ".join(STATUS)}
 
 # name: (units, long_name)
 PEAKS: dict[str, tuple[str, str]] = {
@@ -91,14 +98,25 @@ ALL_VARIABLES = {**PEAKS, **POINT_PEAKS, **ENVELOPES, **BODY_PEAKS, **BODY_RMS, 
 
 
 def attrs(name: str) -> dict[str, str]:
-    """``units`` and ``long_name`` of a contract variable."""
+    """``units`` and ``long_name`` of a contract variable.
+
+    Parameters
+    ----------
+    name : a variable of the contract
+    """
     units, long_name = ALL_VARIABLES[name]
     return {"units": units, "long_name": long_name}
 
 
 def tmd_constants(scenarios: Sequence[Scenario], width: int) -> dict[str, np.ndarray]:
     """``tmd_mass``, ``tmd_stiffness``, ``tmd_damping`` of each scenario, shape
-    (len(scenarios), width), NaN past a scenario's last device."""
+    (len(scenarios), width), NaN past a scenario's last device.
+
+    Parameters
+    ----------
+    scenarios : the scenarios
+    width : number of TMD slots (the most devices of any scenario)
+    """
     out = {name: np.full((len(scenarios), width), np.nan) for name in TMD_CONSTANTS}
     for b, s in enumerate(scenarios):
         for k, t in enumerate(s.tmds):
@@ -109,7 +127,12 @@ def tmd_constants(scenarios: Sequence[Scenario], width: int) -> dict[str, np.nda
 
 
 def modal_dataset(scenario: Scenario) -> xr.Dataset:
-    """frequency(mode) and both critical-speed definitions."""
+    """frequency(mode) and both critical-speed definitions.
+
+    Parameters
+    ----------
+    scenario : the scenario (its bridge)
+    """
     import xarray as xr
 
     br = scenario.bridge
@@ -127,7 +150,12 @@ def modal_dataset(scenario: Scenario) -> xr.Dataset:
 
 
 def per_body(scenario: Scenario) -> bool:
-    """Whether a scenario's dataset carries the per-body peaks (several bodies or pitch)."""
+    """Whether a scenario's dataset carries the per-body peaks (several bodies or pitch).
+
+    Parameters
+    ----------
+    scenario : the scenario (its vehicle)
+    """
     vm = scenario.vehicle.matrices
     return len(vm.body_dofs) > 1 or bool((vm.body_dofs[:, 1] >= 0).any())
 
@@ -141,7 +169,15 @@ def per_part_histories(scenario: Scenario) -> bool:
 
 def scenario_dataset(scenario: Scenario, result: BatchResult, index: int,
                      resolved: dict[str, Any] | None = None) -> xr.Dataset:
-    """One scenario of a batch result as a Dataset following the contract."""
+    """One scenario of a batch result as a Dataset following the contract.
+
+    Parameters
+    ----------
+    scenario : the scenario
+    result : the batch's result
+    index : the scenario's place in the batch
+    resolved : its resolved config, stored in the attrs (None: not stored)
+    """
     import xarray as xr
 
     ds = modal_dataset(scenario)
@@ -172,10 +208,7 @@ def scenario_dataset(scenario: Scenario, result: BatchResult, index: int,
         attrs={"units": "1", "long_name": "speed parameter alpha = v / (2 f_1 L)"},
     )
     ds["status"] = xr.DataArray(
-        np.int8(1 if result.ok[index] else 2),
-        attrs={"long_name": "scenario status", "flag_values": [0, 1, 2],
-               "flag_meanings": "pending done failed"},
-    )
+        np.int8(STATUS_DONE if result.ok[index] else STATUS_FAILED), attrs=dict(STATUS_ATTRS))
     if result.time is not None:
         t = result.time[index]
         ds = ds.assign_coords(time=("time", t, attrs("time")))

@@ -53,19 +53,18 @@ from vbi.analysis.figstyle import (
     short_title,
     store_modes,
 )
-from vbi.analysis.labels import dim_label, short_label, title_of, units_text, value_text
+from vbi.analysis.labels import BASELINES, dim_label, short_label, title_of, units_text, value_text
 from vbi.analysis.mapplots import (
     plot_category_map,
     plot_map,
     plot_reduction_map,
     plot_speed_map,
 )
+from vbi.results import STATUS_DONE, STATUS_FAILED
 
 #: Dimensions drawn as one panel per value (structural, not options to compare).
 FACET_DIMS = ("n_modes", "length")
 MAX_PANELS = 6
-#: Option labels that are the reference in comparisons.
-BASELINES = {"controller": "passive", "tmd": "none"}
 
 __all__ = [
     "plot_category_map",
@@ -127,8 +126,8 @@ def _missing(ds: xr.Dataset, curves: xr.DataArray, speed_dim: str) -> tuple[np.n
     scalar = {d: curves[d].values.item() for d in status.dims if d in curves.coords and not curves[d].ndim}
     part = status.sel(scalar).sel(shared).sortby(speed_dim).load()
     other = [d for d in part.dims if d != speed_dim]
-    missing = (part != 1).any(other) if other else part != 1
-    failed = (part == 2).any(other) if other else part == 2
+    missing = (part != STATUS_DONE).any(other) if other else part != STATUS_DONE
+    failed = (part == STATUS_FAILED).any(other) if other else part == STATUS_FAILED
     return np.asarray(missing.values, bool), np.asarray(failed.values, bool)
 
 
@@ -281,16 +280,12 @@ def plot_critical_speed_curves(
     matplotlib.figure.Figure
     """
     curves = select(critical_speed_curves(ds, var, speed_dim), sel)
-    title = title_of(curves, var)
     fixed = {str(d): to_python(curves[d].values[0]) for d in curves.dims if curves.sizes[d] == 1 and d != speed_dim}
     fixed_all = {**{k: match_label(ds[var], k, v) for k, v in (sel or {}).items()}, **fixed}
     curves = curves.isel({d: 0 for d in fixed})
     fdim = None if ax is not None else _facet(curves, speed_dim, facet)
     panels = [None] if fdim is None else [to_python(v) for v in coord_values(curves, fdim)]
-    if ax is not None:
-        fig, axes = ax.figure, [ax]
-    else:
-        fig, axes = panel_grid(len(panels))
+    fig, axes = (ax.figure, [ax]) if ax is not None else panel_grid(len(panels))
     speeds = coord_values(curves, speed_dim).astype(float)
     v1 = first_critical_speed(ds, fixed_all)
     legend: dict[str, Any] = {}
@@ -300,29 +295,56 @@ def plot_critical_speed_curves(
         psel = dict(fixed_all) if fdim is None else {**fixed_all, fdim: value}
         handles, e = _draw_panel(panel_ax, part, speed_dim, max_lines, mark_peaks)
         edge |= e
-        for h, text in handles:
-            legend.setdefault(text, h)
-        missing, failed = _missing(ds, part.assign_coords(psel) if psel else part, speed_dim)
-        if missing.any():
-            shade_missing(panel_ax, speeds, missing, failed)
-        if mark_critical and speeds.size:
-            modes = max_modes
-            if modes is None:
-                nm = psel.get("n_modes")
-                modes = int(nm) if nm is not None else store_modes(ds)
-            mark_critical_speeds(panel_ax, ds, float(speeds.min()), float(speeds.max()), modes, psel)
+        legend.update({text: h for h, text in handles if text not in legend})
+        _shade_and_mark(panel_ax, ds, part, psel, speeds, speed_dim,
+                        max_modes if mark_critical else 0)
         limit_line(panel_ax, limit, units_text(curves.attrs.get("units")), _nanmax(curves))
-        if fdim is not None:
-            panel_ax.set_title(value_text(fdim, value), fontsize=9, loc="left")
-        panel_ax.grid(True, alpha=0.25)
-        if is_bottom(axes, panel_ax):
-            panel_ax.xaxis.set_tick_params(labelbottom=True)
-            panel_ax.set_xlabel(dim_label(ds, speed_dim))
-            if v1 is not None:
-                add_alpha_axis(panel_ax, v1)
-        if panel_ax.get_subplotspec().colspan.start == 0:
-            panel_ax.set_ylabel(short_label(curves, var))
-    extra = []
+        _label_panel(panel_ax, axes, ds, curves, var, speed_dim, v1,
+                     None if fdim is None else value_text(fdim, value))
+    entries = [*[(h, t) for t, h in legend.items()],
+               *_legend_extras(ds, curves, axes, speed_dim, edge, limit)]
+    if len(entries) > 1 or fixed_all:
+        figure_legend(fig, entries)
+    notes = ", ".join(value_text(k, v) for k, v in fixed_all.items())
+    fig.suptitle(short_title(title_of(curves, var) + (f" ({notes})" if notes else "")), fontsize=10)
+    return fig
+
+
+def _shade_and_mark(panel_ax: Axes, ds: xr.Dataset, part: xr.DataArray, psel: Mapping[str, Any],
+                    speeds: np.ndarray, speed_dim: str, max_modes: int | None) -> None:
+    """Grey where a scenario of the panel is missing; the critical speeds of its modes
+    up to ``max_modes`` (None: its n_modes, else every mode of the store; 0: none)."""
+    missing, failed = _missing(ds, part.assign_coords(psel) if psel else part, speed_dim)
+    if missing.any():
+        shade_missing(panel_ax, speeds, missing, failed)
+    if max_modes == 0 or not speeds.size:
+        return
+    modes = max_modes
+    if modes is None:
+        nm = psel.get("n_modes")
+        modes = int(nm) if nm is not None else store_modes(ds)
+    mark_critical_speeds(panel_ax, ds, float(speeds.min()), float(speeds.max()), modes, psel)
+
+
+def _label_panel(panel_ax: Axes, axes: Sequence[Axes], ds: xr.Dataset, curves: xr.DataArray,
+                 var: str, speed_dim: str, v1: float | None, title: str | None) -> None:
+    """Title, grid and axis labels (speed and alpha below the bottom panels, y on the left)."""
+    if title is not None:
+        panel_ax.set_title(title, fontsize=9, loc="left")
+    panel_ax.grid(True, alpha=0.25)
+    if is_bottom(axes, panel_ax):
+        panel_ax.xaxis.set_tick_params(labelbottom=True)
+        panel_ax.set_xlabel(dim_label(ds, speed_dim))
+        if v1 is not None:
+            add_alpha_axis(panel_ax, v1)
+    if panel_ax.get_subplotspec().colspan.start == 0:
+        panel_ax.set_ylabel(short_label(curves, var))
+
+
+def _legend_extras(ds: xr.Dataset, curves: xr.DataArray, axes: Sequence[Axes], speed_dim: str,
+                   edge: bool, limit: float | None) -> list[tuple[Any, str]]:
+    """Legend entries beyond the curves: missing scenarios, range-end peaks, the limit."""
+    extra: list[tuple[Any, str]] = []
     if missing_any(ds, curves, speed_dim):
         extra.append((Line2D([], [], color="0.82", lw=6), "pending or failed"))
     if edge:
@@ -335,12 +357,7 @@ def plot_critical_speed_curves(
         off = [ln for a in axes for ln in a.get_lines() if ln.get_gid() == "limit-off-scale"]
         if off:
             extra.append((off[0], max((ln.get_label() for ln in off), key=_percent)))
-    entries = [*[(h, t) for t, h in legend.items()], *extra]
-    if len(entries) > 1 or fixed_all:
-        figure_legend(fig, entries)
-    notes = ", ".join(value_text(k, v) for k, v in fixed_all.items())
-    fig.suptitle(short_title(title + (f" ({notes})" if notes else "")), fontsize=10)
-    return fig
+    return extra
 
 
 def _nanmax(da: xr.DataArray) -> float:
@@ -357,7 +374,13 @@ def _percent(label: str) -> float:
 
 
 def figure_legend(fig: Figure, entries: Sequence[tuple[Any, str]]) -> None:
-    """One legend below all panels, in as many columns as fit the figure's width."""
+    """One legend below all panels, in as many columns as fit the figure's width.
+
+    Parameters
+    ----------
+    fig : the figure
+    entries : (handle, label) of each legend entry
+    """
     longest = max(len(t) for _, t in entries)
     fit = int(fig.get_figwidth() // (0.065 * longest + 0.7))  # ~0.065 in per 8-pt character
     fig.legend([h for h, _ in entries], [t for _, t in entries], loc="outside lower center",
@@ -365,7 +388,14 @@ def figure_legend(fig: Figure, entries: Sequence[tuple[Any, str]]) -> None:
 
 
 def missing_any(ds: xr.Dataset, curves: xr.DataArray, speed_dim: str) -> bool:
-    """True if any scenario behind ``curves`` is pending or failed."""
+    """True if any scenario behind ``curves`` is pending or failed.
+
+    Parameters
+    ----------
+    ds : the store
+    curves : the curves drawn
+    speed_dim : the speed dimension
+    """
     return bool(np.isnan(np.asarray(curves.values, dtype=float)).any()) and "status" in ds.variables
 
 
@@ -393,6 +423,15 @@ def plot_peak_envelope(
     limit: float | None = None,
 ) -> Figure:
     """Worst case over every other dimension against speed, one line per value of ``by``.
+
+    Parameters
+    ----------
+    ds : the store
+    var : response variable (e.g. ``daf`` [1], ``midspan_acc_max`` [m/s^2])
+    speed_dim : the speed dimension [m/s]
+    by : one line per value of this dim (None: one line)
+    sel : labels selected first, or None
+    limit : a limit line in the variable's units, or None
 
     The band is the range (min to max) over the other dimensions at the last value of
     ``by`` (the finest model for ``n_modes``); where a speed has a pending or failed
@@ -457,6 +496,14 @@ def plot_mode_convergence(
 ) -> Figure:
     """Peak over speed against the number of modes, and its change from the finest model.
 
+    Parameters
+    ----------
+    ds : the store
+    var : response variable
+    speed_dim : the speed dimension [m/s]
+    sel : labels selected first, or None
+    max_lines : beyond this many lines, an envelope
+
     Left: max over speed of ``var`` per n_modes, one line per combination of the other
     dims (an envelope beyond ``max_lines``). Right: ``100 (p(n) - p(n_max)) / p(n_max)``
     [%]. A point whose speed range has a pending or failed scenario is left out.
@@ -500,7 +547,13 @@ def plot_mode_convergence(
 
 
 def plot_history(ds: xr.Dataset, variables: Sequence[str] = ("midspan_disp", "body_acc")) -> Figure:
-    """Time histories of one scenario (a store selected down to one point), one panel each."""
+    """Time histories of one scenario (a store selected down to one point), one panel each.
+
+    Parameters
+    ----------
+    ds : one scenario's dataset with histories
+    variables : history variables, one panel each
+    """
     present = [v for v in variables if v in ds.variables]
     if not present:
         raise ValueError(f"no histories {list(variables)} in the dataset (run with output.histories=true)")
@@ -516,7 +569,14 @@ def plot_history(ds: xr.Dataset, variables: Sequence[str] = ("midspan_disp", "bo
 
 
 def save_figure(fig: Figure, path: str | Path, dpi: int = 120) -> Path:
-    """Write ``fig`` in the format of ``path``'s suffix (PNG by default); dirs are created."""
+    """Write ``fig`` in the format of ``path``'s suffix (PNG by default); dirs are created.
+
+    Parameters
+    ----------
+    fig : the figure
+    path : file path (its suffix is the format)
+    dpi : PNG resolution [dots per inch]
+    """
     path = Path(path)
     if not path.suffix:
         path = path.with_suffix(".png")
@@ -527,5 +587,13 @@ def save_figure(fig: Figure, path: str | Path, dpi: int = 120) -> Path:
 
 
 def save_figures(fig: Figure, stem: str | Path, formats: Sequence[str] = ("png",), dpi: int = 120) -> list[Path]:
-    """Write ``fig`` once per format (``png``, ``svg``, ``pdf``); returns the paths."""
+    """Write ``fig`` once per format (``png``, ``svg``, ``pdf``); returns the paths.
+
+    Parameters
+    ----------
+    fig : the figure
+    stem : path without suffix
+    formats : formats, from ``png``, ``svg``, ``pdf``
+    dpi : PNG resolution [dots per inch]
+    """
     return [save_figure(fig, Path(f"{stem}.{fmt}"), dpi) for fmt in formats]

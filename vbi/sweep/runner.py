@@ -10,20 +10,34 @@ from __future__ import annotations
 import contextlib
 import math
 import os
+import shutil
 import sys
 import time
 import uuid
 from collections.abc import Callable, Iterator, Mapping, Sequence
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field, replace
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from vbi.config import to_plain
 from vbi.engine import run_batch
 from vbi.errors import ConfigError
-from vbi.results import BODY_PEAKS, ENVELOPES, PEAKS, per_body, tmd_constants
+from vbi.results import (
+    BODY_PEAKS,
+    ENVELOPES,
+    PEAKS,
+    STATUS_DONE,
+    STATUS_FAILED,
+    STATUS_PENDING,
+    per_body,
+    tmd_constants,
+)
 from vbi.sweep import lock, store
 from vbi.sweep.grid import Grid, with_chunks
+from vbi.sweep.location import locate
 from vbi.sweep.plan import Plan
 
 
@@ -106,7 +120,7 @@ def chunk_arrays(grid: Grid, region: tuple[slice, ...]) -> tuple[dict[str, np.nd
             arrays[name] = values.reshape((*shape, grid.n_tmd))
     if grid.histories:
         arrays.update(_histories(grid, result, shape))
-    status = np.where(result.ok, store.STATUS_DONE, store.STATUS_FAILED).astype(np.int8)
+    status = np.where(result.ok, STATUS_DONE, STATUS_FAILED).astype(np.int8)
     return arrays, status.reshape(shape)
 
 
@@ -142,7 +156,7 @@ def run_chunk(grid: Grid, path: str, chunk: int, record: bool = True
     region = grid.chunk_region(chunk)
     arrays, status = chunk_arrays(grid, region)
     store.write_region(path, grid, region, arrays, status, chunk if record else None)
-    done = int(np.count_nonzero(status == store.STATUS_DONE))
+    done = int(np.count_nonzero(status == STATUS_DONE))
     return chunk, done, int(status.size - done), time.perf_counter() - start
 
 
@@ -181,8 +195,8 @@ def execute(plan: Plan, client: Any, pending: list[int], status: np.ndarray | No
         for c in range(grid.n_chunks):
             if c not in pending_set:
                 block = status[grid.chunk_region(c)]
-                summary.done += int(np.count_nonzero(block == store.STATUS_DONE))
-                summary.failed += int(np.count_nonzero(block == store.STATUS_FAILED))
+                summary.done += int(np.count_nonzero(block == STATUS_DONE))
+                summary.failed += int(np.count_nonzero(block == STATUS_FAILED))
         done_before = summary.done + summary.failed
     order = sorted(pending, key=plan.chunk_cost, reverse=True)
     # unique per run: a key the scheduler still remembers from an earlier run (or an
@@ -273,7 +287,7 @@ def run(plan: Plan, client: Any, config: Mapping[str, Any],
     ``verify`` hashes the finished chunks of a resumed store (sizes are always checked).
     """
     with locked(plan):
-        plan, found = prepare_store(plan)
+        plan, found = prepare_store(plan, in_process=workers_in_process(client))
         if found is None:
             pending, status = open_or_create(plan, found, config)
             return execute(plan, client, pending, status, on_chunk)
@@ -282,21 +296,38 @@ def run(plan: Plan, client: Any, config: Mapping[str, Any],
                        repaired=check.lines())
 
 
-def prepare_store(plan: Plan) -> tuple[Plan, dict[str, Any] | None]:
+def workers_in_process(client: Any) -> bool:
+    """Whether every worker of a ``distributed.Client`` runs in this process (then a
+    ``memory://`` store is visible to the tasks)."""
+    try:
+        pids = client.run(os.getpid).values()
+        return bool(pids) and all(pid == os.getpid() for pid in pids)
+    except Exception:  # not a distributed client (e.g. None for nothing to run)
+        return False
+
+
+def prepare_store(plan: Plan, in_process: bool = False) -> tuple[Plan, dict[str, Any] | None]:
     """Check an existing store against the plan without writing anything.
 
     Returns the plan (with the store's chunks when resuming) and the store's attrs
     (None when a new template must be written).
 
+    Parameters
+    ----------
+    plan : the validated plan
+    in_process : the tasks run in this process (``memory://`` stores are refused otherwise)
+
     Raises
     ------
     ConfigError
-        ``store.path`` holds something else, a different sweep in resume mode, or an
-        unfinished store from an older vbi that lacks variables this one writes.
+        ``store.path`` is a URL that cannot be handled (:func:`vbi.sweep.location.locate`),
+        holds something else, a different sweep in resume mode, or an unfinished store
+        from an older vbi that lacks variables this one writes.
     """
     path = plan.store["path"]
+    where = locate(path, workers_in_process=in_process)
     found = store.read_attrs(path) if plan.store["mode"] == "resume" else None
-    if plan.store["mode"] == "overwrite" and os.path.exists(path):
+    if plan.store["mode"] == "overwrite" and where.exists():
         try:
             store.read_attrs(path)
         except ConfigError:
@@ -305,12 +336,12 @@ def prepare_store(plan: Plan) -> tuple[Plan, dict[str, Any] | None]:
     if found is not None:
         store.check_compatible(path, found, plan.spec())
         missing = store.missing_variables(path, plan.grid)
-        if missing and not (store.read_status(path) != store.STATUS_PENDING).all():
+        if missing and not (store.read_status(path) != STATUS_PENDING).all():
             raise ConfigError("store.path", path, f"was written by an older vbi (no "
                               f"{', '.join(missing)}); finish it with that version, or "
                               "rerun with store.mode=overwrite")
         chunks = store.store_chunks(path)
-        if chunks != plan.grid.chunks:
+        if chunks is not None and chunks != plan.grid.chunks:
             plan = replace(plan, grid=with_chunks(plan.grid, chunks))
     return plan, found
 
@@ -351,7 +382,67 @@ def open_or_create(plan: Plan, found: dict[str, Any] | None, config: Mapping[str
                    ) -> tuple[list[int], np.ndarray | None]:
     """Write the template if needed; the pending chunks and the status before the run."""
     if found is None:
-        ds, encoding = store.template(plan.grid, store.root_attributes(config, plan.spec()))
+        ds, encoding = store.template(plan.grid, store.root_attributes(to_plain(config),
+                                                                      plan.spec()))
         store.write_template(plan.store["path"], ds, encoding)
         return list(range(plan.grid.n_chunks)), None
     return read_pending(plan)
+
+
+def run_with_cluster(plan: Plan, found: Mapping[str, Any] | None, config: Mapping[str, Any],
+                     cluster_cfg: Mapping[str, Any], check: StoreCheck | None) -> Summary:
+    """Start the cluster and execute; a new store's template is written meanwhile.
+
+    Starting worker processes and writing the template take a second or so each; for a
+    store that does not exist yet they overlap (a thread writes the template), and if the
+    cluster cannot start, the new store (and any parent directory it created, if empty)
+    is removed again so that bad input writes nothing.
+    An existing store (store.mode=overwrite) is only replaced once the cluster is up.
+    The caller holds the store's lock (:func:`locked`).
+
+    Parameters
+    ----------
+    plan : the plan, as :func:`prepare_store` returned it
+    found : the existing store's attrs (None: a new template is written)
+    config : the resolved config, stored in the template's ``config`` attribute
+    cluster_cfg : the checked ``cluster`` section (:func:`vbi.sweep.cluster.check`)
+    check : what :func:`check_store` found in a resumed store (None for a new one)
+    """
+    from vbi.sweep import cluster as clusters
+
+    where = locate(plan.store["path"])
+    path = Path(where.root).absolute()
+    new_store = found is None and not where.exists()
+    parents = []  # the store's parent directories this run creates, innermost first
+    parent = path.parent
+    while where.local and not parent.exists():
+        parents.append(parent)
+        parent = parent.parent
+    with ThreadPoolExecutor(1, thread_name_prefix="vbi-template") as pool:
+        template = pool.submit(open_or_create, plan, found, config) if new_store else None
+        stack = contextlib.ExitStack()
+        try:
+            client = stack.enter_context(clusters.client_for(cluster_cfg))
+        except BaseException:
+            if template is not None:
+                template.exception()  # wait for it
+                if where.local:
+                    shutil.rmtree(path, ignore_errors=True)
+                else:
+                    where.delete(where.list(""))
+                for directory in parents:  # only while empty: a job's logs may be there
+                    with contextlib.suppress(OSError):
+                        directory.rmdir()
+            raise
+        with stack:
+            link = clusters.dashboard_link(client, cluster_cfg)
+            if link:
+                print(f"vbi-sweep: dashboard {link}", file=sys.stderr)
+            if template is not None:
+                pending, status = template.result()
+            elif found is None:
+                pending, status = open_or_create(plan, found, config)
+            else:
+                pending, status = check.pending, check.status
+            return execute(plan, client, pending, status,
+                           repaired=check.lines() if check is not None else ())
