@@ -162,7 +162,12 @@ def per_body(scenario: Scenario) -> bool:
 
 def per_part_histories(scenario: Scenario) -> bool:
     """Whether a scenario's histories carry VEHICLE_HISTORIES (more than one body, axle or
-    suspension)."""
+    suspension).
+
+    Parameters
+    ----------
+    scenario : the scenario (its vehicle)
+    """
     vm = scenario.vehicle.matrices
     return max(len(vm.body_dofs), scenario.vehicle.n_axles, len(vm.suspension_axle)) > 1
 

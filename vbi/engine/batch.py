@@ -47,6 +47,17 @@ class BatchResult:
     and suspension in ``vehicle_histories[name][b]`` (T_b, k), names in
     VEHICLE_HISTORY_NAMES. ``body_bounce_acc_rms`` (B, n_bodies): each body's rms bounce
     acceleration over the crossing (``peaks["body_acc_rms"]`` is the first body's).
+
+    Parameters
+    ----------
+    peaks, tmd_stroke_max, ok, final_state : dict, ndarray
+        the peaks as above, TMD strokes [m], success flags, final states
+    time, histories, tmd_disp, vehicle_histories : list, dict or None
+        histories as above (None unless asked for)
+    deck_disp_max, deck_acc_max, points : ndarray or None
+        peaks at the asked points [m, m/s^2] and the points (span fractions)
+    body_peaks, body_bounce_acc_rms : ndarray or None
+        per-body peaks and rms bounce accelerations [m/s^2]
     """
 
     peaks: dict[str, np.ndarray]

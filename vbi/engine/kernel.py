@@ -61,6 +61,17 @@ class RowOffsets(NamedTuple):
     controller's parameter row ``ctrl`` (N_CTRL columns); ``size`` is the row's length.
     The kernel reads one flat row per scenario: a namedtuple of arrays costs a reference
     count per field access in compiled code, which was most of a stage's time.
+
+    Parameters
+    ----------
+    inv_n, cm, km, beta, phi_pts, phi_t, mt, kt, ct : int
+        where each :class:`Deck` field starts in the row [index]
+    speed, inv_mass, k_int, c_int, kc, cc, contact, load, offset, upper, lower : int
+        where each :class:`Car` field starts in the row [index]
+    ctrl : int
+        where the controller's parameter row (C_* columns) starts [index]
+    size : int
+        the row's length
     """
 
     inv_n: int
@@ -89,7 +100,15 @@ class RowOffsets(NamedTuple):
 
 class IntOffsets(NamedTuple):
     """The vehicle's integer structure in one int64 array: each suspension's axle, whether
-    its lower end is the contact (0/1), each body's (bounce, pitch) dofs (-1 = no pitch)."""
+    its lower end is the contact (0/1), each body's (bounce, pitch) dofs (-1 = no pitch).
+
+    Parameters
+    ----------
+    susp_axle, lower_is_contact, body_dofs : int
+        where each block starts [index]
+    size : int
+        the array's length
+    """
 
     susp_axle: int
     lower_is_contact: int
@@ -100,7 +119,15 @@ class IntOffsets(NamedTuple):
 class WorkOffsets(NamedTuple):
     """The per-evaluation scratch of the right-hand side in one float array: the deck
     displacement and velocity under each axle, the contact forces on the deck, the
-    suspension strokes and their rates, the actuator forces."""
+    suspension strokes and their rates, the actuator forces.
+
+    Parameters
+    ----------
+    deck_disp, deck_vel, contact_force, stroke, stroke_rate, actuator : int
+        where each block starts [index]
+    size : int
+        the array's length
+    """
 
     deck_disp: int
     deck_vel: int
@@ -113,7 +140,21 @@ class WorkOffsets(NamedTuple):
 
 class Layout(NamedTuple):
     """Sizes, state offsets, peak-channel offsets and flat-array offsets of one batch
-    structure."""
+    structure.
+
+    Parameters
+    ----------
+    n, m, d, a, s, p, nbody : int
+        deck modes, TMDs, vehicle dofs, axles, suspensions, output points, bodies
+    q, qd, z, zd, ua, size : int
+        state offsets of q, q', z, z', the actuator states; the state's size [index]
+    c_disp, c_acc, c_body, c_stroke, c_force, c_tmd, n_channels : int
+        first peak channel of each group; the channel count [index]
+    h_bounce, h_bounce_acc, h_contact, h_force, n_hist_vehicle : int
+        first vehicle history column of each group; their count [index]
+    row, ints, work : RowOffsets, IntOffsets, WorkOffsets
+        offsets in the flat parameter row, integer structure and scratch
+    """
 
     n: int  # deck modes
     m: int  # TMDs
@@ -191,7 +232,19 @@ def layout(n: int, m: int, d: int, a: int, s: int, p: int, nbody: int) -> Layout
 
 
 class Deck(NamedTuple):
-    """Per-scenario deck and TMD arrays (leading dim B)."""
+    """Per-scenario deck and TMD arrays (leading dim B).
+
+    Parameters
+    ----------
+    inv_n, cm, km : ndarray
+        (B, n) 1 / modal mass [1/kg], modal damping [N s/m], modal stiffness [N/m]
+    beta : ndarray
+        (B,) pi / L [1/m]
+    phi_pts, phi_t : ndarray
+        (B, p, n), (B, m, n) mode shapes at the output points and the TMDs [1]
+    mt, kt, ct : ndarray
+        (B, m) TMD mass [kg], stiffness [N/m], damping [N s/m]
+    """
 
     inv_n: np.ndarray  # (B, n) 1 / modal mass
     cm: np.ndarray  # (B, n) modal damping [N s/m]
@@ -205,7 +258,25 @@ class Deck(NamedTuple):
 
 
 class Car(NamedTuple):
-    """Per-scenario vehicle arrays (leading dim B); see vbi.vehicle.VehicleMatrices."""
+    """Per-scenario vehicle arrays (leading dim B); see vbi.vehicle.VehicleMatrices.
+
+    Parameters
+    ----------
+    speed : ndarray
+        (B,) [m/s]
+    inv_mass, k_int, c_int : ndarray
+        (B, d) 1 / mass [1/kg], (B, d, d) internal stiffness [N/m] and damping [N s/m]
+    kc, cc : ndarray
+        (B, a) contact stiffness [N/m] (0: a moving force) and damping [N s/m]
+    contact : ndarray
+        (B, a, d) the vehicle point over each axle [1]
+    load, offset : ndarray
+        (B, a) static loads [N], offsets behind the first axle [m]
+    upper, lower : ndarray
+        (B, s, d) each suspension's body point and wheel (zero row if it ends on the contact) [1]
+    susp_axle, lower_is_contact, body_dofs : ndarray
+        (s,) int, (s,) bool, (nbody, 2) int (-1 = no pitch): the vehicle's structure
+    """
 
     speed: np.ndarray  # (B,)
     inv_mass: np.ndarray  # (B, d)
@@ -224,13 +295,39 @@ class Car(NamedTuple):
 
 
 class Control(NamedTuple):
+    """The batch's controller: its kind, each scenario's parameter row, the fuzzy table.
+
+    Parameters
+    ----------
+    kind : int
+        PASSIVE, SKYHOOK, PD or FUZZY
+    params : ndarray
+        (B, N_CTRL) parameter rows (C_* columns)
+    table : ndarray
+        the fuzzy surface (read-only)
+    """
+
     kind: int
     params: np.ndarray  # (B, N_CTRL)
     table: np.ndarray  # fuzzy surface (read-only)
 
 
 class Steps(NamedTuple):
-    """Crossing segments between the sorted axle events, then the free phase."""
+    """Crossing segments between the sorted axle events, then the free phase.
+
+    Parameters
+    ----------
+    seg_t0, seg_dt : ndarray
+        (B, G) start and step of each segment [s]
+    seg_n : ndarray
+        (B, G) int steps, 0 = an empty segment
+    seg_on : ndarray
+        (B, G, a) bool: the axle is on the span during the segment
+    dt_free : ndarray
+        (B,) free step [s]
+    n_free, n_sub : ndarray
+        (B,) int free steps, vehicle sub-steps per free step
+    """
 
     seg_t0: np.ndarray  # (B, G) start time of each segment [s]
     seg_dt: np.ndarray  # (B, G)
@@ -242,7 +339,15 @@ class Steps(NamedTuple):
 
 
 class Free(NamedTuple):
-    """Exact free phase (vbi.engine.free.FreePropagators)."""
+    """Exact free phase (vbi.engine.free.FreePropagators).
+
+    Parameters
+    ----------
+    index, exact, n_keep, mu, vinv, vw, gain : ndarray
+        see vbi.engine.free.FreePropagators
+    vehicle : ndarray
+        (B, 2d, 2d) exact propagator of the passive vehicle per sub-step
+    """
 
     index: np.ndarray
     exact: np.ndarray
@@ -258,7 +363,24 @@ class Model(NamedTuple):
     """One scenario as the compiled right-hand side sees it: the batch's layout, the
     scenario's flat parameter row (``layout.row``), the vehicle's integer structure
     (``layout.ints``), the fuzzy surface, the controller kind, the convective switch and
-    the output point at mid-span (whose histories are recorded)."""
+    the output point at mid-span (whose histories are recorded).
+
+    Parameters
+    ----------
+    lay : Layout
+    row : ndarray
+        the scenario's flat parameter row
+    ints : ndarray
+        int64 structure (IntOffsets)
+    table : ndarray
+        the fuzzy surface
+    kind : int
+        the controller kind
+    convective : bool
+        the contact's convective term
+    mid : int
+        the output point at mid-span
+    """
 
     lay: Layout
     row: np.ndarray
@@ -270,7 +392,17 @@ class Model(NamedTuple):
 
 
 class Trackers(NamedTuple):
-    """Running peaks of every channel and their last two samples (see ``_track``)."""
+    """Running peaks of every channel and their last two samples (see ``_track``).
+
+    Parameters
+    ----------
+    peak : ndarray
+        (channels,) running |peak|
+    prev_s, prev_t : ndarray
+        (channels, 2) the last two samples and their times [s] (or the rate, see _track_smooth)
+    count : ndarray
+        (channels,) int samples since the last restart
+    """
 
     peak: np.ndarray
     prev_s: np.ndarray
@@ -279,6 +411,22 @@ class Trackers(NamedTuple):
 
 
 class Out(NamedTuple):
+    """The kernel's outputs, filled in place.
+
+    Parameters
+    ----------
+    peaks : ndarray
+        (B, n_channels)
+    body_acc_rms : ndarray
+        (B, nbody) rms bounce acceleration over the crossing [m/s^2]
+    final_state : ndarray
+        (B, size)
+    record : bool
+        whether to fill the histories
+    hist_t, hist, hist_tmd, hist_vehicle : ndarray
+        (B, H) times [s]; (B, H, N_HIST), (B, H, m), (B, H, n_hist_vehicle) histories
+    """
+
     peaks: np.ndarray  # (B, n_channels)
     body_acc_rms: np.ndarray  # (B, nbody) each body's bounce acceleration, rms over the crossing
     final_state: np.ndarray  # (B, size)
@@ -296,7 +444,15 @@ def _clip(x, lo, hi):
 
 @njit(cache=True, inline="always")
 def surface_lookup(table, e, de):
-    """Bilinear interpolation of a table on the uniform grid [-1, 1]^2 (inputs clipped)."""
+    """Bilinear interpolation of a table on the uniform grid [-1, 1]^2 (inputs clipped).
+
+    Parameters
+    ----------
+    table : ndarray
+        (ne, nd) values on the uniform grid
+    e, de : float
+        the inputs, each in [-1, 1] (clipped)
+    """
     ne = table.shape[0]
     nd = table.shape[1]
     e = _clip(e, -1.0, 1.0)
@@ -376,7 +532,25 @@ def axle_contact(t, x, on, shapes, stage, model, work):
     ``deck_disp`` and ``deck_vel``: the deck (sum_j phi_j(x_a) eta_j and its total rate,
     convective term included) while the axle is on the span, the rigid road (0) before and
     after. This is the one place where the vehicle meets what it rides on (a road profile
-    under the axle adds here)."""
+    under the axle adds here).
+
+    Parameters
+    ----------
+    t : float
+        time since the first axle's entry [s]
+    x : ndarray
+        the state
+    on : ndarray
+        (a,) bool: the axle is on the span
+    shapes : ndarray
+        (3, 2, a, n) mode shapes and slopes by stage
+    stage : int
+        which stage's shapes
+    model : Model
+        the scenario
+    work : ndarray
+        scratch (WorkOffsets) receiving deck_disp [m] and deck_vel [m/s]
+    """
     lay = model.lay
     n = lay.n
     v = model.row[lay.row.speed]
@@ -590,7 +764,19 @@ def _dense_value(j, dx, work, lay, ints):
 
 
 class Dense(NamedTuple):
-    """Work arrays of the fuzzy law's dense peak search (_dense_track)."""
+    """Work arrays of the fuzzy law's dense peak search (_dense_track).
+
+    Parameters
+    ----------
+    xa, fa, xb, fb : ndarray
+        the sample before last and the last: state and derivative
+    xs, dxs : ndarray
+        the interpolated state and its derivative
+    shapes, work : ndarray
+        mode shapes (1, 2, a, n) and scratch (WorkOffsets) of the search
+    wanted, best_t, best_v : ndarray
+        per dense channel: searched channel (-1: none), best time [s] and value
+    """
 
     xa: np.ndarray  # the sample before last: state and derivative
     fa: np.ndarray
@@ -822,7 +1008,19 @@ class Rigid(NamedTuple):
     """Work arrays of the vehicle alone on the rigid road (_vehicle_substeps): the RK4
     stages of the vehicle's part of the state, a stage state, the right-hand side's
     scratch, every axle off the span and mode shapes (3 stages, as _rk4_step's; unread
-    while every axle is off)."""
+    while every axle is off).
+
+    Parameters
+    ----------
+    k1, k2, k3, k4, xs, start : ndarray
+        RK4 stages, stage state, the state at a free step's start
+    work : ndarray
+        scratch (WorkOffsets)
+    off : ndarray
+        (a,) bool, all False
+    shapes : ndarray
+        (3, 2, a, n) mode shapes (unread while every axle is off)
+    """
 
     k1: np.ndarray
     k2: np.ndarray
@@ -1021,7 +1219,13 @@ def _track_sample(x, k1, t, on_span, model, work, tr):
 
 
 class Stages(NamedTuple):
-    """RK4 work arrays of the coupled step (each of the state's size)."""
+    """RK4 work arrays of the coupled step (each of the state's size).
+
+    Parameters
+    ----------
+    k1, k2, k3, k4, xs : ndarray
+        the RK4 stages and the stage state
+    """
 
     k1: np.ndarray
     k2: np.ndarray
@@ -1184,6 +1388,20 @@ def integrate_batch(lay, deck, car, ctrl, convective, mid, st, fr, out):
     histories with H >= the scenario's sample count when ``out.record``).
 
     ``mid`` is the output point that is mid-span (its histories are recorded).
+
+    Parameters
+    ----------
+    lay : Layout
+    deck, car, ctrl : Deck, Car, Control
+        the batch's arrays
+    convective : bool
+        the contact's convective term
+    mid : int
+        the output point at mid-span
+    st, fr : Steps, Free
+        steps and free-phase propagators
+    out : Out
+        the outputs, filled in place
     """
     nb = car.speed.shape[0]
     ns = lay.size
