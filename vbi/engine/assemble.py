@@ -143,7 +143,7 @@ def _columns(scenarios: Sequence[Scenario]) -> dict[str, np.ndarray]:
     c["free"] = np.where(np.isnan(fv), 2.0 * np.pi / c["omega"][:, 0], fv)
     c["dt"] = np.array([np.nan if s.solver.dt is None else s.solver.dt for s in scenarios],
                        dtype=float)
-    c["spp"] = np.array([s.solver.steps_per_period for s in scenarios], dtype=float)
+    c["steps_per_period"] = np.array([s.solver.steps_per_period for s in scenarios], dtype=float)
     c["n"] = np.array(n)
     c["convective"] = np.array(first.solver.convective)
     return c
@@ -284,16 +284,16 @@ def choose_steps(scenarios: Sequence[Scenario], columns: dict | None = None) -> 
                 f"unstable during the {phase}: the fastest rate is {rate[i]:.4g} rad/s, "
                 f"so RK4 needs dt <= {STABILITY_LIMIT / rate[i]:.4g} s",
             )
-    dt_on = np.where(explicit, c["dt"], 2.0 * np.pi / (c["spp"] * _rates(c, True, True)))
+    dt_on = np.where(explicit, c["dt"], 2.0 * np.pi / (c["steps_per_period"] * _rates(c, True, True)))
     t0, duration, on = _segments(c)
     seg_dt, seg_n = _step_count(duration, dt_on[:, None])
     # off the span the vehicle rides on the rigid road, uncoupled from the deck: the
     # deck and TMDs take the free step, the vehicle sub-steps it
     part = "structure" if has_vehicle else "all"
-    dt_max = np.where(explicit, c["dt"], 2.0 * np.pi / (c["spp"] * _rates(c, False, True, part)))
+    dt_max = np.where(explicit, c["dt"], 2.0 * np.pi / (c["steps_per_period"] * _rates(c, False, True, part)))
     dt_free, n_free = _step_count(c["free"], dt_max)
     if has_vehicle:
-        dt_body = 2.0 * np.pi / (c["spp"] * _rates(c, False, True, "body"))
+        dt_body = 2.0 * np.pi / (c["steps_per_period"] * _rates(c, False, True, "body"))
         n_sub = np.maximum(1, np.ceil(dt_free / dt_body - 1e-9)).astype(np.int64)
         n_sub = np.where(explicit, 1, n_sub)
     else:
