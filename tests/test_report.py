@@ -162,6 +162,7 @@ def test_default_out_dir_and_selection(store):
         "envelope_daf.png",
         "map_daf_speed_n_modes.png",
         "reduction_daf_tmd_paper_vs_none.png",
+        "tmd_envelope_daf.png",
     ]
     table = pd.read_csv(out / "critical_speeds.csv")
     assert "controller" not in table.columns and set(table.variable) == {"daf"}

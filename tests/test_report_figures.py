@@ -173,7 +173,7 @@ def test_formats_and_index(tmp_path):
                                               "tmd": np.array(["none", "paper"])})
     out = tmp_path / "r"
     figs = run_report(store, out, "--var", "daf", "--format", "png,svg,pdf")
-    assert len(figs) == 3  # curves, envelope, change tmd=paper vs none
+    assert len(figs) == 4  # curves, envelope, change tmd=paper vs none, TMD envelope
     for name, fig in figs.items():
         assert fig["files"] == [f"{name}.png", f"{name}.svg", f"{name}.pdf"]
     name = next(iter(figs))

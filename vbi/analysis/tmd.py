@@ -16,6 +16,7 @@ import xarray as xr
 from matplotlib.figure import Figure
 
 from vbi.analysis._validate import NON_SWEEP_DIMS
+from vbi.analysis.labels import short_label
 
 #: EN 1990 Annex A2 (A2.4.4.2.1): peak deck acceleration limit for ballasted track [m/s^2]
 BALLASTED_LIMIT = 3.5
@@ -102,7 +103,7 @@ def plot_tmd_envelope(ds: xr.Dataset, variable: str = "midspan_acc_max",
         top.axhline(limit, color="tab:red", lw=1.0, ls=":")
         top.annotate(f"limit {limit:g} {units}", (speeds[0], limit), color="tab:red",
                      xytext=(2, 2), textcoords="offset points", fontsize=8)
-    top.set_ylabel(f"{env.attrs.get('long_name', variable)} [{units}]", fontsize=8)
+    top.set_ylabel(short_label(env, variable))
     top.set_title(f"envelope of {variable} over the other dims")
     top.legend(fontsize=8)
     bottom.axhline(0.0, color="0.6", lw=0.8)
