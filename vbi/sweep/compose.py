@@ -254,7 +254,12 @@ def _one_line(message: str) -> str:
 
 
 def _culprit(overrides: Sequence[str], user: Sequence[str], config_name: str) -> str:
-    """The first user override whose addition makes composition fail."""
+    """The first user override whose addition makes composition fail (or the primary
+    config itself)."""
+    try:
+        _compose([], config_name)
+    except Exception:
+        return f"--config-name {config_name}"
     for i in range(1, len(overrides) + 1):
         try:
             _compose(overrides[:i], config_name)
@@ -338,18 +343,6 @@ def to_container(cfg: Any) -> dict[str, Any]:
         if hydra_node is not None:
             HydraConfig.instance().cfg = None
     return out
-
-
-def hydra_node(cfg: Any) -> dict[str, Any]:
-    """The composed ``hydra`` node (unresolved: runtime paths belong to a Hydra run).
-
-    Parameters
-    ----------
-    cfg : what :func:`compose_config` returned
-    """
-    from omegaconf import OmegaConf
-
-    return OmegaConf.to_container(cfg.hydra, resolve=False) if "hydra" in cfg else {}
 
 
 def option_loader() -> Any:

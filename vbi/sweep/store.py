@@ -68,6 +68,8 @@ from vbi.results import (
     MODAL,
     PEAKS,
     POINT_PEAKS,
+    STATUS_ATTRS,
+    STATUS_PENDING,
     TMD_CONSTANTS,
     TMD_PEAKS,
     attrs,
@@ -78,9 +80,6 @@ from vbi.sweep.location import Location, locate, run_async
 if TYPE_CHECKING:  # xarray and dask.array load lazily: workers only write with zarr
     import xarray as xr
 
-STATUS_PENDING, STATUS_DONE, STATUS_FAILED = 0, 1, 2
-STATUS_ATTRS = {"units": "1", "long_name": "scenario status",
-                "flag_values": [0, 1, 2], "flag_meanings": "pending done failed"}
 SERIES = tuple(name for name in HISTORIES if name != "tmd_disp")
 MODAL_NAMES = tuple(MODAL)
 SWEPT = "<swept>"
@@ -99,7 +98,7 @@ def _values_hash(values: Sequence[Any]) -> str:
     return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 
-def spec(grid: Grid, history_dt: float | None = None) -> dict[str, Any]:
+def sweep_spec(grid: Grid, history_dt: float | None = None) -> dict[str, Any]:
     """What the results depend on: physics, axes, history axis (not cluster or store).
 
     Swept keys of the base config are replaced by ``<swept>``, so their (unused) base
@@ -133,9 +132,9 @@ def spec(grid: Grid, history_dt: float | None = None) -> dict[str, Any]:
     return out
 
 
-def fingerprint(spec_: Mapping[str, Any]) -> str:
+def fingerprint(spec: Mapping[str, Any]) -> str:
     """A short hash of a spec."""
-    text = json.dumps(spec_, sort_keys=True, default=repr)
+    text = json.dumps(spec, sort_keys=True, default=repr)
     return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 
@@ -310,15 +309,15 @@ def template(grid: Grid, root_attrs: Mapping[str, Any]) -> tuple[xr.Dataset, dic
     return ds, encoding
 
 
-def root_attributes(config: Mapping[str, Any], spec_: Mapping[str, Any]) -> dict[str, Any]:
+def root_attributes(config: Mapping[str, Any], spec: Mapping[str, Any]) -> dict[str, Any]:
     """Root attrs: resolved config (YAML), spec (JSON), fingerprint, version, revision."""
     from vbi import __version__
 
     out = {
         "title": "vbi sweep store",
         "config": yaml.safe_dump(dict(config), sort_keys=False),
-        "fingerprint": fingerprint(spec_),
-        "sweep_spec": json.dumps(spec_, sort_keys=True, default=repr),
+        "fingerprint": fingerprint(spec),
+        "sweep_spec": json.dumps(spec, sort_keys=True, default=repr),
         "vbi_version": __version__,
         "created": _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds"),
         "integrity": INTEGRITY,
@@ -441,16 +440,16 @@ def attributes_copy(path: str | os.PathLike) -> dict[str, Any] | None:
 
 
 def check_compatible(path: str | os.PathLike, found: Mapping[str, Any],
-                     spec_: Mapping[str, Any]) -> None:
+                     spec: Mapping[str, Any]) -> None:
     """Refuse (ConfigError) if the store at ``path`` holds a different sweep."""
-    if found.get("fingerprint") == fingerprint(spec_):
+    if found.get("fingerprint") == fingerprint(spec):
         return
     try:
         old = json.loads(found.get("sweep_spec", "{}"))
     except json.JSONDecodeError:
         old = {}
     raise ConfigError("store.path", str(path),
-                      f"holds a different sweep ({describe_difference(old, spec_)}); use "
+                      f"holds a different sweep ({describe_difference(old, spec)}); use "
                       "store.mode=overwrite to replace it, or another store.path")
 
 
@@ -527,8 +526,10 @@ async def _write_region(location: Location, where: tuple[slice, ...],
     # the variables concurrently (one event-loop round trip instead of one per array:
     # about half the time), then status alone, so a chunk is marked done only once its
     # data are on disk; the record last, so a recorded chunk is a finished one
+    # locally each array's own zarr.json (cheap); on an object store the root's consolidated
+    # copy, one request instead of one per array (a resume checked both against the template)
     group = await zarr_async.open_group(store=await location.async_store(), mode="r+",
-                                        use_consolidated=False)
+                                        use_consolidated=not location.local)
     targets: dict[str, Any] = {}
 
     async def put(name: str, values: np.ndarray) -> None:
