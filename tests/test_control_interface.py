@@ -1,7 +1,8 @@
 """The controller interface (vbi.control.base.Controller): each law's numpy command is its
 closed form (saturated, on the chosen signal), its gains sit on the signal it feeds back
-and vanish with a zero force limit, its parameter row carries the shared columns, and a
-scenario takes only registered laws."""
+and vanish with a zero force limit, its parameter row carries the shared columns, a
+scenario takes only registered laws, and the kernel's command switch, reading each law's
+own row, agrees with the law's command on random states."""
 
 from __future__ import annotations
 
@@ -73,3 +74,19 @@ def test_a_scenario_takes_only_registered_laws():
         Scenario(controller={"kind": "pd"})
     assert Scenario(controller=PD()).structure()[4] == ("pd",)
     assert code("passive") == 0
+
+
+@pytest.mark.parametrize("law", [Passive(), Skyhook(sky_damping=6.0e4, force_limit=1500.0),
+                                 PD(kp=3.0e5, kd=4.0e4, force_limit=900.0),
+                                 PD(signal="body"), Fuzzy(), Fuzzy(signal="body")],
+                         ids=lambda law: f"{law.kind}-{getattr(law, 'signal', '')}")
+def test_the_kernel_switch_agrees_with_every_law(law):
+    """The compiled command reads the law's row where the law wrote it."""
+    from vbi.engine import kernel
+
+    table = law.lookup_table()
+    table = np.zeros((2, 2)) if table is None else table
+    row = np.concatenate([np.full(3, np.nan), law.parameter_row()])  # the row at an offset
+    for r, rd, y, yd in STATES[:50]:
+        got = kernel._command(code(law.kind), row, 3, table, r, rd, y, yd)
+        assert got == pytest.approx(float(law.command(r, rd, y, yd)), rel=1e-12, abs=1e-9)

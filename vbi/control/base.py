@@ -119,15 +119,19 @@ class Controller:
         return cls(**params)
 
     def parameter_row(self) -> np.ndarray:
-        """The kernel's parameter row (ROW_SIZE floats; zeros for the passive law): the
-        force limit, the lag and the signal (0 suspension, 1 body), then ``ROW``."""
-        row = np.zeros(ROW_SIZE)
-        if not self.active:
-            return row
-        row[ROW_LIMIT] = self.force_limit
-        row[ROW_TAU] = self.time_constant
-        row[ROW_SIGNAL] = 0.0 if getattr(self, "signal", "suspension") == "suspension" else 1.0
-        row[LAW_COLUMN:LAW_COLUMN + len(self.ROW)] = [getattr(self, n) for n in self.ROW]
+        """The kernel's parameter row (ROW_SIZE floats, read-only; zeros for the passive
+        law): the force limit, the lag and the signal (0 suspension, 1 body), then ``ROW``."""
+        row = self.__dict__.get("_row_cache")  # a law is frozen: its row is computed once
+        if row is None:
+            row = np.zeros(ROW_SIZE)
+            if self.active:
+                row[ROW_LIMIT] = self.force_limit
+                row[ROW_TAU] = self.time_constant
+                row[ROW_SIGNAL] = 0.0 if getattr(self, "signal", "suspension") == "suspension" \
+                    else 1.0
+                row[LAW_COLUMN:LAW_COLUMN + len(self.ROW)] = [getattr(self, n) for n in self.ROW]
+            row.flags.writeable = False
+            self.__dict__["_row_cache"] = row
         return row
 
     def lookup_table(self) -> np.ndarray | None:
@@ -144,6 +148,12 @@ class Controller:
         where : ``"max"`` for its largest local gains (they set the stability bound and
             the accuracy step) or ``"origin"`` for its small-signal linearisation
         """
+        cache = self.__dict__.setdefault("_gains_cache", {})  # a law is frozen: computed once
+        if where not in cache:
+            cache[where] = self._gains(where)
+        return cache[where]
+
+    def _gains(self, where: str) -> tuple[float, float, float, float]:
         if getattr(self, "force_limit", 0.0) == 0.0:
             return 0.0, 0.0, 0.0, 0.0  # no actuator, or one saturated at zero, adds nothing
         kp, kd = self.signal_gains(where)

@@ -108,9 +108,6 @@ class Fuzzy(Active):
         )
         return self.force_scale * s_e / self.error_scale, self.force_scale * s_r / self.rate_scale
 
-    #: the name the first wave gave :meth:`signal_gains`
-    equivalent_gains = signal_gains
-
     @property
     def inverse_error_scale(self) -> float:
         """1 / error_scale [1/m]: the kernel multiplies in its loop."""

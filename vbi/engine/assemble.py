@@ -7,12 +7,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from vbi.control import code
 from vbi.engine import kernel
 from vbi.engine.scenario import Scenario
 from vbi.errors import ConfigError
 
-CONTROLLER_CODES = {"passive": kernel.PASSIVE, "skyhook": kernel.SKYHOOK, "pd": kernel.PD,
-                    "fuzzy": kernel.FUZZY}
 # RK4's stability boundary is 2*sqrt(2) on the imaginary axis and 2.785 on the real
 # axis; refuse explicit steps beyond this fraction of it (the rate is an upper bound).
 STABILITY_LIMIT = 2.5
@@ -62,27 +61,6 @@ class Steps:
                             self.n_free, self.n_sub)
 
 
-def controller_gains(controller: object, where: str = "max") -> tuple[float, float, float, float]:
-    """Equivalent (suspension stiffness, suspension damping, body stiffness, body damping)
-    an actuator law adds [N/m, N s/m]: its largest local gains (``where="max"``, which set
-    both the stability bound and the accuracy step) or its small-signal gains
-    (``"origin"``)."""
-    kind = getattr(controller, "kind", "passive")
-    if kind == "passive" or controller.force_limit == 0.0:
-        return 0.0, 0.0, 0.0, 0.0  # a saturated-at-zero actuator adds nothing
-    if kind == "skyhook":
-        return 0.0, 0.0, 0.0, controller.sky_damping
-    if kind == "pd":
-        kp, kd = controller.kp, controller.kd
-    elif kind == "fuzzy":
-        kp, kd = controller.equivalent_gains(where)
-    else:
-        return 0.0, 0.0, 0.0, 0.0
-    if controller.signal == "suspension":
-        return kp, kd, 0.0, 0.0
-    return 0.0, 0.0, kp, kd
-
-
 def fastest_rate(scenarios: Sequence[Scenario], on_span: bool) -> np.ndarray:
     """Upper bound [rad/s] on the magnitude of each scenario's eigenvalues.
 
@@ -125,10 +103,8 @@ def _columns(scenarios: Sequence[Scenario]) -> dict[str, np.ndarray]:
         c["tmd_" + name] = np.array(
             [[getattr(t, name) for t in s.tmds] for s in scenarios], dtype=float
         ).reshape(nb, m)
-    c["gains"] = np.array([controller_gains(s.controller) for s in scenarios]).reshape(-1, 4)
-    c["tau"] = np.array([getattr(s.controller, "time_constant", 0.0)
-                         if getattr(s.controller, "force_limit", 0.0) > 0 else 0.0
-                         for s in scenarios])
+    c["gains"] = np.array([s.controller.gains() for s in scenarios]).reshape(-1, 4)
+    c["tau"] = np.array([s.controller.lag for s in scenarios])
     j = np.arange(1, n + 1)
     ei = c["bridge_youngs_modulus"] * c["bridge_second_moment"]
     c["omega"] = (j[None, :] * np.pi / c["bridge_length"][:, None]) ** 2 * np.sqrt(
@@ -381,11 +357,11 @@ def assemble(scenarios: Sequence[Scenario], points: Sequence[float] = (0.5,)) ->
         lower_is_contact=np.ascontiguousarray(c["lower_is_contact"], dtype=np.bool_),
         body_dofs=np.ascontiguousarray(c["body_dofs"], dtype=np.int64).reshape(-1, 2),
     )
-    ckind = CONTROLLER_CODES[getattr(first.controller, "kind", "passive")]
-    table = first.controller.surface_table() if ckind == kernel.FUZZY else _EMPTY_TABLE
-    control = kernel.Control(ckind, f(np.array([controller_params(s.controller)
-                                                 for s in scenarios]).reshape(nb, kernel.N_CTRL)),
-                             _read_only(table))
+    table = first.controller.lookup_table()
+    control = kernel.Control(code(first.controller.kind),
+                             f(np.array([s.controller.parameter_row() for s in scenarios])
+                               .reshape(nb, kernel.N_CTRL)),
+                             _read_only(_EMPTY_TABLE if table is None else table))
     lay = kernel.layout(n, m, c["mass"].shape[1], first.vehicle.n_axles,
                         len(c["susp_axle"]), len(pts), len(first.vehicle.bodies))
     return Assembled(lay, deck, car, control, first.solver.convective, mid, pts,
@@ -400,22 +376,3 @@ def _read_only(table: np.ndarray) -> np.ndarray:
     return table
 
 
-def controller_params(controller: object) -> np.ndarray:
-    """The kernel's parameter row for one controller."""
-    p = np.zeros(kernel.N_CTRL)
-    kind = getattr(controller, "kind", "passive")
-    if kind == "passive":
-        return p
-    p[kernel.C_LIMIT] = controller.force_limit
-    p[kernel.C_TAU] = controller.time_constant
-    p[kernel.C_SIGNAL] = 0.0 if getattr(controller, "signal", "suspension") == "suspension" else 1.0
-    if kind == "skyhook":
-        p[kernel.C_G1] = controller.sky_damping
-    elif kind == "pd":
-        p[kernel.C_G1] = controller.kp
-        p[kernel.C_G2] = controller.kd
-    elif kind == "fuzzy":
-        p[kernel.C_INV_ESCALE] = 1.0 / controller.error_scale
-        p[kernel.C_INV_DESCALE] = 1.0 / controller.rate_scale
-        p[kernel.C_USCALE] = controller.force_scale
-    return p

@@ -33,12 +33,19 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
-# controller kinds (the order of vbi.engine.assemble.CONTROLLER_CODES)
-PASSIVE, SKYHOOK, PD, FUZZY = 0, 1, 2, 3
-# controller parameter columns
-# (the fuzzy input scales are stored as their reciprocals: multiplications in the loop)
-C_LIMIT, C_TAU, C_SIGNAL, C_G1, C_G2, C_INV_ESCALE, C_INV_DESCALE, C_USCALE = range(8)
-N_CTRL = 8
+from vbi.control import PD as PD_LAW
+from vbi.control import Fuzzy, Skyhook, code
+from vbi.control.base import ROW_LIMIT, ROW_SIGNAL, ROW_SIZE, ROW_TAU
+
+# controller kinds: a law's code is its place in the registry vbi.control.LAWS
+PASSIVE, SKYHOOK, PD, FUZZY = (code(kind) for kind in ("passive", "skyhook", "pd", "fuzzy"))
+# controller parameter columns: the shared ones, then each law's own (its ROW)
+C_LIMIT, C_TAU, C_SIGNAL, N_CTRL = ROW_LIMIT, ROW_TAU, ROW_SIGNAL, ROW_SIZE
+SKY_DAMPING = Skyhook.column("sky_damping")
+PD_KP, PD_KD = PD_LAW.column("kp"), PD_LAW.column("kd")
+# the fuzzy input scales travel as their reciprocals: multiplications in the loop
+FZ_INV_ERROR, FZ_INV_RATE, FZ_FORCE_SCALE = (
+    Fuzzy.column(n) for n in ("inverse_error_scale", "inverse_rate_scale", "force_scale"))
 # history channels
 H_MID_DISP, H_MID_ACC, H_BODY_DISP, H_BODY_ACC, H_CONTACT, H_FORCE = range(6)
 N_HIST = 6
@@ -484,12 +491,12 @@ def _command(kind, row, at, table, r, rd, y, yd):
         e = -y
         de = -yd
     if kind == SKYHOOK:
-        u = -row[at + C_G1] * yd
+        u = -row[at + SKY_DAMPING] * yd
     elif kind == PD:
-        u = row[at + C_G1] * e + row[at + C_G2] * de
+        u = row[at + PD_KP] * e + row[at + PD_KD] * de
     else:
-        u = row[at + C_USCALE] * surface_lookup(table, e * row[at + C_INV_ESCALE],
-                                                de * row[at + C_INV_DESCALE])
+        u = row[at + FZ_FORCE_SCALE] * surface_lookup(table, e * row[at + FZ_INV_ERROR],
+                                                      de * row[at + FZ_INV_RATE])
     lim = row[at + C_LIMIT]
     return _clip(u, -lim, lim)
 
