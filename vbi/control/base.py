@@ -181,6 +181,14 @@ class Controller:
         y : body displacement [m]
         yd : body velocity [m/s]
         """
+        on_suspension = getattr(self, "signal", "suspension") == "suspension"
+        e, de = (-np.asarray(r), -np.asarray(rd)) if on_suspension else (-np.asarray(y),
+                                                                         -np.asarray(yd))
+        limit = self.force_limit  # a law without one (passive) overrides command
+        return np.clip(self._law(e, de, np.asarray(yd)), -limit, limit)
+
+    def _law(self, e: np.ndarray, de: np.ndarray, yd: np.ndarray) -> np.ndarray:
+        """The force before saturation [N] from the error, its rate and the body velocity."""
         raise NotImplementedError
 
     def structure(self) -> tuple:
@@ -212,25 +220,6 @@ class Active(Controller):
                            gain("controller.time_constant", self.time_constant))
         if "signal" in {f.name for f in fields(self)}:  # skyhook's is fixed (the body)
             object.__setattr__(self, "signal", signal(self.signal))
-
-    def command(self, r: ArrayLike, rd: ArrayLike, y: ArrayLike, yd: ArrayLike) -> ArrayLike:
-        """Saturated force command U [N]: the numpy reference of the kernel's switch
-        (scalars, or arrays of samples).
-
-        Parameters
-        ----------
-        r : suspension deflection y - w_c [m]
-        rd : its rate [m/s]
-        y : body displacement [m]
-        yd : body velocity [m/s]
-        """
-        on_suspension = getattr(self, "signal", "suspension") == "suspension"
-        e, de = (-np.asarray(r), -np.asarray(rd)) if on_suspension else (-np.asarray(y),
-                                                                         -np.asarray(yd))
-        return np.clip(self._law(e, de, np.asarray(yd)), -self.force_limit, self.force_limit)
-
-    def _law(self, e: np.ndarray, de: np.ndarray, yd: np.ndarray) -> np.ndarray:
-        raise NotImplementedError
 
     @property
     def lag(self) -> float:
