@@ -15,7 +15,8 @@ import pytest
 import xarray as xr
 from test_report import make_store
 
-from vbi.cli.report import _figure_specs, main, make_plan
+from vbi.analysis.report import _figure_specs, make_plan
+from vbi.cli.report import main
 
 pytestmark = pytest.mark.filterwarnings(
     "ignore::zarr.errors.UnstableSpecificationWarning", "ignore::zarr.errors.ZarrUserWarning"
