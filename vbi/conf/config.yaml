@@ -1,8 +1,9 @@
 # vbi-sweep's primary config. Everything here can be overridden on the command line:
 #   vbi-sweep sweep=smoke bridge.damping=2000 store.path=results/smoke.zarr
 # The physics sections (bridge, vehicle, tmd, controller, solver, output, road) are the
-# single-scenario contract of DESIGN.md; their values here equal vbi.config.DEFAULTS
-# (the paper's case; tests/test_conf.py checks it). See docs/sweep.md.
+# single-scenario contract of DESIGN.md; with the options the defaults list picks they are
+# the paper's case, and the one source of it: vbi.config.DEFAULTS, vbi.model and
+# vbi.vehicle read these files (vbi.defaults; docs/architecture.md). See docs/sweep.md.
 defaults:
   - _self_
   - vehicle: quarter_car     # quarter_car | moving_force | half_car | hslm_a1..a10 | ...
