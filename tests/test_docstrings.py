@@ -23,9 +23,7 @@ MAX_LINES = 80
 MAX_PARAMETERS = 12
 #: numba kernels of vbi/engine, whose arguments are arrays grouped by the kernel's own
 #: named tuples (each is checked to be a kernel: decorated with njit)
-NUMBA_KERNELS = {"force_train_kernel", "_dense_peaks", "_dense_eval", "_vehicle_substeps",
-                 "_deriv", "_dense_track", "_advance", "_rk4_step", "_track_sample",
-                 "_free_exact"}
+NUMBA_KERNELS = {"force_train_kernel", "_advance"}
 #: Known failures in files other engineers own this session (named in the hand-over).
 #: Length or parameter count: (file, function) -> owner; a fixed one fails
 #: test_pending_failures_still_fail, so the list only shrinks.
@@ -47,10 +45,9 @@ UNDOCUMENTED: dict[str, int] = {
     "vbi/design/envelope.py": 5,
     "vbi/design/layout.py": 4,
     "vbi/design/optimise.py": 7,
-    "vbi/engine/assemble.py": 27,
-    "vbi/engine/batch.py": 12,
+    "vbi/engine/assemble.py": 24,
+    "vbi/engine/batch.py": 1,
     "vbi/engine/free.py": 25,
-    "vbi/engine/kernel.py": 78,
     "vbi/engine/moving_force.py": 40,
     "vbi/engine/phase_rhs.py": 14,
     "vbi/engine/reference.py": 19,
