@@ -74,11 +74,21 @@ class Location:
         return fsspec.filesystem(self.protocol)
 
     def key(self, name: str) -> str:
-        """The filesystem path of the store key ``name``."""
+        """The filesystem path of the store key ``name``.
+
+        Parameters
+        ----------
+        name : a key relative to the store (``daf/zarr.json``); empty for the store itself
+        """
         return f"{self.root}/{name}" if name else self.root
 
     def sibling(self, name: str) -> str:
-        """The filesystem path of ``name`` beside the store (same folder or prefix)."""
+        """The filesystem path of ``name`` beside the store (same folder or prefix).
+
+        Parameters
+        ----------
+        name : a file name (``.sweep.zarr.lock``)
+        """
         return f"{self.root.rsplit('/', 1)[0]}/{name}"
 
     def name(self) -> str:
@@ -86,7 +96,12 @@ class Location:
         return self.root.rstrip("/").rsplit("/", 1)[-1]
 
     def display(self, path: str) -> str:
-        """A filesystem path as a URL a user can paste."""
+        """A filesystem path as a URL a user can paste.
+
+        Parameters
+        ----------
+        path : a path of this location's filesystem
+        """
         return path if self.local else f"{self.protocol}://{path.lstrip('/')}"
 
     # -- single keys -----------------------------------------------------------------------
@@ -98,17 +113,32 @@ class Location:
         return fs.exists(self.root) and (not fs.isdir(self.root) or bool(fs.ls(self.root)))
 
     def isdir(self, name: str) -> bool:
-        """Whether the key prefix ``name`` holds anything (an array's folder)."""
+        """Whether the key prefix ``name`` holds anything (an array's folder).
+
+        Parameters
+        ----------
+        name : a key prefix relative to the store
+        """
         if self.local:
             return Path(self.key(name)).is_dir()
         return self.fs.isdir(self.key(name))
 
     def read(self, name: str) -> bytes | None:
-        """The bytes of key ``name``; None if it is absent (or unreadable)."""
+        """The bytes of key ``name``; None if it is absent (or unreadable).
+
+        Parameters
+        ----------
+        name : a key relative to the store
+        """
         return read_path(self, self.key(name))
 
     def read_many(self, names: Iterable[str]) -> dict[str, bytes | None]:
-        """Several keys at once (concurrently on object stores)."""
+        """Several keys at once (concurrently on object stores): key -> bytes or None.
+
+        Parameters
+        ----------
+        names : keys relative to the store
+        """
         names = list(names)
         if self.local or not names:
             return {n: self.read(n) for n in names}
@@ -116,7 +146,13 @@ class Location:
         return {n: found.get(self.key(n)) for n in names}
 
     def write(self, name: str, data: bytes) -> None:
-        """Replace key ``name`` (atomically on a local disk: a temporary file renamed)."""
+        """Replace key ``name`` (atomically on a local disk: a temporary file renamed).
+
+        Parameters
+        ----------
+        name : a key relative to the store
+        data : its new bytes
+        """
         if self.local:
             target = Path(self.key(name))
             target.parent.mkdir(parents=True, exist_ok=True)
@@ -127,7 +163,12 @@ class Location:
             self.fs.pipe_file(self.key(name), data)
 
     def delete(self, names: Iterable[str]) -> None:
-        """Delete keys (absent ones are fine; one batch request on object stores)."""
+        """Delete keys (absent ones are fine; one batch request on object stores).
+
+        Parameters
+        ----------
+        names : keys relative to the store
+        """
         paths = [self.key(name) for name in names]
         if self.local or len(paths) < 2:
             for path in paths:
@@ -137,7 +178,12 @@ class Location:
                 self.fs.rm(paths)
 
     def list(self, prefix: str) -> list[str]:
-        """Store keys (relative to the store) under ``prefix``."""
+        """Store keys (relative to the store) under ``prefix``, sorted.
+
+        Parameters
+        ----------
+        prefix : a key prefix relative to the store (empty: every key)
+        """
         if self.local:
             folder = Path(self.key(prefix))
             return sorted(str(p.relative_to(self.root)) for p in folder.rglob("*")
@@ -151,13 +197,23 @@ class Location:
 
     # -- Zarr ------------------------------------------------------------------------------
     def zarr_store(self, read_only: bool = False) -> Any:
-        """A store for Zarr's and xarray's synchronous API (a path string when local)."""
+        """A store for Zarr's and xarray's synchronous API (a path string when local).
+
+        Parameters
+        ----------
+        read_only : open it read-only
+        """
         if self.local:
             return self.root
         return self._fsspec_store(read_only)
 
     async def async_store(self, read_only: bool = False) -> Any:
-        """A Zarr store for :func:`run_async` coroutines."""
+        """A Zarr store for :func:`run_async` coroutines.
+
+        Parameters
+        ----------
+        read_only : open it read-only
+        """
         import zarr.storage
 
         if self.local:
@@ -176,7 +232,13 @@ class Location:
 
 
 def read_path(location: Location, path: str) -> bytes | None:
-    """The bytes at filesystem path ``path`` of the location's filesystem; None if absent."""
+    """The bytes at filesystem path ``path`` of the location's filesystem; None if absent.
+
+    Parameters
+    ----------
+    location : whose filesystem
+    path : a path of that filesystem
+    """
     try:
         if location.local:
             return Path(path).read_bytes()
@@ -186,7 +248,13 @@ def read_path(location: Location, path: str) -> bytes | None:
 
 
 def delete_path(location: Location, path: str) -> None:
-    """Delete one file (absent is fine)."""
+    """Delete one file (absent is fine).
+
+    Parameters
+    ----------
+    location : whose filesystem
+    path : a path of that filesystem
+    """
     try:
         if location.local:
             Path(path).unlink()
@@ -197,7 +265,14 @@ def delete_path(location: Location, path: str) -> None:
 
 
 def create_path(location: Location, path: str, data: bytes) -> bool:
-    """Atomically create ``path`` holding ``data``; False if it exists already."""
+    """Atomically create ``path`` holding ``data``; False if it exists already.
+
+    Parameters
+    ----------
+    location : whose filesystem
+    path : a path of that filesystem
+    data : the new file's bytes
+    """
     if location.local:
         try:
             fd = os.open(path, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o644)
@@ -220,7 +295,13 @@ def create_path(location: Location, path: str, data: bytes) -> bool:
 
 
 def age(location: Location, path: str) -> float:
-    """Seconds since ``path`` was last modified (FileNotFoundError if absent)."""
+    """Seconds since ``path`` was last modified (FileNotFoundError if absent).
+
+    Parameters
+    ----------
+    location : whose filesystem
+    path : a path of that filesystem
+    """
     if location.local:
         modified = Path(path).stat().st_mtime
     else:
@@ -323,6 +404,10 @@ def run_async(coroutine: Coroutine[Any, Any, Any]) -> Any:
     """Run a coroutine on this process's store event loop and return its result.
 
     Safe from any thread, also one whose own loop is running (a notebook).
+
+    Parameters
+    ----------
+    coroutine : the coroutine to run
     """
     return asyncio.run_coroutine_threadsafe(coroutine, _loop()).result()
 

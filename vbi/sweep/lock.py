@@ -73,7 +73,12 @@ class Owner:
 
 
 def lock_path(store_path: str | os.PathLike) -> Path | str:
-    """The lock file of the store at ``store_path`` (a Path, or a URL on an object store)."""
+    """The lock file of the store at ``store_path`` (a Path, or a URL on an object store).
+
+    Parameters
+    ----------
+    store_path : the store's local path or URL
+    """
     where = locate(store_path)
     if where.local:
         path = Path(where.root).absolute()

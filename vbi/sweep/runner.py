@@ -288,7 +288,12 @@ def run(plan: Plan, client: Any, config: Mapping[str, Any],
 
 def workers_in_process(client: Any) -> bool:
     """Whether every worker of a ``distributed.Client`` runs in this process (then a
-    ``memory://`` store is visible to the tasks)."""
+    ``memory://`` store is visible to the tasks).
+
+    Parameters
+    ----------
+    client : a ``distributed.Client`` (anything else counts as not in process)
+    """
     try:
         pids = client.run(os.getpid).values()
         return bool(pids) and all(pid == os.getpid() for pid in pids)
