@@ -22,6 +22,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from vbi.defaults import option
 from vbi.errors import ConfigError, check_number
 
 GRAVITY = 9.81  # m/s^2
@@ -118,6 +119,10 @@ class Body:
         return self.pitch_inertia is not None
 
 
+#: the paper's quarter car (vbi/conf/vehicle/quarter_car.yaml): the defaults below read it
+_PAPER_CAR = option("vehicle", "quarter_car")
+
+
 @dataclass(frozen=True)
 class VehicleMatrices:
     """The vehicle's linear form (see the module docstring); A axles, D dofs, S suspensions.
@@ -170,9 +175,10 @@ class Vehicle:
     """
 
     model: str = "quarter_car"
-    speed: float = 90.0
-    axles: tuple[Axle, ...] = (Axle(0.0, None, Suspension(85439.6, 2219.6)),)
-    bodies: tuple[Body, ...] = (Body(2172.0, (0,)),)
+    speed: float = _PAPER_CAR["speed"]
+    axles: tuple[Axle, ...] = (Axle(0.0, None, Suspension(_PAPER_CAR["stiffness"],
+                                                          _PAPER_CAR["damping"])),)
+    bodies: tuple[Body, ...] = (Body(_PAPER_CAR["mass"], (0,)),)
 
     def __post_init__(self) -> None:
         if not isinstance(self.model, str) or not self.model:
@@ -182,11 +188,15 @@ class Vehicle:
         object.__setattr__(self, "bodies", tuple(self.bodies))
         _check(self)
         object.__setattr__(self, "_matrices", _matrices(self))
+        # asked once per scenario by every batch (its structure check, its static load)
+        object.__setattr__(self, "_structure", _structure(self._matrices, len(self.axles)))
+        object.__setattr__(self, "_weight", float(self._matrices.load.sum()))
 
     # -- the first wave's models ------------------------------------------------------
     @classmethod
-    def quarter_car(cls, mass: float = 2172.0, stiffness: float = 85439.6,
-                    damping: float = 2219.6, speed: float = 90.0,
+    def quarter_car(cls, mass: float = _PAPER_CAR["mass"],
+                    stiffness: float = _PAPER_CAR["stiffness"],
+                    damping: float = _PAPER_CAR["damping"], speed: float = _PAPER_CAR["speed"],
                     model: str = "quarter_car") -> Vehicle:
         """One body of ``mass`` [kg] on one suspension (k [N/m], c [N s/m])."""
         mass = check_number("vehicle.mass", mass)
@@ -194,7 +204,7 @@ class Vehicle:
         return cls(model, speed, (Axle(0.0, None, susp),), (Body(mass, (0,)),))
 
     @classmethod
-    def moving_force(cls, mass: float = 2172.0, speed: float = 90.0,
+    def moving_force(cls, mass: float = _PAPER_CAR["mass"], speed: float = _PAPER_CAR["speed"],
                      model: str = "moving_force") -> Vehicle:
         """The weight m g [N] of ``mass`` as one moving force."""
         mass = check_number("vehicle.mass", mass)
@@ -226,7 +236,7 @@ class Vehicle:
     @property
     def weight(self) -> float:
         """Total static load [N]."""
-        return float(self.loads.sum())
+        return self._weight  # type: ignore[attr-defined]
 
     @property
     def mass(self) -> float:
@@ -273,10 +283,13 @@ class Vehicle:
 
     def structure(self) -> tuple:
         """What scenarios of one batch must share (the kernel's array shapes and flags)."""
-        return (self.n_axles, self.matrices.n_dofs,
-                tuple(self.matrices.lower_is_contact.tolist()),
-                tuple(map(tuple, self.matrices.body_dofs.tolist())),
-                tuple(self.matrices.suspension_axle.tolist()))
+        return self._structure  # type: ignore[attr-defined]
+
+
+def _structure(mat: VehicleMatrices, n_axles: int) -> tuple:
+    """(axles, dofs, lower_is_contact, body_dofs, suspension_axle) as hashable tuples."""
+    return (n_axles, mat.n_dofs, tuple(mat.lower_is_contact.tolist()),
+            tuple(map(tuple, mat.body_dofs.tolist())), tuple(mat.suspension_axle.tolist()))
 
 
 def _check(v: Vehicle) -> None:
