@@ -8,7 +8,10 @@ S3 on a moto server):
   file:///abs/x.zarr` reports it (it said "no such file");
 - a `memory://` store with an in-process client: a run interrupted after two chunks, then
   rerun, equals a local run array for array; its lock refuses a second writer; a deleted
-  chunk is refused by `open_store` in one line naming it and recomputed by a rerun.
+  chunk is refused by `open_store` in one line naming it and recomputed by a rerun;
+- an object-store template copy cut short (as `store.write_template` leaves it on a kill:
+  the attributes' copy there, the root `zarr.json` and some arrays' metadata not yet) is
+  completed by the next run, which then equals the local run.
 """
 
 from __future__ import annotations
@@ -125,3 +128,26 @@ def test_memory_store_resumes_locks_and_checks_like_a_local_one(client, referenc
     again = _sweep(url, client)
     assert again.chunks_run == 1 and any("daf/c/0/0 is missing" in r for r in again.repaired)
     np.testing.assert_array_equal(open_store(url)["daf"].values, theirs["daf"].values)
+
+
+def test_an_interrupted_template_copy_is_completed_by_the_next_run(client, reference):
+    url, root = "memory://vbi-tests/t.zarr", "/vbi-tests/t.zarr"
+    fs = fsspec.filesystem("memory")
+    config = _config(url)
+    plan = build_plan(config, file_option_loader())
+    from vbi.sweep import store
+
+    ds, encoding = store.template(plan.grid, store.root_attributes(resolved_config(config),
+                                                                   plan.spec()))
+    store.write_template(url, ds, encoding)
+    for key in ("zarr.json", "daf/zarr.json", "status/zarr.json"):  # not copied yet
+        fs.rm(f"{root}/{key}")
+    summary = _sweep(url, client)
+    assert summary.pending == 0 and summary.chunks_skipped == 0
+    assert {"zarr.json (missing or wrong; rebuilt from the template)",
+            "daf/zarr.json (missing or wrong; rebuilt from the template)"} <= set(
+        summary.repaired)
+    theirs = xr.open_zarr(reference)
+    ours = open_store(url, hashes=True)
+    for name in theirs.data_vars:
+        np.testing.assert_array_equal(ours[name].values, theirs[name].values, err_msg=name)

@@ -340,7 +340,9 @@ def prepare_store(plan: Plan, in_process: bool = False) -> tuple[Plan, dict[str,
                               "store.mode=overwrite only replaces sweep stores") from None
     if found is not None:
         store.check_compatible(path, found, plan.spec())
-        missing = store.missing_variables(path, plan.grid)
+        # a store with chunk records is this version's: a variable missing there is damage
+        # (or an object-store template copy cut short), which check_store rebuilds
+        missing = [] if store.has_records(found) else store.missing_variables(path, plan.grid)
         if missing and not (store.read_status(path) != STATUS_PENDING).all():
             raise ConfigError("store.path", path, f"was written by an older vbi (no "
                               f"{', '.join(missing)}); finish it with that version, or "
