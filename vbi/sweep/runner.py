@@ -298,7 +298,12 @@ def run(plan: Plan, client: Any, config: Mapping[str, Any],
 
 def workers_in_process(client: Any) -> bool:
     """Whether every worker of a ``distributed.Client`` runs in this process (then a
-    ``memory://`` store is visible to the tasks)."""
+    ``memory://`` store is visible to the tasks).
+
+    Parameters
+    ----------
+    client : a ``distributed.Client`` (anything else counts as not in process)
+    """
     try:
         pids = client.run(os.getpid).values()
         return bool(pids) and all(pid == os.getpid() for pid in pids)
@@ -335,7 +340,9 @@ def prepare_store(plan: Plan, in_process: bool = False) -> tuple[Plan, dict[str,
                               "store.mode=overwrite only replaces sweep stores") from None
     if found is not None:
         store.check_compatible(path, found, plan.spec())
-        missing = store.missing_variables(path, plan.grid)
+        # a store with chunk records is this version's: a variable missing there is damage
+        # (or an object-store template copy cut short), which check_store rebuilds
+        missing = [] if store.has_records(found) else store.missing_variables(path, plan.grid)
         if missing and not (store.read_status(path) != STATUS_PENDING).all():
             raise ConfigError("store.path", path, f"was written by an older vbi (no "
                               f"{', '.join(missing)}); finish it with that version, or "
