@@ -144,8 +144,18 @@ class Smooth:
         """Fastest excitation at ``speed`` [rad/s]: none."""
         return 0.0
 
+    def harmonics(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """No component: empty (n [cycle/m], amplitude [m], phase [rad])."""
+        empty = np.zeros(0)
+        return empty, empty.copy(), empty.copy()
+
     def evaluate(self, x: np.ndarray | float) -> tuple[np.ndarray, np.ndarray]:
-        """(r(x), r'(x)) = (0, 0)."""
+        """(r(x), r'(x)) = (0, 0).
+
+        Parameters
+        ----------
+        x : positions along the road [m]
+        """
         zero = np.zeros_like(np.asarray(x, dtype=np.float64))
         return zero, zero.copy()
 
@@ -175,8 +185,18 @@ class Harmonic:
         """Excitation at ``speed`` [m/s]: 2 pi v / wavelength [rad/s]."""
         return 2.0 * math.pi * speed / self.wavelength
 
+    def harmonics(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The one component as r = A cos(2 pi n x + phase): (n [cycle/m], A [m], phase [rad])."""
+        return (np.array([1.0 / self.wavelength]), np.array([float(self.amplitude)]),
+                np.array([-0.5 * math.pi]))
+
     def evaluate(self, x: np.ndarray | float) -> tuple[np.ndarray, np.ndarray]:
-        """(r(x) [m], r'(x) [1]), exact."""
+        """(r(x) [m], r'(x) [1]), exact.
+
+        Parameters
+        ----------
+        x : positions along the road [m]
+        """
         k = 2.0 * math.pi / self.wavelength
         x = np.asarray(x, dtype=np.float64)
         return self.amplitude * np.sin(k * x), self.amplitude * k * np.cos(k * x)
@@ -258,6 +278,12 @@ class ISO8608:
         amplitude = np.sqrt(2.0 * self.psd(n) / ROAD_PERIOD)
         phase = 2.0 * math.pi * np.random.Generator(np.random.PCG64(self.seed)).random(k.size)
         return k, amplitude, phase
+
+    def harmonics(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The superposition as r = sum A cos(2 pi n x + phase): (n [cycle/m], A [m], phase
+        [rad]); the table is this sum at its grid points."""
+        k, amplitude, phase = self.components()
+        return k / ROAD_PERIOD, amplitude, phase
 
     def table(self, x_start: float | None = None, x_end: float | None = None) -> ProfileTable:
         """One whole period tabulated by inverse FFT (the arguments only check the stretch)."""

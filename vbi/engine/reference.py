@@ -8,6 +8,14 @@ z_1..z_m]; M q'' + C(t) q' + K(t) q = F(t) + B(t) U(t). Each axle's contact elem
 (tyre, or the suspension itself without a wheel) joins the vehicle to the deck while
 that axle is on the span and to the rigid road otherwise; the run is integrated piece
 by piece between the axles' entry and exit times, then the free vibration.
+
+On a road profile r(x) (vbi.road) every axle, on the span or not, sees the contact
+displacement deck + r(x_a) and velocity deck rate + v r'(x_a), x_a = v t - offset_a.
+The run then starts at t = -approach / v (first axle at x = -approach) with the
+vehicle in its stationary state on the road alone (vbi.engine.ride.stationary_state,
+passive) and the deck at rest, rides the approach, the span and, after the exit, the
+road beyond it; the samples and peaks cover t >= 0 (the entry onwards), as on a smooth
+road.
 """
 
 from __future__ import annotations
@@ -19,6 +27,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.integrate import solve_ivp
 
+from vbi.engine.ride import road_under_axles, stationary_state
 from vbi.engine.scenario import Scenario
 
 
@@ -132,6 +141,7 @@ def reference_rhs(s: Scenario, t_probe: float | bool | None):
     kind = getattr(ctrl, "kind", "passive")
     tau = getattr(ctrl, "time_constant", 0.0) if kind != "passive" else 0.0
     off_mats = system_matrices(s, None)
+    rough = s.road.kind != "smooth"
 
     def parts(t, state):
         q, qd = state[:dof], state[dof:2 * dof]
@@ -142,6 +152,14 @@ def reference_rhs(s: Scenario, t_probe: float | bool | None):
             mass, kk, cc = system_matrices(s, xs)
         else:
             mass, kk, cc = off_mats
+        road, road_rate = np.zeros(ve.n_axles), np.zeros(ve.n_axles)
+        if rough:
+            road, road_rate = road_under_axles(s.road, ve.speed, ve.offsets, ve.speed * t)
+            for a in range(ve.n_axles):
+                # contact stretch g.q - r: the road pushes the vehicle point up and the
+                # deck under the axle down (g's deck part is -phi on the span)
+                force += (vm.contact_stiffness[a] * road[a] + vm.contact_damping[a]
+                          * road_rate[a]) * _contact_vector(s, a, xs[a])
         phi = np.zeros((ve.n_axles, n))
         dphi = np.zeros((ve.n_axles, n))
         for a in np.flatnonzero(on):
@@ -163,7 +181,7 @@ def reference_rhs(s: Scenario, t_probe: float | bool | None):
         for k, a in enumerate(vm.suspension_axle):
             y, yd = vm.upper[k] @ qv, vm.upper[k] @ qvd
             if vm.lower_is_contact[k]:
-                lo, lod = wc[a], wcd[a]
+                lo, lod = wc[a] + road[a], wcd[a] + road_rate[a]
             else:
                 lo, lod = vm.lower[k] @ qv, vm.lower[k] @ qvd
             r[k], rd[k] = y - lo, yd - lod
@@ -186,11 +204,13 @@ def reference_rhs(s: Scenario, t_probe: float | bool | None):
 
 
 def _pieces(s: Scenario) -> list[tuple[float, float, bool]]:
-    """(start, end, on the span) of each piece of the run."""
+    """(start, end, on the span) of each piece of the run (the approach first on a road)."""
     ve, length = s.vehicle, s.bridge.length
     events = np.unique(np.concatenate([ve.offsets, ve.offsets + length]) / ve.speed)
     pieces = [(float(a), float(b), True) for a, b in itertools.pairwise(events)
               if b - a > 1e-12 * events[-1]]
+    if s.road.kind != "smooth" and s.road.approach > 0:
+        pieces.insert(0, (-s.road.approach / ve.speed, 0.0, False))
     end = float(events[-1])
     if s.free_vibration_time > 0:
         pieces.append((end, end + s.free_vibration_time, False))
@@ -211,12 +231,18 @@ def reference_solve(s: Scenario, samples_per_second: float = 2000.0, rtol: float
     phi_tmd = np.array([br.mode_shapes(t.span_fraction * br.length) for t in s.tmds]).reshape(m, n)
     body_dofs = vm.body_dofs
     state = np.zeros(2 * dof + ns)
+    if s.road.kind != "smooth":
+        start = stationary_state(vm, ve.offsets, s.road, ve.speed, -s.road.approach)
+        state[n:n + d], state[dof + n:dof + n + d] = start[:d], start[d:]
     rec: dict[str, list] = {k: [] for k in ("t", "md", "ma", "pd", "pa", "bd", "ba", "st",
                                             "u", "ts", "body")}
     for t0, t1, on in _pieces(s):
         rhs, parts = reference_rhs(s, 0.5 * (t0 + t1) if on else None)
         sol = solve_ivp(rhs, (t0, t1), state, method="DOP853", rtol=rtol, atol=atol,
                         dense_output=True)
+        if t1 <= 0.0:  # the approach: ridden, not sampled
+            state = sol.y[:, -1]
+            continue
         tt = np.linspace(t0, t1, max(3, int((t1 - t0) * samples_per_second) + 1))
         ys = sol.sol(tt)
         for i, t in enumerate(tt):

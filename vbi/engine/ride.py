@@ -1,0 +1,202 @@
+"""The passive vehicle alone on the road: an exact discrete propagator and its stationary state.
+
+Off the span (the approach before the entry, the ride after the exit) a passive vehicle
+is linear and time invariant: with x = [q, q'] (its 2D dofs and rates, vbi.vehicle) and
+the road r_a(t) = r(x_a(t)) under each axle, ẋ = A x + B0 r + B1 ṙ, where the contact
+element of axle a (stiffness k_a, damping c_a, vehicle point l_a) adds
+M^-1 l_a (k_a r_a + c_a ṙ_a) to the accelerations. Shifting z = x - B1 r removes the rate
+input, ż = A z + (A B1 + B0) r, and over one step h the road under each axle is held as the
+cubic Hermite polynomial of its end values and rates (r, ṙ = v r'): a third-order hold,
+exact for a road that is cubic in time over the step (the table's own interpolant when a
+step crosses one table cell), error O(h^4) otherwise. The step is then
+
+    x1 = Phi x0 + W0 r0 + W1 ṙ0 + W2 r1 + W3 ṙ1,
+
+with Phi = e^{A h} and the W_i from one augmented matrix exponential (Van Loan 1978), as
+Nigam & Jennings (1969) propagate a piecewise-linear load exactly. A step costs a few
+small matrix-vector products, whatever the road's wavelengths: the approach and the ride
+after the exit are nearly free.
+
+The stationary state (a vehicle that has ridden the road forever) is the sum over the
+road's harmonic components of the frequency response, exact for the superposition the
+road is generated from (:func:`stationary_state`).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.linalg import expm
+
+from vbi.vehicle import VehicleMatrices
+
+
+@dataclass(frozen=True)
+class RideSystem:
+    """First-order form of the passive vehicle alone on the road (2D states, A axles).
+
+    a (2D, 2D); b_disp (2D, A) the weight of each axle's road height r_a [m];
+    b_rate (2D, A) the weight of its rate ṙ_a [m/s].
+    """
+
+    a: np.ndarray
+    b_disp: np.ndarray
+    b_rate: np.ndarray
+
+
+@dataclass(frozen=True)
+class RidePropagator:
+    """One exact step of :class:`RideSystem` with a cubic Hermite hold of the road.
+
+    x1 = transition x0 + hold[0] r0 + hold[1] ṙ0 + hold[2] r1 + hold[3] ṙ1; ``step`` [s].
+    """
+
+    step: float
+    transition: np.ndarray  # (2D, 2D)
+    hold: np.ndarray  # (4, 2D, A)
+
+
+def ride_system(matrices: VehicleMatrices) -> RideSystem:
+    """The vehicle alone on the road (passive: internal plus contact elements).
+
+    Parameters
+    ----------
+    matrices : the vehicle's linear form (vbi.vehicle.VehicleMatrices)
+    """
+    d = matrices.n_dofs
+    kk, cc = matrices.rigid_road()
+    inv_m = 1.0 / matrices.mass if d else np.zeros(0)
+    a = np.zeros((2 * d, 2 * d))
+    a[:d, d:] = np.eye(d)
+    a[d:, :d] = -inv_m[:, None] * kk
+    a[d:, d:] = -inv_m[:, None] * cc
+    lm = inv_m[:, None] * matrices.contact.T  # (D, A): M^-1 l_a
+    b_disp = np.zeros((2 * d, matrices.contact.shape[0]))
+    b_rate = np.zeros_like(b_disp)
+    b_disp[d:] = lm * matrices.contact_stiffness
+    b_rate[d:] = lm * matrices.contact_damping
+    return RideSystem(a, b_disp, b_rate)
+
+
+def ride_propagator(system: RideSystem, step: float) -> RidePropagator:
+    """The exact step of ``system`` over ``step`` [s] with a cubic Hermite road hold.
+
+    Parameters
+    ----------
+    system : the vehicle alone on the road (:func:`ride_system`)
+    step : time step h [s], > 0
+    """
+    a, b0, b1 = system.a, system.b_disp, system.b_rate
+    n, na = b0.shape
+    e = a @ b1 + b0  # input of z = x - B1 r
+    # Van Loan: expm([[A h, E h, 0, 0, 0], [0, 0, I h, 0, 0], ...]) has the top row
+    # [Phi, J0 E, J1 E, J2 E, J3 E], J_p = int_0^h e^{A (h - s)} s^p / p! ds
+    size = n + 4 * na
+    big = np.zeros((size, size))
+    big[:n, :n] = a * step
+    big[:n, n:n + na] = e * step
+    for p in range(3):
+        lo = n + p * na
+        big[lo:lo + na, lo + na:lo + 2 * na] = np.eye(na) * step
+    top = expm(big)[:n]
+    phi = top[:, :n]
+    # S_p = int_0^h e^{A (h - s)} (s / h)^p ds E = p! / h^p J_p E
+    s_p = [top[:, n + p * na:n + (p + 1) * na] * (math.factorial(p) / step**p)
+           for p in range(4)]
+    g00 = s_p[0] - 3 * s_p[2] + 2 * s_p[3]  # Hermite basis 1 - 3t^2 + 2t^3
+    g10 = s_p[1] - 2 * s_p[2] + s_p[3]  # t - 2t^2 + t^3 (times h r'0)
+    g01 = 3 * s_p[2] - 2 * s_p[3]  # 3t^2 - 2t^3
+    g11 = -s_p[2] + s_p[3]  # -t^2 + t^3 (times h r'1)
+    # back from z to x = z + B1 r at both ends
+    hold = np.stack([g00 - phi @ b1, step * g10, g01 + b1, step * g11])
+    return RidePropagator(float(step), phi, hold)
+
+
+def ride_step(prop: RidePropagator, state: np.ndarray, r0: np.ndarray, rate0: np.ndarray,
+              r1: np.ndarray, rate1: np.ndarray) -> np.ndarray:
+    """The state [q, q'] one step later.
+
+    Parameters
+    ----------
+    prop : the propagator (:func:`ride_propagator`)
+    state : [q, q'] at the start of the step (2D,)
+    r0, rate0 : road height [m] and rate v r'(x_a) [m/s] under each axle at the start (A,)
+    r1, rate1 : the same at the end of the step (A,)
+    """
+    h = prop.hold
+    return prop.transition @ state + h[0] @ r0 + h[1] @ rate0 + h[2] @ r1 + h[3] @ rate1
+
+
+def road_under_axles(road, speed: float, offsets: np.ndarray,
+                     x_first: np.ndarray | float) -> tuple[np.ndarray, np.ndarray]:
+    """(r_a [m], ṙ_a = v r'(x_a) [m/s]) under each axle, the first one at ``x_first``.
+
+    Parameters
+    ----------
+    road : a profile of vbi.road (``evaluate``)
+    speed : vehicle speed v [m/s]
+    offsets : axle offsets behind the first axle (A,) [m]
+    x_first : position(s) of the first axle [m], shape (T,) or scalar
+    """
+    x = np.asarray(x_first, dtype=float)[..., None] - np.asarray(offsets, dtype=float)
+    r, slope = road.evaluate(x)
+    return r, speed * slope
+
+
+def ride(prop: RidePropagator, road, speed: float, offsets: np.ndarray, x_start: float,
+         n_steps: int, state: np.ndarray) -> np.ndarray:
+    """States [q, q'] (n_steps + 1, 2D) at the step points, the first axle from
+    ``x_start`` [m] onwards at ``speed`` [m/s], starting from ``state``.
+
+    Parameters
+    ----------
+    prop : the propagator of the step (:func:`ride_propagator`)
+    road : a profile of vbi.road
+    speed : vehicle speed v [m/s]
+    offsets : axle offsets behind the first axle (A,) [m]
+    x_start : first axle's position at the first step point [m]
+    n_steps : number of steps
+    state : [q, q'] at the first step point (2D,)
+    """
+    xs = x_start + speed * prop.step * np.arange(n_steps + 1)
+    r, rate = road_under_axles(road, speed, offsets, xs)
+    out = np.empty((n_steps + 1, state.size))
+    out[0] = state
+    for i in range(n_steps):
+        out[i + 1] = ride_step(prop, out[i], r[i], rate[i], r[i + 1], rate[i + 1])
+    return out
+
+
+def stationary_state(matrices: VehicleMatrices, offsets: np.ndarray, road, speed: float,
+                     x_first: float) -> np.ndarray:
+    """State [q, q'] (2D,) of the passive vehicle that has ridden ``road`` forever, when
+    its first axle is at ``x_first`` [m]: the frequency response summed over the road's
+    harmonic components (exact for the superposition; zero on a smooth road).
+
+    Parameters
+    ----------
+    matrices : the vehicle's linear form (vbi.vehicle.VehicleMatrices)
+    offsets : axle offsets behind the first axle (A,) [m]
+    road : a profile of vbi.road (``harmonics``)
+    speed : vehicle speed v [m/s]
+    x_first : position of the first axle [m]
+    """
+    d = matrices.n_dofs
+    n, amplitude, phase = road.harmonics()
+    if d == 0 or n.size == 0:
+        return np.zeros(2 * d)
+    kk, cc = matrices.rigid_road()
+    omega = 2.0 * math.pi * n * speed  # (K,) [rad/s]
+    x_axles = x_first - np.asarray(offsets, dtype=float)
+    # complex road height of component k under axle a: A_k e^{i (2 pi n_k x_a + phi_k)}
+    height = amplitude[:, None] * np.exp(1j * (2.0 * math.pi * n[:, None] * x_axles[None, :]
+                                               + phase[:, None]))  # (K, A)
+    gain = (matrices.contact_stiffness[None, :]
+            + 1j * omega[:, None] * matrices.contact_damping[None, :]) * height  # (K, A)
+    force = gain @ matrices.contact  # (K, D)
+    z = (kk[None] - omega[:, None, None] ** 2 * np.diag(matrices.mass)[None]
+         + 1j * omega[:, None, None] * cc[None])
+    q = np.linalg.solve(z, force[..., None])[..., 0]  # (K, D)
+    return np.concatenate([q.real.sum(axis=0), (1j * omega[:, None] * q).real.sum(axis=0)])
