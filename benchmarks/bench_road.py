@@ -1,7 +1,10 @@
 """Road profile cost: building an ISO 8608 table (inverse FFT, per seed) and evaluating
 r, r' by cubic Hermite interpolation (numba, per call) against a plain sum of cosines over
-the same components (numpy, the direct form of the harmonic superposition), measured in
-the same run, interleaved, best of N.
+the same components (numpy, the direct form of the harmonic superposition); then the
+vehicle alone on the road (vbi.engine.ride): the stationary start and the exact ride of
+the 100 m approach at one step per table cell, against one smooth-road scenario of the
+paper's case in a batch of 200 (run_batch), all measured in the same run, interleaved,
+best of N.
 
     python benchmarks/bench_road.py            # default band [0.011, 2.83] cycle/m
     python benchmarks/bench_road.py --quick
@@ -16,6 +19,9 @@ import time
 
 import numpy as np
 
+from vbi.config import PAPER_TMD_DEVICES, scenario_from_config
+from vbi.engine import run_batch
+from vbi.engine.ride import ride_propagator, ride_system, ride_table, stationary_state
 from vbi.road import ISO8608, ROAD_PERIOD, hermite_many
 
 
@@ -45,15 +51,39 @@ def main() -> None:
         arg = 2 * np.pi * np.outer(xs, k / ROAD_PERIOD) + phase
         return (amplitude * np.cos(arg)).sum(axis=1)
 
+    speed = 30.0
+    smooth = [scenario_from_config({"vehicle": {"speed": float(v)},
+                                    "tmd": {"devices": PAPER_TMD_DEVICES}})
+              for v in np.linspace(10.0, 200.0, 200)]
+    run_batch(smooth[:2])  # compile / load the numba cache
+    vm = smooth[0].vehicle.matrices
+    offsets = smooth[0].vehicle.offsets
+    prop = ride_propagator(ride_system(vm), table.dx / speed)
+    n_approach = round(road.approach / table.dx)
+    start = stationary_state(vm, offsets, road, speed, -road.approach)
+
+    def approach():
+        return ride_table(prop.transition, prop.hold, start, table.x0, table.dx, table.period,
+                          table.values, table.slopes, speed, offsets, -road.approach,
+                          prop.step, n_approach)
+
+    approach()  # compile
     seeds = iter(range(1, 10**6))
     rows = {"table build (per seed)": [], "hermite eval (per point)": [],
-            "cosine sum (per point)": []}
+            "cosine sum (per point)": [], "stationary start (per scenario)": [],
+            "100 m approach ride (per scenario)": [],
+            "smooth scenario, batch of 200 (per scenario)": []}
     for _ in range(repeat):  # interleaved
         rows["table build (per seed)"].append(
             best(lambda: ISO8608(road_class="C", seed=next(seeds)).table(), 1))
         rows["hermite eval (per point)"].append(best(lambda: hermite_many(
             table.x0, table.dx, table.period, table.values, table.slopes, x), 1) / x.size)
         rows["cosine sum (per point)"].append(best(direct, 1) / xs.size)
+        rows["stationary start (per scenario)"].append(best(
+            lambda: stationary_state(vm, offsets, road, speed, -road.approach), 1))
+        rows["100 m approach ride (per scenario)"].append(best(approach, 1))
+        rows["smooth scenario, batch of 200 (per scenario)"].append(
+            best(lambda: run_batch(smooth), 1) / len(smooth))
     print(f"ISO 8608 C, band {road.band} cycle/m: {k.size} components, table of "
           f"{table.values.size} points (dx = {table.dx:.4g} m, {2 * table.values.nbytes / 1e6:.2f}"
           " MB with slopes)")
@@ -61,6 +91,11 @@ def main() -> None:
         print(f"  {name:26s} best {min(values) * 1e6:10.3f} us")
     ratio = min(rows["cosine sum (per point)"]) / min(rows["hermite eval (per point)"])
     print(f"  cosine sum / hermite per point: {ratio:.0f}x")
+    smooth_cost = min(rows["smooth scenario, batch of 200 (per scenario)"])
+    for name in ("stationary start (per scenario)", "100 m approach ride (per scenario)"):
+        print(f"  {name} / smooth scenario: {min(rows[name]) / smooth_cost:.3f}x "
+              f"({n_approach} exact steps at {speed:g} m/s)" if "ride" in name else
+              f"  {name} / smooth scenario: {min(rows[name]) / smooth_cost:.3f}x")
     # check they agree (the table is the sum at its grid, Hermite in between)
     r_table, _ = table(xs)
     print(f"  max |hermite - cosine sum| = {np.max(np.abs(r_table - direct())):.2e} m "

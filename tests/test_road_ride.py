@@ -35,6 +35,7 @@ from vbi.engine.ride import (
     ride,
     ride_propagator,
     ride_system,
+    ride_table,
     road_under_axles,
     stationary_state,
 )
@@ -174,3 +175,16 @@ def test_smooth_road_reference_is_unchanged():
                         samples_per_second=200.0, rtol=1e-8, atol=1e-12)
     for name in ("midspan_disp_max", "midspan_acc_max", "body_disp_max", "body_acc_max"):
         assert a.peaks[name] == b.peaks[name]
+
+
+def test_compiled_ride_equals_the_numpy_one():
+    vehicle = scenario_from_config({"vehicle": HALF_CAR}).vehicle
+    road = ISO8608("D", seed=5)
+    table = road.table()
+    prop = ride_propagator(ride_system(vehicle.matrices), 2.5 * table.dx / vehicle.speed)
+    start = stationary_state(vehicle.matrices, vehicle.offsets, road, vehicle.speed, -50.0)
+    want = ride(prop, road, vehicle.speed, vehicle.offsets, -50.0, 400, start)[-1]
+    got = ride_table(prop.transition, prop.hold, start, table.x0, table.dx, table.period,
+                     table.values, table.slopes, vehicle.speed, vehicle.offsets, -50.0,
+                     prop.step, 400)
+    np.testing.assert_allclose(got, want, rtol=1e-12, atol=1e-12 * np.abs(want).max())

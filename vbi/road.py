@@ -282,8 +282,7 @@ class ISO8608:
     def harmonics(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The superposition as r = sum A cos(2 pi n x + phase): (n [cycle/m], A [m], phase
         [rad]); the table is this sum at its grid points."""
-        k, amplitude, phase = self.components()
-        return k / ROAD_PERIOD, amplitude, phase
+        return _iso_harmonics(self.road_class, self.seed, self.band)
 
     def table(self, x_start: float | None = None, x_end: float | None = None) -> ProfileTable:
         """One whole period tabulated by inverse FFT (the arguments only check the stretch)."""
@@ -296,6 +295,17 @@ class ISO8608:
     def evaluate(self, x: np.ndarray | float) -> tuple[np.ndarray, np.ndarray]:
         """(r(x) [m], r'(x) [1]) through the table (see :meth:`table`)."""
         return self.table()(x)
+
+
+@functools.lru_cache(maxsize=TABLE_CACHE)
+def _iso_harmonics(road_class: str, seed: int,
+                   band: tuple[float, float]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(n [cycle/m], amplitude [m], phase [rad]) of one road, built once per process."""
+    k, amplitude, phase = ISO8608(road_class, seed, band).components()
+    out = (k / ROAD_PERIOD, amplitude, phase)
+    for a in out:
+        a.flags.writeable = False
+    return out
 
 
 @functools.lru_cache(maxsize=TABLE_CACHE)

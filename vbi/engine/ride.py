@@ -27,9 +27,11 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 from scipy.linalg import expm
 
+from vbi.road import hermite
 from vbi.vehicle import VehicleMatrices
 
 
@@ -169,6 +171,55 @@ def ride(prop: RidePropagator, road, speed: float, offsets: np.ndarray, x_start:
     return out
 
 
+@numba.njit(cache=True)
+def ride_table(transition: np.ndarray, hold: np.ndarray, state: np.ndarray, x0: float,
+               dx: float, period: float, values: np.ndarray, slopes: np.ndarray,
+               speed: float, offsets: np.ndarray, x_start: float, step: float,
+               n_steps: int) -> np.ndarray:
+    """The state [q, q'] after ``n_steps`` exact steps on a tabulated road (numba; the
+    compiled form of :func:`ride`, allocation-free inside the loop).
+
+    Parameters
+    ----------
+    transition, hold : the propagator's arrays (:class:`RidePropagator`)
+    state : [q, q'] at the start (2D,)
+    x0, dx, period, values, slopes : the road's table (vbi.road.ProfileTable) [m], [1]
+    speed : vehicle speed v [m/s]
+    offsets : axle offsets behind the first axle (A,) [m]
+    x_start : first axle's position at the start [m]
+    step : time step h [s] of the propagator
+    n_steps : number of steps
+    """
+    na = offsets.size
+    n = state.size
+    r0 = np.empty(na)
+    d0 = np.empty(na)
+    r1 = np.empty(na)
+    d1 = np.empty(na)
+    x = state.copy()
+    y = np.empty(n)
+    for a in range(na):
+        r0[a], d0[a] = hermite(x0, dx, period, values, slopes, x_start - offsets[a])
+        d0[a] *= speed
+    for i in range(n_steps):
+        xf = x_start + speed * step * (i + 1)
+        for a in range(na):
+            r1[a], d1[a] = hermite(x0, dx, period, values, slopes, xf - offsets[a])
+            d1[a] *= speed
+        for j in range(n):
+            acc = 0.0
+            for k in range(n):
+                acc += transition[j, k] * x[k]
+            for a in range(na):
+                acc += (hold[0, j, a] * r0[a] + hold[1, j, a] * d0[a] + hold[2, j, a] * r1[a]
+                        + hold[3, j, a] * d1[a])
+            y[j] = acc
+        x, y = y, x
+        for a in range(na):
+            r0[a], d0[a] = r1[a], d1[a]
+    return x
+
+
 def stationary_state(matrices: VehicleMatrices, offsets: np.ndarray, road, speed: float,
                      x_first: float) -> np.ndarray:
     """State [q, q'] (2D,) of the passive vehicle that has ridden ``road`` forever, when
@@ -187,16 +238,32 @@ def stationary_state(matrices: VehicleMatrices, offsets: np.ndarray, road, speed
     n, amplitude, phase = road.harmonics()
     if d == 0 or n.size == 0:
         return np.zeros(2 * d)
-    kk, cc = matrices.rigid_road()
-    omega = 2.0 * math.pi * n * speed  # (K,) [rad/s]
+    system = ride_system(matrices)
+    # x = Re sum_k (i w_k - A)^-1 (B0 + i w_k B1) u_k, in A's eigenbasis: one division per
+    # component and state instead of one solve per component (a damped A is diagonalisable)
+    lam, vec = np.linalg.eig(system.a)
+    w_disp = np.linalg.solve(vec, system.b_disp)
+    w_rate = np.linalg.solve(vec, system.b_rate)
     x_axles = x_first - np.asarray(offsets, dtype=float)
-    # complex road height of component k under axle a: A_k e^{i (2 pi n_k x_a + phi_k)}
-    height = amplitude[:, None] * np.exp(1j * (2.0 * math.pi * n[:, None] * x_axles[None, :]
-                                               + phase[:, None]))  # (K, A)
-    gain = (matrices.contact_stiffness[None, :]
-            + 1j * omega[:, None] * matrices.contact_damping[None, :]) * height  # (K, A)
-    force = gain @ matrices.contact  # (K, D)
-    z = (kk[None] - omega[:, None, None] ** 2 * np.diag(matrices.mass)[None]
-         + 1j * omega[:, None, None] * cc[None])
-    q = np.linalg.solve(z, force[..., None])[..., 0]  # (K, D)
-    return np.concatenate([q.real.sum(axis=0), (1j * omega[:, None] * q).real.sum(axis=0)])
+    modal = _stationary_sum(n, amplitude, phase, speed, x_axles, w_disp, w_rate, lam)
+    return (vec @ modal).real
+
+
+@numba.njit(cache=True)
+def _stationary_sum(n: np.ndarray, amplitude: np.ndarray, phase: np.ndarray, speed: float,
+                    x_axles: np.ndarray, w_disp: np.ndarray, w_rate: np.ndarray,
+                    lam: np.ndarray) -> np.ndarray:
+    """sum_k (i w_k - lam)^-1 (W0 + i w_k W1) u_k in the eigenbasis (numba: K components)."""
+    out = np.zeros(lam.size, dtype=np.complex128)
+    u = np.empty(x_axles.size, dtype=np.complex128)
+    for k in range(n.size):
+        omega = 2.0 * math.pi * n[k] * speed
+        for a in range(x_axles.size):
+            theta = 2.0 * math.pi * n[k] * x_axles[a] + phase[k]
+            u[a] = amplitude[k] * complex(math.cos(theta), math.sin(theta))
+        for j in range(lam.size):
+            acc = 0j
+            for a in range(x_axles.size):
+                acc += (w_disp[j, a] + 1j * omega * w_rate[j, a]) * u[a]
+            out[j] += acc / (1j * omega - lam[j])
+    return out
