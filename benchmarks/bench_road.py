@@ -34,10 +34,30 @@ def best(fn, repeat):
     return min(times)
 
 
+def step_multipliers() -> None:
+    """On-span RK4 steps if the road's fastest rate joins the accuracy rates (30 steps per
+    period), against the smooth road's: the paper's case, class C."""
+    from vbi.engine.assemble import _columns, _rates
+
+    print("on-span steps, road rate joined / smooth (paper's case, class C):")
+    for n_modes in (2, 10):
+        for upper in (2.83, 0.5):
+            row = []
+            for v in (10.0, 30.0, 90.0, 200.0):
+                s = scenario_from_config({"bridge": {"n_modes": n_modes},
+                                          "vehicle": {"speed": v},
+                                          "tmd": {"devices": PAPER_TMD_DEVICES}})
+                smooth_rate = _rates(_columns([s]), True, True)[0]
+                road_rate = ISO8608("C", 0, (0.011, upper)).rate(v)
+                row.append(f"{v:g} m/s {max(1.0, road_rate / smooth_rate):6.1f}x")
+            print(f"  {n_modes:2d} modes, band to {upper:4g} cycle/m: " + "  ".join(row))
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true")
     args = parser.parse_args()
+    step_multipliers()
     repeat = 3 if args.quick else 7
     road = ISO8608(road_class="C", seed=0)
     table = road.table()
