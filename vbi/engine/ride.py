@@ -39,8 +39,11 @@ from vbi.vehicle import VehicleMatrices
 class RideSystem:
     """First-order form of the passive vehicle alone on the road (2D states, A axles).
 
-    a (2D, 2D); b_disp (2D, A) the weight of each axle's road height r_a [m];
-    b_rate (2D, A) the weight of its rate ṙ_a [m/s].
+    Parameters
+    ----------
+    a : state matrix A (2D, 2D) [1/s, 1/s^2]
+    b_disp : weight B0 (2D, A) of each axle's road height r_a [m]
+    b_rate : weight B1 (2D, A) of each axle's road rate ṙ_a [m/s]
     """
 
     a: np.ndarray
@@ -50,9 +53,14 @@ class RideSystem:
 
 @dataclass(frozen=True)
 class RidePropagator:
-    """One exact step of :class:`RideSystem` with a cubic Hermite hold of the road.
+    """One exact step of :class:`RideSystem` with a cubic Hermite hold of the road:
+    x1 = transition x0 + hold[0] r0 + hold[1] ṙ0 + hold[2] r1 + hold[3] ṙ1.
 
-    x1 = transition x0 + hold[0] r0 + hold[1] ṙ0 + hold[2] r1 + hold[3] ṙ1; ``step`` [s].
+    Parameters
+    ----------
+    step : time step h [s]
+    transition : e^{A h} (2D, 2D)
+    hold : (4, 2D, A) weights of r0 [m], ṙ0 [m/s], r1 [m], ṙ1 [m/s]
     """
 
     step: float
@@ -253,7 +261,16 @@ def stationary_state(matrices: VehicleMatrices, offsets: np.ndarray, road, speed
 def _stationary_sum(n: np.ndarray, amplitude: np.ndarray, phase: np.ndarray, speed: float,
                     x_axles: np.ndarray, w_disp: np.ndarray, w_rate: np.ndarray,
                     lam: np.ndarray) -> np.ndarray:
-    """sum_k (i w_k - lam)^-1 (W0 + i w_k W1) u_k in the eigenbasis (numba: K components)."""
+    """sum_k (i w_k - lam)^-1 (W0 + i w_k W1) u_k in the eigenbasis (numba: K components).
+
+    Parameters
+    ----------
+    n, amplitude, phase : the road's components (K,) [cycle/m], [m], [rad]
+    speed : vehicle speed v [m/s]
+    x_axles : the axles' positions (A,) [m]
+    w_disp, w_rate : B0 and B1 in the eigenbasis (2D, A)
+    lam : eigenvalues of A (2D,) [1/s]
+    """
     out = np.zeros(lam.size, dtype=np.complex128)
     u = np.empty(x_axles.size, dtype=np.complex128)
     for k in range(n.size):
