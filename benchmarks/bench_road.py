@@ -9,6 +9,9 @@ best of N.
     python benchmarks/bench_road.py            # default band [0.011, 2.83] cycle/m
     python benchmarks/bench_road.py --quick
 
+It first prints the on-span step multipliers (the road's rate joined to the accuracy
+rates) and what the road needs in an RK4 step (sampled peaks against the exact ride).
+
 One core: set NUMBA_NUM_THREADS=1 OMP_NUM_THREADS=1 to be sure.
 """
 
@@ -21,8 +24,16 @@ import numpy as np
 
 from vbi.config import PAPER_TMD_DEVICES, scenario_from_config
 from vbi.engine import run_batch
-from vbi.engine.ride import ride_propagator, ride_system, ride_table, stationary_state
+from vbi.engine.ride import (
+    ride,
+    ride_propagator,
+    ride_system,
+    ride_table,
+    road_under_axles,
+    stationary_state,
+)
 from vbi.road import ISO8608, ROAD_PERIOD, hermite_many
+from vbi.vehicle import Vehicle
 
 
 def best(fn, repeat):
@@ -53,11 +64,52 @@ def step_multipliers() -> None:
             print(f"  {n_modes:2d} modes, band to {upper:4g} cycle/m: " + "  ".join(row))
 
 
+def sampling_study(speed: float = 30.0, distance: float = 100.0) -> None:
+    """What bounds the step when the road is in the RK4 step: the quarter car alone on a
+    class C road (seed 1, default band), RK4 with the road at its stage times, against the
+    exact ride (vbi.engine.ride at a quarter table cell); errors of the sampled peaks and
+    the RMS of the body acceleration, and of the body displacement peak."""
+    car = Vehicle.quarter_car(speed=speed)
+    road = ISO8608("C", 1)
+    system = ride_system(car.matrices)
+    start = stationary_state(car.matrices, car.offsets, road, speed, 0.0)
+    h = road.table().dx / speed / 4
+    n = round(distance / speed / h)
+    exact = ride(ride_propagator(system, h), road, speed, car.offsets, 0.0, n, start)
+
+    def deriv(t, x):
+        r, rate = road_under_axles(road, speed, car.offsets, speed * t)
+        return system.a @ x + system.b_disp @ r + system.b_rate @ rate
+
+    acc = np.array([deriv(i * h, x)[1] for i, x in enumerate(exact)])
+    peak, rms, disp = np.abs(acc).max(), np.sqrt(np.mean(acc**2)), np.abs(exact[:, 0]).max()
+    print(f"RK4 with the road in the step, quarter car at {speed:g} m/s over {distance:g} m, "
+          f"class C (exact body acc peak {peak:.3f} m/s^2, RMS {rms:.3f}):")
+    top = road.rate(speed)
+    for spp in (30, 16, 8, 4, 2, 1):
+        steps = int(np.ceil(distance / speed * spp * top / (2 * np.pi)))
+        dt = distance / speed / steps
+        x, got, sq, got_disp = start.copy(), 0.0, 0.0, 0.0
+        for i in range(steps):
+            t = i * dt
+            k1 = deriv(t, x)
+            k2 = deriv(t + dt / 2, x + dt / 2 * k1)
+            k3 = deriv(t + dt / 2, x + dt / 2 * k2)
+            k4 = deriv(t + dt, x + dt * k3)
+            x = x + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+            a = deriv(t + dt, x)[1]
+            got, sq, got_disp = max(got, abs(a)), sq + a * a, max(got_disp, abs(x[0]))
+        print(f"  {spp:3g} steps per period of 2 pi v n_upper ({steps:5d} steps): body acc peak "
+              f"{got / peak - 1:+.4f}, RMS {np.sqrt(sq / steps) / rms - 1:+.4f}, body disp peak "
+              f"{got_disp / disp - 1:+.1e}")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true")
     args = parser.parse_args()
     step_multipliers()
+    sampling_study()
     repeat = 3 if args.quick else 7
     road = ISO8608(road_class="C", seed=0)
     table = road.table()
