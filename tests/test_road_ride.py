@@ -17,7 +17,10 @@ a road profile, against closed forms and an independent tight-tolerance integrat
   the ride after the exit) on a stiff short bridge: the body displacement peak over a
   harmonic road is the transmissibility at r = 2 within 0.5 % (r = 0.5 and 1 with
   VBI_SLOW=1: about a minute on a shared core);
-- a smooth road leaves the reference path's zero-road arithmetic unchanged (exact).
+- a smooth road leaves the reference path's zero-road arithmetic unchanged (exact);
+- with VBI_SLOW=1: the coupled run on a road is the smooth run plus the vehicle alone on
+  the road plus the deck driven by that ride's contact force (first-order superposition,
+  the design that would keep the span cheap) within 2e-3 of the peaks.
 """
 
 from __future__ import annotations
@@ -188,3 +191,57 @@ def test_compiled_ride_equals_the_numpy_one():
                      table.values, table.slopes, vehicle.speed, vehicle.offsets, -50.0,
                      prop.step, 400)
     np.testing.assert_allclose(got, want, rtol=1e-12, atol=1e-12 * np.abs(want).max())
+
+
+@SLOW
+def test_superposition_of_the_ride_on_the_smooth_run():
+    """The design that would keep a rough road cheap on the span (docs/roughness.md): the
+    coupled run on a road equals the smooth-road run plus the vehicle alone on the road
+    plus the deck driven by that ride's contact force, to first order; measured against the
+    reference path on a 25 m bridge (3 modes) at 30 m/s, class C to 1 cycle/m: body and
+    mid-span accelerations and displacements within 2e-3 of their peaks (about 40 s)."""
+    speed = 30.0
+    car = Vehicle.quarter_car(speed=speed)
+    road = ISO8608("C", seed=2, band=(0.011, 1.0), approach=0.0)
+    bridge = Bridge(length=25.0, youngs_modulus=3.5e10, second_moment=1.3901,
+                    mass_per_length=18358.0, damping=None, damping_ratio=0.03, n_modes=3)
+    solver = Solver(free_vibration=0.0)
+    kw = {"samples_per_second": 2000.0, "rtol": 1e-9, "atol": 1e-13}
+    rough = reference_solve(Scenario(bridge=bridge, vehicle=car, road=road, solver=solver), **kw)
+    smooth = reference_solve(Scenario(bridge=bridge, vehicle=car, solver=solver), **kw)
+    start = stationary_state(car.matrices, car.offsets, road, speed, 0.0)
+    ride_sol = dop853_ride(car, road, 0.0, speed * rough.time[-1], start)
+    system = ride_system(car.matrices)
+    kc, cc = car.matrices.contact_stiffness[0], car.matrices.contact_damping[0]
+    nm, cm = bridge.modal_mass, bridge.modal_dampings
+    km = nm * bridge.angular_frequencies**2
+    n = bridge.n_modes
+
+    def ride_parts(t):
+        x = ride_sol.sol(t)
+        r, rate = road_under_axles(road, speed, car.offsets, speed * t)
+        acc = (system.a @ x + system.b_disp @ r + system.b_rate @ rate)[1]
+        force = kc * (x[0] - r[0]) + cc * (x[1] - rate[0])  # on the deck, upward
+        return x, acc, force
+
+    def deck_rhs(t, z):
+        phi = bridge.mode_shapes(speed * t) if speed * t < bridge.length else np.zeros(n)
+        force = ride_parts(t)[2]
+        return np.concatenate([z[n:], (phi * force - cm * z[n:] - km * z[:n]) / nm])
+
+    deck = solve_ivp(deck_rhs, (0.0, rough.time[-1]), np.zeros(2 * n), method="DOP853",
+                     rtol=1e-9, atol=1e-15, dense_output=True, max_step=1e-3)
+    mid = bridge.mode_shapes(bridge.length / 2)
+    parts = [ride_parts(t) for t in rough.time]
+    z = deck.sol(rough.time)
+    pairs = {
+        "body_acc": (rough.body_acc, smooth.body_acc + np.array([p[1] for p in parts])),
+        "body_disp": (rough.body_disp, smooth.body_disp + np.array([p[0][0] for p in parts])),
+        "midspan_disp": (rough.midspan_disp, smooth.midspan_disp + mid @ z[:n]),
+        "midspan_acc": (rough.midspan_acc, smooth.midspan_acc + np.array(
+            [mid @ deck_rhs(t, z[:, i])[n:] for i, t in enumerate(rough.time)])),
+    }
+    for name, (want, got) in pairs.items():
+        assert np.max(np.abs(got - want)) < 2e-3 * np.max(np.abs(want)), name
+    # the road matters: without it the deck acceleration is another number
+    assert np.max(np.abs(rough.midspan_acc)) > 1.2 * np.max(np.abs(smooth.midspan_acc))
