@@ -18,9 +18,9 @@ One core: set NUMBA_NUM_THREADS=1 OMP_NUM_THREADS=1 to be sure.
 from __future__ import annotations
 
 import argparse
-import time
 
 import numpy as np
+from _timing import best_of
 
 from vbi.config import PAPER_TMD_DEVICES, scenario_from_config
 from vbi.engine import run_batch
@@ -34,15 +34,6 @@ from vbi.engine.ride import (
 )
 from vbi.road import ISO8608, ROAD_PERIOD, hermite_many
 from vbi.vehicle import Vehicle
-
-
-def best(fn, repeat):
-    times = []
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - t0)
-    return min(times)
 
 
 def step_multipliers() -> None:
@@ -147,15 +138,15 @@ def main() -> None:
             "smooth scenario, batch of 200 (per scenario)": []}
     for _ in range(repeat):  # interleaved
         rows["table build (per seed)"].append(
-            best(lambda: ISO8608(road_class="C", seed=next(seeds)).table(), 1))
-        rows["hermite eval (per point)"].append(best(lambda: hermite_many(
+            best_of(lambda: ISO8608(road_class="C", seed=next(seeds)).table(), 1))
+        rows["hermite eval (per point)"].append(best_of(lambda: hermite_many(
             table.x0, table.dx, table.period, table.values, table.slopes, x), 1) / x.size)
-        rows["cosine sum (per point)"].append(best(direct, 1) / xs.size)
-        rows["stationary start (per scenario)"].append(best(
+        rows["cosine sum (per point)"].append(best_of(direct, 1) / xs.size)
+        rows["stationary start (per scenario)"].append(best_of(
             lambda: stationary_state(vm, offsets, road, speed, -road.approach), 1))
-        rows["100 m approach ride (per scenario)"].append(best(approach, 1))
+        rows["100 m approach ride (per scenario)"].append(best_of(approach, 1))
         rows["smooth scenario, batch of 200 (per scenario)"].append(
-            best(lambda: run_batch(smooth), 1) / len(smooth))
+            best_of(lambda: run_batch(smooth), 1) / len(smooth))
     print(f"ISO 8608 C, band {road.band} cycle/m: {k.size} components, table of "
           f"{table.values.size} points (dx = {table.dx:.4g} m, {2 * table.values.nbytes / 1e6:.2f}"
           " MB with slopes)")

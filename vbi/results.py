@@ -8,10 +8,17 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 import yaml
 
-from vbi.engine import BatchResult, Scenario
-
-if TYPE_CHECKING:  # xarray loads lazily: sweep workers need only the names below
+if TYPE_CHECKING:  # xarray and the engine load lazily: analysis reads only the names below
     import xarray as xr
+
+    from vbi.engine import BatchResult, Scenario
+
+#: a scenario's ``status`` in a sweep store (int8, one byte per scenario), by name
+STATUS: dict[str, int] = {"pending": 0, "done": 1, "failed": 2}
+STATUS_PENDING, STATUS_DONE, STATUS_FAILED = STATUS["pending"], STATUS["done"], STATUS["failed"]
+STATUS_ATTRS: dict[str, Any] = {"units": "1", "long_name": "scenario status",
+                                "flag_values": list(STATUS.values()),
+                                "flag_meanings": " ".join(STATUS)}
 
 # name: (units, long_name)
 PEAKS: dict[str, tuple[str, str]] = {
@@ -41,6 +48,10 @@ BODY_PEAKS: dict[str, tuple[str, str]] = {
     "body_pitch_max": ("rad", "max abs pitch of each body (NaN: the body does not pitch)"),
     "body_pitch_acc_max": ("rad/s^2", "max abs pitch acceleration of each body"),
 }
+#: with the per-body peaks (dim ``body``)
+BODY_RMS: dict[str, tuple[str, str]] = {
+    "body_bounce_acc_rms": ("m/s^2", "rms bounce acceleration of each body during the crossing"),
+}
 TMD_PEAKS: dict[str, tuple[str, str]] = {
     "tmd_stroke_max": ("m", "max abs TMD displacement relative to the deck over the run"),
 }
@@ -59,6 +70,14 @@ HISTORIES: dict[str, tuple[str, str]] = {
     "actuator_force": ("N", "actuator force on the body"),
     "tmd_disp": ("m", "TMD mass displacement"),
 }
+#: every body, axle and suspension (dims (time, body|axle|suspension)) of a vehicle with
+#: more than one of any; HISTORIES keep the first of each under the quarter car's names
+VEHICLE_HISTORIES: dict[str, tuple[str, str, str]] = {
+    "body_bounce": ("body", "m", "bounce of each vehicle body"),
+    "body_bounce_acc": ("body", "m/s^2", "bounce acceleration of each vehicle body"),
+    "axle_contact_disp": ("axle", "m", "deck displacement under each axle (0 off the span)"),
+    "suspension_actuator_force": ("suspension", "N", "actuator force of each suspension"),
+}
 MODAL: dict[str, tuple[str, str]] = {
     "frequency": ("Hz", "bridge natural frequency f_j"),
     "critical_speed_paper": ("m/s", "critical speed 2 f_j L (paper Eq. 5)"),
@@ -70,20 +89,34 @@ COORDS: dict[str, tuple[str, str]] = {
     "tmd_index": ("1", "TMD number in the layout"),
     "point": ("1", "deck output point x / L"),
     "body": ("1", "vehicle body number"),
+    "axle": ("1", "axle number, front first"),
+    "suspension": ("1", "suspension (actuator) number"),
 }
-ALL_VARIABLES = {**PEAKS, **POINT_PEAKS, **ENVELOPES, **BODY_PEAKS, **TMD_PEAKS, **TMD_CONSTANTS,
-                 **HISTORIES, **MODAL, **COORDS}
+ALL_VARIABLES = {**PEAKS, **POINT_PEAKS, **ENVELOPES, **BODY_PEAKS, **BODY_RMS, **TMD_PEAKS,
+                 **TMD_CONSTANTS, **HISTORIES,
+                 **{k: v[1:] for k, v in VEHICLE_HISTORIES.items()}, **MODAL, **COORDS}
 
 
 def attrs(name: str) -> dict[str, str]:
-    """``units`` and ``long_name`` of a contract variable."""
+    """``units`` and ``long_name`` of a contract variable.
+
+    Parameters
+    ----------
+    name : a variable of the contract
+    """
     units, long_name = ALL_VARIABLES[name]
     return {"units": units, "long_name": long_name}
 
 
 def tmd_constants(scenarios: Sequence[Scenario], width: int) -> dict[str, np.ndarray]:
     """``tmd_mass``, ``tmd_stiffness``, ``tmd_damping`` of each scenario, shape
-    (len(scenarios), width), NaN past a scenario's last device."""
+    (len(scenarios), width), NaN past a scenario's last device.
+
+    Parameters
+    ----------
+    scenarios : the scenarios
+    width : number of TMD slots (the most devices of any scenario)
+    """
     out = {name: np.full((len(scenarios), width), np.nan) for name in TMD_CONSTANTS}
     for b, s in enumerate(scenarios):
         for k, t in enumerate(s.tmds):
@@ -94,7 +127,12 @@ def tmd_constants(scenarios: Sequence[Scenario], width: int) -> dict[str, np.nda
 
 
 def modal_dataset(scenario: Scenario) -> xr.Dataset:
-    """frequency(mode) and both critical-speed definitions."""
+    """frequency(mode) and both critical-speed definitions.
+
+    Parameters
+    ----------
+    scenario : the scenario (its bridge)
+    """
     import xarray as xr
 
     br = scenario.bridge
@@ -112,14 +150,34 @@ def modal_dataset(scenario: Scenario) -> xr.Dataset:
 
 
 def per_body(scenario: Scenario) -> bool:
-    """Whether a scenario's dataset carries the per-body peaks (several bodies or pitch)."""
+    """Whether a scenario's dataset carries the per-body peaks (several bodies or pitch).
+
+    Parameters
+    ----------
+    scenario : the scenario (its vehicle)
+    """
     vm = scenario.vehicle.matrices
     return len(vm.body_dofs) > 1 or bool((vm.body_dofs[:, 1] >= 0).any())
 
 
+def per_part_histories(scenario: Scenario) -> bool:
+    """Whether a scenario's histories carry VEHICLE_HISTORIES (more than one body, axle or
+    suspension)."""
+    vm = scenario.vehicle.matrices
+    return max(len(vm.body_dofs), scenario.vehicle.n_axles, len(vm.suspension_axle)) > 1
+
+
 def scenario_dataset(scenario: Scenario, result: BatchResult, index: int,
                      resolved: dict[str, Any] | None = None) -> xr.Dataset:
-    """One scenario of a batch result as a Dataset following the contract."""
+    """One scenario of a batch result as a Dataset following the contract.
+
+    Parameters
+    ----------
+    scenario : the scenario
+    result : the batch's result
+    index : the scenario's place in the batch
+    resolved : its resolved config, stored in the attrs (None: not stored)
+    """
     import xarray as xr
 
     ds = modal_dataset(scenario)
@@ -140,6 +198,9 @@ def scenario_dataset(scenario: Scenario, result: BatchResult, index: int,
         ds = ds.assign_coords(body=("body", np.arange(nbody), attrs("body")))
         for k, name in enumerate(BODY_PEAKS):
             ds[name] = ("body", result.body_peaks[index, :, k], attrs(name))
+        if result.body_bounce_acc_rms is not None:
+            ds["body_bounce_acc_rms"] = ("body", result.body_bounce_acc_rms[index],
+                                         attrs("body_bounce_acc_rms"))
     ds["tmd_span_fraction"] = ("tmd_index", np.array([t.span_fraction for t in scenario.tmds]),
                                {"units": "1", "long_name": "TMD position x / L"})
     ds["speed_parameter"] = xr.DataArray(
@@ -147,16 +208,20 @@ def scenario_dataset(scenario: Scenario, result: BatchResult, index: int,
         attrs={"units": "1", "long_name": "speed parameter alpha = v / (2 f_1 L)"},
     )
     ds["status"] = xr.DataArray(
-        np.int8(1 if result.ok[index] else 2),
-        attrs={"long_name": "scenario status", "flag_values": [0, 1, 2],
-               "flag_meanings": "pending done failed"},
-    )
+        np.int8(STATUS_DONE if result.ok[index] else STATUS_FAILED), attrs=dict(STATUS_ATTRS))
     if result.time is not None:
         t = result.time[index]
         ds = ds.assign_coords(time=("time", t, attrs("time")))
         for name, series in result.histories.items():
             ds[name] = ("time", series[index], attrs(name))
         ds["tmd_disp"] = (("tmd_index", "time"), result.tmd_disp[index], attrs("tmd_disp"))
+        if result.vehicle_histories is not None and per_part_histories(scenario):
+            for name, series in result.vehicle_histories.items():
+                dim = VEHICLE_HISTORIES[name][0]
+                values = series[index]
+                if dim not in ds.coords:
+                    ds = ds.assign_coords({dim: (dim, np.arange(values.shape[1]), attrs(dim))})
+                ds[name] = (("time", dim), values, attrs(name))
     if resolved is not None:
         ds.attrs["config"] = yaml.safe_dump(resolved, sort_keys=False)
     from vbi import __version__

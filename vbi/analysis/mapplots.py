@@ -126,19 +126,31 @@ def plot_map(
     """
     if da.ndim != 2:
         raise ValueError(f"a map needs exactly 2 dimensions, got {list(da.dims)}")
-    ydim, xdim = (str(d) for d in da.dims)
     fig, ax = _figure_and_axes(ax, (7.5, 4.8))
     mesh = _mesh(ax, da, cmap=cmap, vmin=vmin, vmax=vmax)
     _mask_cells(ax, da, complete)
-    ax.set_xlabel(dim_label(da, xdim))
-    ax.set_ylabel(dim_label(da, ydim))
-    fig.colorbar(mesh, ax=ax, label=short_label(da))
-    ax.set_title(short_title(title if title is not None else map_title(da), 60), fontsize=10)
+    _label_map(fig, ax, da, mesh, short_label(da),
+               short_title(title if title is not None else map_title(da), 60), 10)
     return fig
 
 
+def _label_map(fig: Figure, ax: Axes, da: xr.DataArray, mesh: Any, colorbar_label: str,
+               title: str, fontsize: float) -> None:
+    """Axis labels from the map's (y, x) dims, the colorbar and the title."""
+    ydim, xdim = (str(d) for d in da.dims)
+    ax.set_xlabel(dim_label(da, xdim))
+    ax.set_ylabel(dim_label(da, ydim))
+    fig.colorbar(mesh, ax=ax, label=colorbar_label)
+    ax.set_title(title, fontsize=fontsize)
+
+
 def map_title(da: xr.DataArray) -> str:
-    """Variable title plus what was selected and what was maxed over."""
+    """Variable title plus what was selected and what was maxed over.
+
+    Parameters
+    ----------
+    da : the mapped array (its attrs say what was selected and maxed over)
+    """
     title = title_of(da)
     notes = []
     if da.attrs.get("selection"):
@@ -211,11 +223,7 @@ def plot_speed_map(
         psel = {**dict(sel or {}), **labels}
         mark_critical_speeds(ax, ds, float(speeds.min()), float(speeds.max()), store_modes(ds), psel)
         if limit is not None and part.shape[0] > 1 and np.isfinite(part.values).any():
-            xs = speeds if _axis(part, speed_dim)[1] is None else np.arange(speeds.size)
-            ys = np.arange(part.shape[0]) if _axis(part, y)[1] is not None else coord_values(part, y).astype(float)
-            cs = ax.contour(xs, ys, np.asarray(part.values, float), levels=[limit], colors="white",
-                            linewidths=1.5, linestyles="-.")
-            cs.set_gid("limit")
+            _limit_contour(ax, part, speeds, speed_dim, y, limit)
         if labels:
             ax.set_title(", ".join(value_text(d, v) for d, v in labels.items()), fontsize=9, loc="left")
         if is_bottom(axes, ax):
@@ -226,6 +234,25 @@ def plot_speed_map(
     cbar = fig.colorbar(mesh, ax=axes, label=short_label(ds[var], var), shrink=0.9)
     if limit is not None:
         cbar.ax.axhline(limit, color="white", lw=1.5, ls="-.")
+    notes = _speed_map_notes(ds, sel, reduced, complete)
+    fig.suptitle(short_title(f"{title_of(ds[var], var)}" + (f" ({'; '.join(notes)})" if notes else ""), 110),
+                 fontsize=10)
+    return fig
+
+
+def _limit_contour(ax: Axes, part: xr.DataArray, speeds: np.ndarray, speed_dim: str, y: str,
+                   limit: float) -> None:
+    """The limit as a white dash-dotted contour over one panel's cells."""
+    xs = speeds if _axis(part, speed_dim)[1] is None else np.arange(speeds.size)
+    ys = np.arange(part.shape[0]) if _axis(part, y)[1] is not None else coord_values(part, y).astype(float)
+    cs = ax.contour(xs, ys, np.asarray(part.values, float), levels=[limit], colors="white",
+                    linewidths=1.5, linestyles="-.")
+    cs.set_gid("limit")
+
+
+def _speed_map_notes(ds: xr.Dataset, sel: Mapping[str, Any] | None, reduced: Sequence[str],
+                     complete: xr.DataArray) -> list[str]:
+    """What the title says beside the variable: selection, reduction, gaps, 2 f_1 L."""
     notes = [value_text(k, v) for k, v in (sel or {}).items()]
     red = [d for d in reduced if d != "tmd_index"]
     if red:
@@ -235,9 +262,19 @@ def plot_speed_map(
     v1 = first_critical_speed(ds, sel)
     if v1 is not None:
         notes.append(f"2f₁L = {v1:.1f} m/s")
-    fig.suptitle(short_title(f"{title_of(ds[var], var)}" + (f" ({'; '.join(notes)})" if notes else ""), 110),
-                 fontsize=10)
-    return fig
+    return notes
+
+
+def _cell_text(v: float, units: str, ref: float | None, at: float) -> str:
+    """A map cell's value, its change from the baseline ``ref`` and the speed ``at``."""
+    if not np.isfinite(v):
+        return "pending"
+    text = f"{v:.4g} {units}".replace(" -", "")
+    if ref is not None and ref != 0:
+        text += "\n(baseline)" if v == ref else f"\n{100 * (v - ref) / ref:+.2f} %"
+    if np.isfinite(at):
+        text += f"\nat {at:.1f} m/s"
+    return text
 
 
 def plot_category_map(
@@ -301,33 +338,26 @@ def plot_category_map(
         cbar_label = f"{short_label(da)} (colour from {vmin:g})"
         norm = (values - vmin) / max(vmax - vmin, 1e-300)
     _mask_cells(ax, da, complete)
+    units = units_text(da.attrs.get("units"))
     for i in range(ny):
         for j in range(nx):
-            v = values[i, j]
-            if not np.isfinite(v):
-                text = "pending"
-            else:
-                text = f"{v:.4g} {units_text(da.attrs.get('units'))}".replace(" -", "")
-                if ref is not None and ref != 0:
-                    same = v == ref
-                    text += "\n(baseline)" if same else f"\n{100 * (v - ref) / ref:+.2f} %"
-                if where is not None:
-                    at = float(where.values[i, j])
-                    if np.isfinite(at):
-                        text += f"\nat {at:.1f} m/s"
+            at = float(where.values[i, j]) if where is not None else float("nan")
+            text = _cell_text(values[i, j], units, ref, at)
             dark = bool(np.isfinite(norm[i, j]) and norm[i, j] > 0.6)
             ax.text(j, i, text, ha="center", va="center", fontsize=8,
                     color="white" if dark else "black", gid="cell-value")
-    ydim, xdim = (str(d) for d in da.dims)
-    ax.set_xlabel(dim_label(da, xdim))
-    ax.set_ylabel(dim_label(da, ydim))
-    fig.colorbar(mesh, ax=ax, label=cbar_label)
-    ax.set_title(short_title(f"{short_label(da)}: " + map_title(da), 55), fontsize=9)
+    _label_map(fig, ax, da, mesh, cbar_label,
+               short_title(f"{short_label(da)}: " + map_title(da), 55), 9)
     return fig
 
 
 def change_limits(values: np.ndarray) -> float:
-    """Symmetric colour limit [%]: the 95 % quantile of |change|, at least 1 %."""
+    """Symmetric colour limit [%]: the 95 % quantile of |change|, at least 1 %.
+
+    Parameters
+    ----------
+    values : changes [%] (NaN ignored)
+    """
     finite = np.abs(values[np.isfinite(values)])
     q = float(np.quantile(finite, CHANGE_QUANTILE)) if finite.size else 0.0
     return max(q, MIN_CHANGE_LIMIT)

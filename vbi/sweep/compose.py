@@ -254,7 +254,12 @@ def _one_line(message: str) -> str:
 
 
 def _culprit(overrides: Sequence[str], user: Sequence[str], config_name: str) -> str:
-    """The first user override whose addition makes composition fail."""
+    """The first user override whose addition makes composition fail (or the primary
+    config itself)."""
+    try:
+        _compose([], config_name)
+    except Exception:
+        return f"--config-name {config_name}"
     for i in range(1, len(overrides) + 1):
         try:
             _compose(overrides[:i], config_name)
@@ -340,18 +345,6 @@ def to_container(cfg: Any) -> dict[str, Any]:
     return out
 
 
-def hydra_node(cfg: Any) -> dict[str, Any]:
-    """The composed ``hydra`` node (unresolved: runtime paths belong to a Hydra run).
-
-    Parameters
-    ----------
-    cfg : what :func:`compose_config` returned
-    """
-    from omegaconf import OmegaConf
-
-    return OmegaConf.to_container(cfg.hydra, resolve=False) if "hydra" in cfg else {}
-
-
 def option_loader() -> Any:
     """``(group, option) -> section`` through Hydra's config repository (every directory
     of the session's search path)."""
@@ -371,6 +364,13 @@ def option_loader() -> Any:
             raise ConfigError(f"sweep.axes.{group}", option, f"no option {option!r} in "
                               f"conf/{group} (available: {', '.join(options)}; add your own "
                               f"as DIR/{group}/{option}.yaml with --config-dir DIR)")
+        # a plain option file (no defaults list, no package header) is its own section:
+        # read it from the repository (~5x faster than composing the whole config, which
+        # an axis of ten vehicles otherwise pays ten times); anything else is composed
+        found = loader.repository.load_config(f"{group}/{option}")
+        if (found is not None and not found.defaults_list
+                and found.header.get("package") in (None, "")):
+            return OmegaConf.to_container(found.config, resolve=True)
         cfg = _compose([f"{group}={option}"])
         return OmegaConf.to_container(cfg[group], resolve=True)
 

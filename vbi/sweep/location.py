@@ -12,13 +12,14 @@ fsspec's config files), never from the sweep config, which is copied into the st
 
 Exclusive create (the lock, see :mod:`vbi.sweep.lock`) is ``O_CREAT | O_EXCL`` on a local
 disk and fsspec's ``pipe_file(mode="create")`` elsewhere: a conditional put with
-``If-None-Match: *`` on S3 (AWS, and servers that implement it, such as moto and MinIO),
-``ifGenerationMatch=0`` on Google Cloud Storage, a check under the interpreter lock for
-``memory://``. Protocols without such a primitive are refused.
+``If-None-Match: *`` on S3 (AWS, and servers that implement it, such as moto), gcsfs's own
+create on Google Cloud Storage, a check-and-create in one process for ``memory://``. A
+filesystem package without its own create mode is refused (:func:`locate`).
 
 Asynchronous Zarr calls (a task's concurrent writes, the chunk checks) run on one event
-loop per process in a daemon thread (:func:`run_async`), so object-store connections are
-reused from task to task; the synchronous Zarr API (xarray, status reads) uses Zarr's own.
+loop per process in a daemon thread (:func:`run_async`); the synchronous Zarr API (xarray,
+status reads) uses Zarr's own. Both reach an object store through the process's one fsspec
+filesystem, so its connections are reused from task to task.
 """
 
 from __future__ import annotations
@@ -68,6 +69,8 @@ class Location:
         """The (synchronous, cached) fsspec filesystem of a non-local store."""
         import fsspec
 
+        if self.protocol in REMOTE:  # other processes write the store: no stale listings
+            return fsspec.filesystem(self.protocol, use_listings_cache=False)
         return fsspec.filesystem(self.protocol)
 
     def key(self, name: str) -> str:
@@ -151,29 +154,25 @@ class Location:
         """A store for Zarr's and xarray's synchronous API (a path string when local)."""
         if self.local:
             return self.root
-        from zarr.storage import FsspecStore
-
-        return FsspecStore.from_url(self.url, read_only=read_only)
+        return self._fsspec_store(read_only)
 
     async def async_store(self, read_only: bool = False) -> Any:
-        """A Zarr store for :func:`run_async` coroutines (one per location and process)."""
+        """A Zarr store for :func:`run_async` coroutines."""
         import zarr.storage
 
         if self.local:
             return zarr.storage.LocalStore(self.root, read_only=read_only)
-        cache_key = (os.getpid(), self.url, read_only)
-        store = _ASYNC_STORES.get(cache_key)
-        if store is None:
-            options: dict[str, Any] = {"skip_instance_cache": True}
-            if self.protocol in REMOTE:
-                options["loop"] = asyncio.get_running_loop()
-            store = zarr.storage.FsspecStore.from_url(self.url, storage_options=options,
-                                                      read_only=read_only)
-            _ASYNC_STORES[cache_key] = store
-        return store
+        return self._fsspec_store(read_only)
 
+    def _fsspec_store(self, read_only: bool) -> Any:
+        # the process's one (synchronous, cached) filesystem behind an async wrapper: usable
+        # from any event loop, Zarr's or ours, with one connection pool that fsspec closes
+        # at exit (an asynchronous instance per loop would leave "Unclosed client session")
+        from fsspec.implementations.asyn_wrapper import AsyncFileSystemWrapper
+        from zarr.storage import FsspecStore
 
-_ASYNC_STORES: dict[tuple[int, str, bool], Any] = {}
+        return FsspecStore(AsyncFileSystemWrapper(self.fs, asynchronous=True), path=self.root,
+                           read_only=read_only)
 
 
 def read_path(location: Location, path: str) -> bytes | None:
@@ -269,6 +268,10 @@ def locate(path: str | os.PathLike, workers_in_process: bool = True) -> Location
         except ImportError:
             raise ConfigError("store.path", text, f"{protocol}:// needs the {package} package "
                               f"(pip install {package})") from None
+        if not _has_exclusive_create(protocol):
+            raise ConfigError("store.path", text, f"this {package} has no exclusive create "
+                              "(pipe_file mode='create'), which the store's lock needs; "
+                              f"upgrade it (pip install -U {package})")
     root = rest.strip("/")
     if protocol == "memory":
         if not workers_in_process:
@@ -281,6 +284,22 @@ def locate(path: str | os.PathLike, workers_in_process: bool = True) -> Location
                           f"{protocol}://{root or 'bucket'}/sweep.zarr (the lock lives beside "
                           "the store)")
     return Location(url=f"{protocol}://{root.lstrip('/')}", protocol=protocol, root=root)
+
+
+def _has_exclusive_create(protocol: str) -> bool:
+    """Whether the protocol's filesystem implements ``pipe_file(mode="create")`` itself
+    (fsspec's generic fallback checks, then writes: not atomic)."""
+    import inspect
+
+    import fsspec
+
+    cls = fsspec.get_filesystem_class(protocol)
+    method = getattr(cls, "_pipe_file", None) or getattr(cls, "pipe_file", None)
+    try:
+        return method is not None and "mode" in inspect.signature(method).parameters and \
+            method.__qualname__.split(".")[0] == cls.__name__
+    except (TypeError, ValueError):
+        return False
 
 
 # ---------------------------------------------------------------------------------------
@@ -297,7 +316,6 @@ def _loop() -> asyncio.AbstractEventLoop:
             loop = asyncio.new_event_loop()
             threading.Thread(target=loop.run_forever, name="vbi-store-io", daemon=True).start()
             _LOOP, _LOOP_PID = loop, os.getpid()
-            _ASYNC_STORES.clear()
         return _LOOP
 
 
