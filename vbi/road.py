@@ -201,8 +201,18 @@ class Harmonic:
         x = np.asarray(x, dtype=np.float64)
         return self.amplitude * np.sin(k * x), self.amplitude * k * np.cos(k * x)
 
+    def periodic_table(self) -> ProfileTable:
+        """One wavelength tabulated (4 POINTS_PER_WAVELENGTH points), periodic: the table
+        the engine rides."""
+        return _harmonic_table(float(self.amplitude), float(self.wavelength))
+
     def table(self, x_start: float, x_end: float) -> ProfileTable:
-        """Tabulated over [x_start, x_end] with POINTS_PER_WAVELENGTH per wavelength."""
+        """Tabulated over [x_start, x_end] with POINTS_PER_WAVELENGTH per wavelength.
+
+        Parameters
+        ----------
+        x_start, x_end : the stretch to tabulate [m]
+        """
         dx = self.wavelength / (4 * POINTS_PER_WAVELENGTH)
         n = max(2, math.ceil((x_end - x_start) / dx) + 1)
         x = x_start + dx * np.arange(n)
@@ -292,9 +302,24 @@ class ISO8608:
                               f"profile period {ROAD_PERIOD:g} m")
         return _iso_table(self.road_class, self.seed, self.band)
 
+    def periodic_table(self) -> ProfileTable:
+        """The whole period tabulated (the table the engine rides, cached per process)."""
+        return self.table()
+
     def evaluate(self, x: np.ndarray | float) -> tuple[np.ndarray, np.ndarray]:
         """(r(x) [m], r'(x) [1]) through the table (see :meth:`table`)."""
         return self.table()(x)
+
+
+@functools.lru_cache(maxsize=TABLE_CACHE)
+def _harmonic_table(amplitude: float, wavelength: float) -> ProfileTable:
+    """One wavelength of a harmonic road, periodic (values and exact slopes)."""
+    n = 4 * POINTS_PER_WAVELENGTH
+    dx = wavelength / n
+    x = dx * np.arange(n)
+    k = 2.0 * math.pi / wavelength
+    return ProfileTable(0.0, dx, amplitude * np.sin(k * x), amplitude * k * np.cos(k * x),
+                        period=wavelength)
 
 
 @functools.lru_cache(maxsize=TABLE_CACHE)

@@ -8,6 +8,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from vbi.engine import kernel
+from vbi.engine.ride import road_tables, stationary_state
 from vbi.engine.scenario import Scenario
 from vbi.errors import ConfigError
 
@@ -108,6 +109,7 @@ def _columns(scenarios: Sequence[Scenario]) -> dict[str, np.ndarray]:
     for name in ("length", "youngs_modulus", "second_moment", "mass_per_length"):
         c["bridge_" + name] = np.array([getattr(s.bridge, name) for s in scenarios])
     c["speed"] = np.array([s.vehicle.speed for s in scenarios])
+    c["road_rate"] = np.array([s.road.rate(s.vehicle.speed) for s in scenarios])
     c["offset"] = _stack([s.vehicle.offsets for s in scenarios], (na,))
     c["load"] = _stack([mt.load for mt in mats], (na,))
     c["mass"] = _stack([mt.mass for mt in mats], (d,))
@@ -284,7 +286,11 @@ def choose_steps(scenarios: Sequence[Scenario], columns: dict | None = None) -> 
                 f"unstable during the {phase}: the fastest rate is {rate[i]:.4g} rad/s, "
                 f"so RK4 needs dt <= {STABILITY_LIMIT / rate[i]:.4g} s",
             )
-    dt_on = np.where(explicit, c["dt"], 2.0 * np.pi / (c["spp"] * _rates(c, True, True)))
+    # a road profile's fastest excitation joins the accuracy rates on the span and in the
+    # vehicle's sub-steps off it (docs/roughness.md, cost)
+    road_rate = c["road_rate"]
+    dt_on = np.where(explicit, c["dt"], 2.0 * np.pi / (c["spp"] * np.maximum(
+        _rates(c, True, True), road_rate)))
     t0, duration, on = _segments(c)
     seg_dt, seg_n = _step_count(duration, dt_on[:, None])
     # off the span the vehicle rides on the rigid road, uncoupled from the deck: the
@@ -293,7 +299,8 @@ def choose_steps(scenarios: Sequence[Scenario], columns: dict | None = None) -> 
     dt_max = np.where(explicit, c["dt"], 2.0 * np.pi / (c["spp"] * _rates(c, False, True, part)))
     dt_free, n_free = _step_count(c["free"], dt_max)
     if has_vehicle:
-        dt_body = 2.0 * np.pi / (c["spp"] * _rates(c, False, True, "body"))
+        dt_body = 2.0 * np.pi / (c["spp"] * np.maximum(_rates(c, False, True, "body"),
+                                                        road_rate))
         n_sub = np.maximum(1, np.ceil(dt_free / dt_body - 1e-9)).astype(np.int64)
         n_sub = np.where(explicit, 1, n_sub)
     else:
@@ -380,6 +387,7 @@ def assemble(scenarios: Sequence[Scenario], points: Sequence[float] = (0.5,)) ->
         susp_axle=np.ascontiguousarray(c["susp_axle"], dtype=np.int64),
         lower_is_contact=np.ascontiguousarray(c["lower_is_contact"], dtype=np.bool_),
         body_dofs=np.ascontiguousarray(c["body_dofs"], dtype=np.int64).reshape(-1, 2),
+        **_road_inputs(scenarios),
     )
     ckind = CONTROLLER_CODES[getattr(first.controller, "kind", "passive")]
     table = first.controller.surface_table() if ckind == kernel.FUZZY else _EMPTY_TABLE
@@ -390,6 +398,20 @@ def assemble(scenarios: Sequence[Scenario], points: Sequence[float] = (0.5,)) ->
                         len(c["susp_axle"]), len(pts), len(first.vehicle.bodies))
     return Assembled(lay, deck, car, control, first.solver.convective, mid, pts,
                      choose_steps(scenarios, c), c)
+
+
+def _road_inputs(scenarios: Sequence[Scenario]) -> dict[str, np.ndarray]:
+    """The road fields of kernel.Car: each scenario's table row, the batch's tables, and
+    the vehicle's initial state, its stationary state on the road with the first axle at
+    the entry (vbi.engine.ride; zero on a smooth road)."""
+    rows, values, slopes = road_tables([s.road for s in scenarios])
+    d = scenarios[0].vehicle.matrices.n_dofs
+    start = np.zeros((len(scenarios), 2 * d))
+    for b, s in enumerate(scenarios):
+        if s.road.kind != "smooth":
+            start[b] = stationary_state(s.vehicle.matrices, s.vehicle.offsets, s.road,
+                                        s.vehicle.speed, 0.0)
+    return {"road": rows, "start": start, "road_values": values, "road_slopes": slopes}
 
 
 def _read_only(table: np.ndarray) -> np.ndarray:

@@ -12,7 +12,6 @@ from vbi.engine.assemble import assemble, output_points
 from vbi.engine.free import free_propagators
 from vbi.engine.moving_force import run_force_trains
 from vbi.engine.scenario import Scenario
-from vbi.errors import ConfigError
 
 PEAK_NAMES = (
     "midspan_disp_max",
@@ -78,7 +77,6 @@ def run_batch(scenarios: Sequence[Scenario], histories: bool = False,
     histories : also keep each scenario's time histories
     points : span fractions x / L of the deck output points (``deck_*_max``)
     """
-    require_smooth(scenarios)
     if scenarios and is_force_train(scenarios[0]):
         return run_forces(scenarios, histories, points)
     return run_kernel(scenarios, histories, points)
@@ -97,7 +95,6 @@ def run_kernel(scenarios: Sequence[Scenario], histories: bool = False,
     histories : also keep each scenario's time histories
     points : span fractions x / L of the deck output points
     """
-    require_smooth(scenarios)
     asm = assemble(scenarios, points)
     lay, st = asm.layout, asm.steps
     nb = len(scenarios)
@@ -273,12 +270,3 @@ def _splice(result: dict, rows: np.ndarray, sub: BatchResult) -> None:
 def _max(block: np.ndarray, nb: int, empty: float) -> np.ndarray:
     """Row maxima of a (B, k) block; ``empty`` where k = 0."""
     return block.max(axis=1) if block.shape[1] else np.full(nb, empty)
-
-
-def require_smooth(scenarios: Sequence[Scenario]) -> None:
-    """Refuse road profiles until the contact rides them (issue 10, part 2): a rough road
-    must never silently give smooth-road numbers."""
-    for s in scenarios:
-        if s.road.kind != "smooth":
-            raise ConfigError("road.kind", s.road.kind, "the engine does not ride road profiles "
-                              "yet; only road=smooth runs (see docs/roughness.md)")

@@ -33,6 +33,8 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
+from vbi.engine.ride import ROAD_FIELDS, hermite_flat
+
 # controller kinds (the order of vbi.engine.assemble.CONTROLLER_CODES)
 PASSIVE, SKYHOOK, PD, FUZZY = 0, 1, 2, 3
 # controller parameter columns
@@ -84,6 +86,8 @@ class RowOffsets(NamedTuple):
     upper: int
     lower: int
     ctrl: int
+    road: int  # the road's table: on (0/1), x0, dx, period, first index, length
+    start: int  # the vehicle's initial [q, q'] (its stationary state on a rough road)
     size: int
 
 
@@ -180,7 +184,8 @@ def layout(n: int, m: int, d: int, a: int, s: int, p: int, nbody: int) -> Layout
         ("inv_n", n), ("cm", n), ("km", n), ("beta", 1), ("phi_pts", p * n), ("phi_t", m * n),
         ("mt", m), ("kt", m), ("ct", m), ("speed", 1), ("inv_mass", d), ("k_int", d * d),
         ("c_int", d * d), ("kc", a), ("cc", a), ("contact", a * d), ("load", a), ("offset", a),
-        ("upper", s * d), ("lower", s * d), ("ctrl", N_CTRL))))
+        ("upper", s * d), ("lower", s * d), ("ctrl", N_CTRL), ("road", ROAD_FIELDS),
+        ("start", 2 * d))))
     ints = IntOffsets(**_offsets((("susp_axle", s), ("lower_is_contact", s),
                                   ("body_dofs", 2 * nbody))))
     work = WorkOffsets(**_offsets((("deck_disp", a), ("deck_vel", a), ("contact_force", a),
@@ -221,6 +226,10 @@ class Car(NamedTuple):
     susp_axle: np.ndarray  # (s,) int
     lower_is_contact: np.ndarray  # (s,) bool
     body_dofs: np.ndarray  # (nbody, 2) int, -1 = no pitch
+    road: np.ndarray  # (B, ROAD_FIELDS) each scenario's road table (on = 0: smooth)
+    start: np.ndarray  # (B, 2d) initial vehicle state [q, q']
+    road_values: np.ndarray  # every road table of the batch end to end: r [m]
+    road_slopes: np.ndarray  # and r' [1]
 
 
 class Control(NamedTuple):
@@ -267,6 +276,8 @@ class Model(NamedTuple):
     kind: int
     convective: bool
     mid: int
+    road_values: np.ndarray
+    road_slopes: np.ndarray
 
 
 class Trackers(NamedTuple):
@@ -393,6 +404,13 @@ def axle_contact(t, x, on, shapes, stage, model, work):
                     wd += v * shapes[stage, 1, a, j] * x[j]
         work[disp + a] = w
         work[vel + a] = wd
+    ro = lay.row.road
+    if model.row[ro] != 0.0:  # a road profile under every axle, on the span or not
+        for a in range(lay.a):
+            r, slope = hermite_flat(model.row, ro + 1, model.road_values, model.road_slopes,
+                                    v * t - model.row[lay.row.offset + a])
+            work[disp + a] += r
+            work[vel + a] += v * slope
 
 
 @njit(cache=True, inline="always")
@@ -927,7 +945,8 @@ def _free_exact(b, x, t0, row0, model, st, fr, out, tr, rigid):
     n_sub = st.n_sub[b]
     n_free = st.n_free[b]
     h = dt / n_sub
-    exact_vehicle = model.kind == PASSIVE
+    # the exact propagator has no road input: RK4 sub-steps ride a profile
+    exact_vehicle = model.kind == PASSIVE and model.row[lay.row.road] == 0.0
     prop = fr.vehicle[b]
     _vehicle_at(t0, x, rigid.k1, rigid, model)
     for step in range(n_free + 1):
@@ -1092,6 +1111,8 @@ def _pack_rows(lay, deck, car, ctrl):
     _put(rows, ro.upper, car.upper.reshape((nb, s * d)))
     _put(rows, ro.lower, car.lower.reshape((nb, s * d)))
     _put(rows, ro.ctrl, ctrl.params.reshape((nb, N_CTRL)))
+    _put(rows, ro.road, car.road.reshape((nb, ROAD_FIELDS)))
+    _put(rows, ro.start, car.start.reshape((nb, 2 * d)))
     return rows
 
 
@@ -1212,8 +1233,11 @@ def integrate_batch(lay, deck, car, ctrl, convective, mid, st, fr, out):
                   np.zeros(ns), np.zeros((1, 2, na, n)), np.zeros(lay.work.size),
                   np.zeros(nc, dtype=np.int64), np.zeros(nc), np.zeros(nc))
     for b in range(nb):
-        model = Model(lay, rows[b], ints, ctrl.table, ctrl.kind, convective, mid)
+        model = Model(lay, rows[b], ints, ctrl.table, ctrl.kind, convective, mid,
+                      car.road_values, car.road_slopes)
         x[:] = 0.0
+        for i in range(2 * lay.d):
+            x[lay.q + i] = model.row[lay.row.start + i]
         tr.peak[:] = 0.0
         tr.count[:] = 0
         rms[:, :] = 0.0

@@ -34,6 +34,10 @@ from scipy.linalg import expm
 from vbi.road import hermite
 from vbi.vehicle import VehicleMatrices
 
+#: Columns of a scenario's road row in the kernel: on (0/1), x0 [m], dx [m], period [m],
+#: first index and length of its table in the batch's concatenated tables.
+ROAD_FIELDS = 6
+
 
 @dataclass(frozen=True)
 class RideSystem:
@@ -226,6 +230,80 @@ def ride_table(transition: np.ndarray, hold: np.ndarray, state: np.ndarray, x0: 
         for a in range(na):
             r0[a], d0[a] = r1[a], d1[a]
     return x
+
+
+@numba.njit(cache=True, inline="always")
+def hermite_flat(row: np.ndarray, at: int, values: np.ndarray, slopes: np.ndarray,
+                 x: float) -> tuple[float, float]:
+    """(r [m], r' [1]) at x [m] from a table stored in a batch's concatenated tables (numba).
+
+    Parameters
+    ----------
+    row : a scenario's flat parameter row
+    at : where its table's x0, dx, period, first index, length start in ``row``
+    values, slopes : every table of the batch end to end [m], [1]
+    x : position along the road [m]
+    """
+    x0 = row[at]
+    dx = row[at + 1]
+    period = row[at + 2]
+    first = int(row[at + 3])
+    n = int(row[at + 4])
+    s = x - x0
+    if period > 0.0:
+        s = s - period * math.floor(s / period)
+    u = s / dx
+    j = math.floor(u)
+    if j < 0:
+        j, u = 0, 0.0
+    elif j >= n - 1:
+        if period > 0.0:
+            j = n - 1
+        else:
+            j, u = n - 2, float(n - 1)
+    t = u - j
+    j1 = j + 1 if j + 1 < n else 0
+    p0, p1 = values[first + j], values[first + j1]
+    m0, m1 = slopes[first + j] * dx, slopes[first + j1] * dx
+    t2 = t * t
+    t3 = t2 * t
+    r = (2 * t3 - 3 * t2 + 1) * p0 + (t3 - 2 * t2 + t) * m0 + (-2 * t3 + 3 * t2) * p1 \
+        + (t3 - t2) * m1
+    dr = ((6 * t2 - 6 * t) * p0 + (3 * t2 - 4 * t + 1) * m0 + (-6 * t2 + 6 * t) * p1
+          + (3 * t2 - 2 * t) * m1) / dx
+    return r, dr
+
+
+def road_tables(roads: list) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Kernel inputs of a batch's roads: rows (B, ROAD_FIELDS) and the distinct tables end to
+    end (values [m], slopes [1]); a smooth road's row is all zeros.
+
+    Parameters
+    ----------
+    roads : each scenario's profile (vbi.road)
+    """
+    rows = np.zeros((len(roads), ROAD_FIELDS))
+    values: list[np.ndarray] = []
+    slopes: list[np.ndarray] = []
+    where: dict[int, tuple[int, int]] = {}
+    first = 0
+    tables = {}
+    for b, road in enumerate(roads):
+        if road.kind == "smooth":
+            continue
+        table = road.periodic_table()
+        key = id(table)
+        tables[key] = table  # keep it alive while its id is a key
+        if key not in where:
+            where[key] = (first, table.values.size)
+            values.append(table.values)
+            slopes.append(table.slopes)
+            first += table.values.size
+        start, size = where[key]
+        rows[b] = (1.0, table.x0, table.dx, table.period, start, size)
+    if not values:
+        return rows, np.zeros(2), np.zeros(2)
+    return rows, np.concatenate(values), np.concatenate(slopes)
 
 
 def stationary_state(matrices: VehicleMatrices, offsets: np.ndarray, road, speed: float,

@@ -38,7 +38,6 @@ from vbi import limits
 from vbi.config import resolve, to_plain
 from vbi.engine import Scenario
 from vbi.engine.assemble import choose_steps
-from vbi.engine.batch import require_smooth
 from vbi.errors import ConfigError, check_keys, check_number
 from vbi.results import per_body
 from vbi.sweep.axes import AxisValues, value_count
@@ -376,7 +375,6 @@ def build_plan(config: Mapping[str, Any], load_option: OptionLoader) -> Plan:
         work = steps[id(s)][2] * _state_size(s)
         cost[key] = max(cost.get(key, 0.0), work)
     scenarios = list(seen.values())
-    require_smooth(scenarios)  # before any store is written
     n_tmd = max(len(s.tmds) for s in scenarios)
     n_modes = max(s.bridge.n_modes for s in scenarios)
     explicit_dt = any(s.solver.dt is not None for s in scenarios)
