@@ -95,10 +95,45 @@ def sampling_study(speed: float = 30.0, distance: float = 100.0) -> None:
               f"{got_disp / disp - 1:+.1e}")
 
 
+def engine_ratio(quick: bool) -> None:
+    """Rough against smooth road per scenario through run_batch: the paper's case (2 modes,
+    TMDs) at the same speeds, class C (seeds 0..), default band and band to 0.5 cycle/m;
+    interleaved, best of N."""
+    speeds = np.linspace(20.0, 100.0, 20 if quick else 50)
+    repeat = 2 if quick else 3
+
+    def batch(road):
+        return [scenario_from_config({"vehicle": {"speed": float(v)}, "road": road(i),
+                                      "tmd": {"devices": PAPER_TMD_DEVICES}})
+                for i, v in enumerate(speeds)]
+
+    cases = {
+        "smooth": batch(lambda i: {"kind": "smooth"}),
+        "C, band to 2.83": batch(lambda i: {"kind": "iso8608", "class": "C", "seed": i}),
+        "C, band to 0.5": batch(lambda i: {"kind": "iso8608", "class": "C", "seed": i,
+                                           "band": [0.011, 0.5]}),
+    }
+    for scenarios in cases.values():
+        run_batch(scenarios[:2])  # compile, build the tables
+    times = {name: [] for name in cases}
+    for _ in range(repeat):  # interleaved
+        for name, scenarios in cases.items():
+            times[name].append(best_of(lambda s=scenarios: run_batch(s), 1) / len(speeds))
+    smooth = min(times["smooth"])
+    print(f"run_batch per scenario, paper's case, {len(speeds)} speeds 20..100 m/s:")
+    for name, values in times.items():
+        print(f"  {name:16s} {min(values) * 1e3:8.3f} ms  {min(values) / smooth:7.1f}x smooth")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true")
+    parser.add_argument("--engine", action="store_true",
+                        help="only the rough-against-smooth cost through run_batch")
     args = parser.parse_args()
+    engine_ratio(args.quick)
+    if args.engine:
+        return
     step_multipliers()
     sampling_study()
     repeat = 3 if args.quick else 7

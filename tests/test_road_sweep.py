@@ -5,8 +5,9 @@
   dimension, every scenario is done and finite;
 - the same grid in chunks of 7 and in one chunk of 50 gives bit-identical peaks (same
   seed, same road, whatever the chunk or the worker);
-- vbi-report draws the mean and the 95 % band against speed of the body acceleration and
-  of the deck (mid-span) acceleration: one band per panel in figures.json.
+- vbi-report draws the band figures of the body acceleration and of the deck (mid-span)
+  acceleration against speed (figures.json, the PNGs), and what they draw is the mean over
+  the seeds with the central 95 % band around it (vbi.analysis.band_curve on the store).
 
 Skipped while the engine refuses road profiles (until the kernel rides them).
 """
@@ -21,6 +22,7 @@ import pytest
 import xarray as xr
 from test_road_engine import engine_rides_roads
 
+from vbi.analysis import band_curve
 from vbi.cli import report
 from vbi.cli.sweep import main
 
@@ -56,8 +58,15 @@ def run_and_report(tmp_path, monkeypatch, n_seeds: int) -> None:
     figs = json.loads((out / "figures.json").read_text())
     for var in VARIABLES:
         (name,) = [k for k in figs if k.startswith("band_") and var in k]
-        assert all(p["bands"] == 1 for p in figs[name]["panels"])
-        assert (out / f"{name}.png").exists()
+        assert f"over the {n_seeds} road seeds" in figs[name]["caption"]
+        assert (out / f"{name}.png").stat().st_size > 0
+        # what the figure draws: the mean over seeds and the central 95 % band
+        curve = band_curve(chunked, var)
+        values = chunked[var].values.reshape(5, n_seeds)  # speed x seed (other dims 1)
+        np.testing.assert_allclose(np.ravel(curve["mean"].values), values.mean(axis=1),
+                                   rtol=1e-12)
+        assert (np.ravel(curve["lower"].values) <= values.mean(axis=1)).all()
+        assert (np.ravel(curve["upper"].values) >= values.mean(axis=1)).all()
 
 
 def test_speed_by_seed_sweep_and_band_report(tmp_path, monkeypatch):

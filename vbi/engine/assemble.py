@@ -334,7 +334,8 @@ class Assembled:
     @property
     def arrays(self) -> dict[str, np.ndarray]:
         """The per-scenario Deck and Car arrays by field name, and ``phi_mid`` (B, n)."""
-        shared = ("susp_axle", "lower_is_contact", "body_dofs")  # one per structure
+        # one per structure, or per batch (the road tables end to end)
+        shared = ("susp_axle", "lower_is_contact", "body_dofs", "road_values", "road_slopes")
         out = {**self.deck._asdict(),
                **{k: v for k, v in self.car._asdict().items() if k not in shared}}
         out["phi_mid"] = self.deck.phi_pts[:, self.mid]
