@@ -29,6 +29,7 @@ from vbi.engine.ride import (
     ride_propagator,
     ride_system,
     ride_table,
+    road_tables,
     road_under_axles,
     stationary_state,
 )
@@ -159,11 +160,11 @@ def main() -> None:
     prop = ride_propagator(ride_system(vm), table.dx / speed)
     n_approach = round(road.approach / table.dx)
     start = stationary_state(vm, offsets, road, speed, -road.approach)
+    road_row, values, slopes = road_tables([road])
 
     def approach():
-        return ride_table(prop.transition, prop.hold, start, table.x0, table.dx, table.period,
-                          table.values, table.slopes, speed, offsets, -road.approach,
-                          prop.step, n_approach)
+        return ride_table(prop.transition, prop.hold, start, road_row[0], values, slopes,
+                          speed, offsets, -road.approach, prop.step, n_approach)
 
     approach()  # compile
     seeds = iter(range(1, 10**6))

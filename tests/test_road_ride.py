@@ -39,6 +39,7 @@ from vbi.engine.ride import (
     ride_propagator,
     ride_system,
     ride_table,
+    road_tables,
     road_under_axles,
     stationary_state,
 )
@@ -187,9 +188,9 @@ def test_compiled_ride_equals_the_numpy_one():
     prop = ride_propagator(ride_system(vehicle.matrices), 2.5 * table.dx / vehicle.speed)
     start = stationary_state(vehicle.matrices, vehicle.offsets, road, vehicle.speed, -50.0)
     want = ride(prop, road, vehicle.speed, vehicle.offsets, -50.0, 400, start)[-1]
-    got = ride_table(prop.transition, prop.hold, start, table.x0, table.dx, table.period,
-                     table.values, table.slopes, vehicle.speed, vehicle.offsets, -50.0,
-                     prop.step, 400)
+    rows, values, slopes = road_tables([road])
+    got = ride_table(prop.transition, prop.hold, start, rows[0], values, slopes,
+                     vehicle.speed, vehicle.offsets, -50.0, prop.step, 400)
     np.testing.assert_allclose(got, want, rtol=1e-12, atol=1e-12 * np.abs(want).max())
 
 

@@ -31,7 +31,6 @@ import numba
 import numpy as np
 from scipy.linalg import expm
 
-from vbi.road import hermite
 from vbi.vehicle import VehicleMatrices
 
 #: Columns of a scenario's road row in the kernel: on (0/1), x0 [m], dx [m], period [m],
@@ -184,10 +183,9 @@ def ride(prop: RidePropagator, road, speed: float, offsets: np.ndarray, x_start:
 
 
 @numba.njit(cache=True)
-def ride_table(transition: np.ndarray, hold: np.ndarray, state: np.ndarray, x0: float,
-               dx: float, period: float, values: np.ndarray, slopes: np.ndarray,
-               speed: float, offsets: np.ndarray, x_start: float, step: float,
-               n_steps: int) -> np.ndarray:
+def ride_table(transition: np.ndarray, hold: np.ndarray, state: np.ndarray,
+               road: np.ndarray, values: np.ndarray, slopes: np.ndarray, speed: float,
+               offsets: np.ndarray, x_start: float, step: float, n_steps: int) -> np.ndarray:
     """The state [q, q'] after ``n_steps`` exact steps on a tabulated road (numba; the
     compiled form of :func:`ride`, allocation-free inside the loop).
 
@@ -195,7 +193,9 @@ def ride_table(transition: np.ndarray, hold: np.ndarray, state: np.ndarray, x0: 
     ----------
     transition, hold : the propagator's arrays (:class:`RidePropagator`)
     state : [q, q'] at the start (2D,)
-    x0, dx, period, values, slopes : the road's table (vbi.road.ProfileTable) [m], [1]
+    road : the road's row (ROAD_FIELDS: on, x0, dx, period, first index, length), e.g. a
+        row of :func:`road_tables`
+    values, slopes : the tables it points into [m], [1]
     speed : vehicle speed v [m/s]
     offsets : axle offsets behind the first axle (A,) [m]
     x_start : first axle's position at the start [m]
@@ -211,12 +211,12 @@ def ride_table(transition: np.ndarray, hold: np.ndarray, state: np.ndarray, x0: 
     x = state.copy()
     y = np.empty(n)
     for a in range(na):
-        r0[a], d0[a] = hermite(x0, dx, period, values, slopes, x_start - offsets[a])
+        r0[a], d0[a] = hermite_flat(road, 1, values, slopes, x_start - offsets[a])
         d0[a] *= speed
     for i in range(n_steps):
         xf = x_start + speed * step * (i + 1)
         for a in range(na):
-            r1[a], d1[a] = hermite(x0, dx, period, values, slopes, xf - offsets[a])
+            r1[a], d1[a] = hermite_flat(road, 1, values, slopes, xf - offsets[a])
             d1[a] *= speed
         for j in range(n):
             acc = 0.0
