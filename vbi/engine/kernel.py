@@ -281,6 +281,12 @@ class Car(NamedTuple):
         (B, s, d) each suspension's body point and wheel (zero row if it ends on the contact) [1]
     susp_axle, lower_is_contact, body_dofs : ndarray
         (s,) int, (s,) bool, (nbody, 2) int (-1 = no pitch): the vehicle's structure
+    road : ndarray
+        (B, ROAD_FIELDS) each scenario's road row (vbi.engine.ride.road_tables; 0: smooth)
+    start : ndarray
+        (B, 2d) the vehicle's initial [q, q'] (its stationary state on a rough road) [m, m/s]
+    road_values, road_slopes : ndarray
+        the batch's road tables end to end: r [m] and r' [1]
     """
 
     speed: np.ndarray  # (B,)
@@ -389,6 +395,8 @@ class Model(NamedTuple):
         the contact's convective term
     mid : int
         the output point at mid-span
+    road_values, road_slopes : ndarray
+        the batch's road tables end to end: r [m] and r' [1]
     """
 
     lay: Layout
