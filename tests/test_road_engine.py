@@ -10,61 +10,33 @@ forms and the DOP853 reference path (vbi.engine.reference), and determinism.
 - same seed, same result: the peaks of every scenario are bit-identical whether it runs
   alone, in a batch with other seeds and speeds, or in another order;
 - a rough road is not refused any more (``require_smooth`` is gone).
-
-Skipped as a whole while the engine refuses road profiles (until the kernel rides them).
 """
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 import pytest
+from test_road_ride import stiff_short_bridge
 
 from vbi.engine import run_batch
 from vbi.engine.reference import reference_solve
 from vbi.engine.scenario import Scenario, Solver
-from vbi.errors import ConfigError
 from vbi.model import Bridge
 from vbi.road import ISO8608, Harmonic
 from vbi.vehicle import Vehicle
 
 
-def engine_rides_roads() -> bool:
-    """False while run_batch refuses a road profile (require_smooth)."""
+def test_a_rough_road_is_not_refused():
     s = Scenario(bridge=Bridge(n_modes=1), vehicle=Vehicle.quarter_car(speed=100.0),
                  road=Harmonic(approach=1.0), solver=Solver(free_vibration=0.0))
-    try:
-        run_batch([s])
-    except ConfigError:
-        return False
-    return True
-
-
-pytestmark = pytest.mark.skipif(not engine_rides_roads(),
-                                reason="the engine does not ride road profiles yet")
-
-
-def transmissibility(ratio: float, zeta: float) -> float:
-    """Steady body amplitude / road amplitude of a base-excited 1-DOF oscillator."""
-    two_zr = (2.0 * zeta * ratio) ** 2
-    return math.sqrt((1.0 + two_zr) / ((1.0 - ratio**2) ** 2 + two_zr))
+    assert run_batch([s]).ok.all()
 
 
 @pytest.mark.parametrize("ratio", [0.5, 1.0, 2.0])
 def test_body_amplitude_is_the_transmissibility(ratio):
-    car = Vehicle.quarter_car()
-    omega_n = math.sqrt(car.stiffness / car.mass)
-    zeta = car.damping / (2.0 * math.sqrt(car.stiffness * car.mass))
-    wavelength, amplitude = 10.0, 0.005
-    speed = ratio * omega_n * wavelength / (2.0 * math.pi)
-    period = 2.0 * math.pi / (ratio * omega_n)
-    s = Scenario(bridge=Bridge(length=10.0, second_moment=10.0, n_modes=1),
-                 vehicle=Vehicle.quarter_car(speed=speed),
-                 road=Harmonic(amplitude, wavelength, approach=5.0),
-                 solver=Solver(free_vibration=1.05 * period))
+    s, amplitude, want = stiff_short_bridge(ratio)
     got = run_batch([s]).peaks["body_disp_max"][0] / amplitude
-    assert got == pytest.approx(transmissibility(ratio, zeta), rel=5e-3)
+    assert got == pytest.approx(want, rel=5e-3)
 
 
 def test_iso_road_peaks_match_the_reference():

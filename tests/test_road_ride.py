@@ -144,9 +144,10 @@ def test_the_stationary_state_stays_stationary():
     assert not np.allclose(start, end)  # it did move
 
 
-def stiff_short_bridge_run(ratio: float) -> tuple[float, float]:
-    """(body displacement peak / road amplitude, closed-form transmissibility) of the
-    reference path on a 10 m bridge of 160 Hz (static deflection 2e-7 m under the car)."""
+def stiff_short_bridge(ratio: float) -> tuple[Scenario, float, float]:
+    """(scenario, road amplitude [m], closed-form transmissibility): the quarter car on a
+    10 m bridge of 160 Hz (static deflection 2e-7 m under the car) over a harmonic road at
+    the frequency ratio ``ratio``, ridden for one period after the exit."""
     vehicle0 = Vehicle.quarter_car()
     omega_n, zeta = quarter_car_constants(vehicle0)
     wavelength, amplitude = 10.0, 0.005
@@ -156,8 +157,15 @@ def stiff_short_bridge_run(ratio: float) -> tuple[float, float]:
                  vehicle=Vehicle.quarter_car(speed=speed),
                  road=Harmonic(amplitude, wavelength, approach=5.0),
                  solver=Solver(free_vibration=1.05 * period))
+    return s, amplitude, transmissibility(ratio, zeta)
+
+
+def stiff_short_bridge_run(ratio: float) -> tuple[float, float]:
+    """(body displacement peak / road amplitude, closed-form transmissibility) of the
+    reference path on :func:`stiff_short_bridge`."""
+    s, amplitude, want = stiff_short_bridge(ratio)
     res = reference_solve(s, samples_per_second=1000.0)
-    return res.peaks["body_disp_max"] / amplitude, transmissibility(ratio, zeta)
+    return res.peaks["body_disp_max"] / amplitude, want
 
 
 @pytest.mark.parametrize("ratio", [pytest.param(0.5, marks=SLOW), pytest.param(1.0, marks=SLOW),

@@ -8,8 +8,6 @@
 - vbi-report draws the band figures of the body acceleration and of the deck (mid-span)
   acceleration against speed (figures.json, the PNGs), and what they draw is the mean over
   the seeds with the central 95 % band around it (vbi.analysis.band_curve on the store).
-
-Skipped while the engine refuses road profiles (until the kernel rides them).
 """
 
 from __future__ import annotations
@@ -20,14 +18,11 @@ import os
 import numpy as np
 import pytest
 import xarray as xr
-from test_road_engine import engine_rides_roads
 
 from vbi.analysis import band_curve
 from vbi.cli import report
 from vbi.cli.sweep import main
 
-pytestmark = pytest.mark.skipif(not engine_rides_roads(),
-                                reason="the engine does not ride road profiles yet")
 VARIABLES = ("body_acc_max", "midspan_acc_max")
 
 

@@ -93,12 +93,34 @@ class ProfileTable:
 @numba.njit(cache=True, inline="always")
 def hermite(x0: float, dx: float, period: float, values: np.ndarray, slopes: np.ndarray,
             x: float) -> tuple[float, float]:
-    """Cubic Hermite interpolation of (r, r') at x on a uniform table (numba)."""
+    """Cubic Hermite interpolation of (r, r') at x on a uniform table (numba).
+
+    Parameters
+    ----------
+    x0, dx, period : the table's first point, spacing and period (0: not periodic) [m]
+    values, slopes : r [m] and r' [1] at the table points
+    x : position along the road [m]
+    """
+    return hermite_in(x0, dx, period, 0, values.size, values, slopes, x)
+
+
+@numba.njit(cache=True, inline="always")
+def hermite_in(x0: float, dx: float, period: float, first: int, n: int, values: np.ndarray,
+               slopes: np.ndarray, x: float) -> tuple[float, float]:
+    """:func:`hermite` on the table of n points from index ``first`` of longer arrays (the
+    engine keeps a batch's tables end to end).
+
+    Parameters
+    ----------
+    x0, dx, period : the table's first point, spacing and period (0: not periodic) [m]
+    first, n : where the table starts in ``values`` / ``slopes`` and its length
+    values, slopes : r [m] and r' [1] at the table points
+    x : position along the road [m]
+    """
     s = x - x0
     if period > 0.0:
         s = s - period * math.floor(s / period)
     u = s / dx
-    n = values.size
     j = math.floor(u)
     if j < 0:
         j, u = 0, 0.0
@@ -109,8 +131,8 @@ def hermite(x0: float, dx: float, period: float, values: np.ndarray, slopes: np.
             j, u = n - 2, float(n - 1)
     t = u - j
     j1 = j + 1 if j + 1 < n else 0
-    p0, p1 = values[j], values[j1]
-    m0, m1 = slopes[j] * dx, slopes[j1] * dx
+    p0, p1 = values[first + j], values[first + j1]
+    m0, m1 = slopes[first + j] * dx, slopes[first + j1] * dx
     t2 = t * t
     t3 = t2 * t
     r = (2 * t3 - 3 * t2 + 1) * p0 + (t3 - 2 * t2 + t) * m0 + (-2 * t3 + 3 * t2) * p1 \

@@ -31,6 +31,7 @@ import numba
 import numpy as np
 from scipy.linalg import expm
 
+from vbi.road import hermite_in
 from vbi.vehicle import VehicleMatrices
 
 #: Columns of a scenario's road row in the kernel: on (0/1), x0 [m], dx [m], period [m],
@@ -244,34 +245,8 @@ def hermite_flat(row: np.ndarray, at: int, values: np.ndarray, slopes: np.ndarra
     values, slopes : every table of the batch end to end [m], [1]
     x : position along the road [m]
     """
-    x0 = row[at]
-    dx = row[at + 1]
-    period = row[at + 2]
-    first = int(row[at + 3])
-    n = int(row[at + 4])
-    s = x - x0
-    if period > 0.0:
-        s = s - period * math.floor(s / period)
-    u = s / dx
-    j = math.floor(u)
-    if j < 0:
-        j, u = 0, 0.0
-    elif j >= n - 1:
-        if period > 0.0:
-            j = n - 1
-        else:
-            j, u = n - 2, float(n - 1)
-    t = u - j
-    j1 = j + 1 if j + 1 < n else 0
-    p0, p1 = values[first + j], values[first + j1]
-    m0, m1 = slopes[first + j] * dx, slopes[first + j1] * dx
-    t2 = t * t
-    t3 = t2 * t
-    r = (2 * t3 - 3 * t2 + 1) * p0 + (t3 - 2 * t2 + t) * m0 + (-2 * t3 + 3 * t2) * p1 \
-        + (t3 - t2) * m1
-    dr = ((6 * t2 - 6 * t) * p0 + (3 * t2 - 4 * t + 1) * m0 + (-6 * t2 + 6 * t) * p1
-          + (3 * t2 - 2 * t) * m1) / dx
-    return r, dr
+    return hermite_in(row[at], row[at + 1], row[at + 2], int(row[at + 3]), int(row[at + 4]),
+                      values, slopes, x)
 
 
 def road_tables(roads: list) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
