@@ -1,10 +1,16 @@
 """Road profile cost: building an ISO 8608 table (inverse FFT, per seed) and evaluating
 r, r' by cubic Hermite interpolation (numba, per call) against a plain sum of cosines over
-the same components (numpy, the direct form of the harmonic superposition), measured in
-the same run, interleaved, best of N.
+the same components (numpy, the direct form of the harmonic superposition); then the
+vehicle alone on the road (vbi.engine.ride): the stationary start and the exact ride of
+the 100 m approach at one step per table cell, against one smooth-road scenario of the
+paper's case in a batch of 200 (run_batch), all measured in the same run, interleaved,
+best of N.
 
     python benchmarks/bench_road.py            # default band [0.011, 2.83] cycle/m
     python benchmarks/bench_road.py --quick
+
+It first prints the on-span step multipliers (the road's rate joined to the accuracy
+rates) and what the road needs in an RK4 step (sampled peaks against the exact ride).
 
 One core: set NUMBA_NUM_THREADS=1 OMP_NUM_THREADS=1 to be sure.
 """
@@ -16,13 +22,121 @@ import argparse
 import numpy as np
 from _timing import best_of
 
+from vbi.config import PAPER_TMD_DEVICES, scenario_from_config
+from vbi.engine import run_batch
+from vbi.engine.ride import (
+    ride,
+    ride_propagator,
+    ride_system,
+    ride_table,
+    road_tables,
+    road_under_axles,
+    stationary_state,
+)
 from vbi.road import ISO8608, ROAD_PERIOD, hermite_many
+from vbi.vehicle import Vehicle
+
+
+def step_multipliers() -> None:
+    """On-span RK4 steps if the road's fastest rate joins the accuracy rates (30 steps per
+    period), against the smooth road's: the paper's case, class C."""
+    from vbi.engine.assemble import _columns, _rates
+
+    print("on-span steps, road rate joined / smooth (paper's case, class C):")
+    for n_modes in (2, 10):
+        for upper in (2.83, 0.5):
+            row = []
+            for v in (10.0, 30.0, 90.0, 200.0):
+                s = scenario_from_config({"bridge": {"n_modes": n_modes},
+                                          "vehicle": {"speed": v},
+                                          "tmd": {"devices": PAPER_TMD_DEVICES}})
+                smooth_rate = _rates(_columns([s]), True, True)[0]
+                road_rate = ISO8608("C", 0, (0.011, upper)).rate(v)
+                row.append(f"{v:g} m/s {max(1.0, road_rate / smooth_rate):6.1f}x")
+            print(f"  {n_modes:2d} modes, band to {upper:4g} cycle/m: " + "  ".join(row))
+
+
+def sampling_study(speed: float = 30.0, distance: float = 100.0) -> None:
+    """What bounds the step when the road is in the RK4 step: the quarter car alone on a
+    class C road (seed 1, default band), RK4 with the road at its stage times, against the
+    exact ride (vbi.engine.ride at a quarter table cell); errors of the sampled peaks and
+    the RMS of the body acceleration, and of the body displacement peak."""
+    car = Vehicle.quarter_car(speed=speed)
+    road = ISO8608("C", 1)
+    system = ride_system(car.matrices)
+    start = stationary_state(car.matrices, car.offsets, road, speed, 0.0)
+    h = road.table().dx / speed / 4
+    n = round(distance / speed / h)
+    exact = ride(ride_propagator(system, h), road, speed, car.offsets, 0.0, n, start)
+
+    def deriv(t, x):
+        r, rate = road_under_axles(road, speed, car.offsets, speed * t)
+        return system.a @ x + system.b_disp @ r + system.b_rate @ rate
+
+    acc = np.array([deriv(i * h, x)[1] for i, x in enumerate(exact)])
+    peak, rms, disp = np.abs(acc).max(), np.sqrt(np.mean(acc**2)), np.abs(exact[:, 0]).max()
+    print(f"RK4 with the road in the step, quarter car at {speed:g} m/s over {distance:g} m, "
+          f"class C (exact body acc peak {peak:.3f} m/s^2, RMS {rms:.3f}):")
+    top = road.rate(speed)
+    for spp in (30, 16, 8, 4, 2, 1):
+        steps = int(np.ceil(distance / speed * spp * top / (2 * np.pi)))
+        dt = distance / speed / steps
+        x, got, sq, got_disp = start.copy(), 0.0, 0.0, 0.0
+        for i in range(steps):
+            t = i * dt
+            k1 = deriv(t, x)
+            k2 = deriv(t + dt / 2, x + dt / 2 * k1)
+            k3 = deriv(t + dt / 2, x + dt / 2 * k2)
+            k4 = deriv(t + dt, x + dt * k3)
+            x = x + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+            a = deriv(t + dt, x)[1]
+            got, sq, got_disp = max(got, abs(a)), sq + a * a, max(got_disp, abs(x[0]))
+        print(f"  {spp:3g} steps per period of 2 pi v n_upper ({steps:5d} steps): body acc peak "
+              f"{got / peak - 1:+.4f}, RMS {np.sqrt(sq / steps) / rms - 1:+.4f}, body disp peak "
+              f"{got_disp / disp - 1:+.1e}")
+
+
+def engine_ratio(quick: bool) -> None:
+    """Rough against smooth road per scenario through run_batch: the paper's case (2 modes,
+    TMDs) at the same speeds, class C (seeds 0..), default band and band to 0.5 cycle/m;
+    interleaved, best of N."""
+    speeds = np.linspace(20.0, 100.0, 20 if quick else 50)
+    repeat = 2 if quick else 3
+
+    def batch(road):
+        return [scenario_from_config({"vehicle": {"speed": float(v)}, "road": road(i),
+                                      "tmd": {"devices": PAPER_TMD_DEVICES}})
+                for i, v in enumerate(speeds)]
+
+    cases = {
+        "smooth": batch(lambda i: {"kind": "smooth"}),
+        "C, band to 2.83": batch(lambda i: {"kind": "iso8608", "class": "C", "seed": i}),
+        "C, band to 0.5": batch(lambda i: {"kind": "iso8608", "class": "C", "seed": i,
+                                           "band": [0.011, 0.5]}),
+    }
+    for scenarios in cases.values():
+        run_batch(scenarios[:2])  # compile, build the tables
+    times = {name: [] for name in cases}
+    for _ in range(repeat):  # interleaved
+        for name, scenarios in cases.items():
+            times[name].append(best_of(lambda s=scenarios: run_batch(s), 1) / len(speeds))
+    smooth = min(times["smooth"])
+    print(f"run_batch per scenario, paper's case, {len(speeds)} speeds 20..100 m/s:")
+    for name, values in times.items():
+        print(f"  {name:16s} {min(values) * 1e3:8.3f} ms  {min(values) / smooth:7.1f}x smooth")
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true")
+    parser.add_argument("--engine", action="store_true",
+                        help="only the rough-against-smooth cost through run_batch")
     args = parser.parse_args()
+    engine_ratio(args.quick)
+    if args.engine:
+        return
+    step_multipliers()
+    sampling_study()
     repeat = 3 if args.quick else 7
     road = ISO8608(road_class="C", seed=0)
     table = road.table()
@@ -36,15 +150,39 @@ def main() -> None:
         arg = 2 * np.pi * np.outer(xs, k / ROAD_PERIOD) + phase
         return (amplitude * np.cos(arg)).sum(axis=1)
 
+    speed = 30.0
+    smooth = [scenario_from_config({"vehicle": {"speed": float(v)},
+                                    "tmd": {"devices": PAPER_TMD_DEVICES}})
+              for v in np.linspace(10.0, 200.0, 200)]
+    run_batch(smooth[:2])  # compile / load the numba cache
+    vm = smooth[0].vehicle.matrices
+    offsets = smooth[0].vehicle.offsets
+    prop = ride_propagator(ride_system(vm), table.dx / speed)
+    n_approach = round(road.approach / table.dx)
+    start = stationary_state(vm, offsets, road, speed, -road.approach)
+    road_row, values, slopes = road_tables([road])
+
+    def approach():
+        return ride_table(prop.transition, prop.hold, start, road_row[0], values, slopes,
+                          speed, offsets, -road.approach, prop.step, n_approach)
+
+    approach()  # compile
     seeds = iter(range(1, 10**6))
     rows = {"table build (per seed)": [], "hermite eval (per point)": [],
-            "cosine sum (per point)": []}
+            "cosine sum (per point)": [], "stationary start (per scenario)": [],
+            "100 m approach ride (per scenario)": [],
+            "smooth scenario, batch of 200 (per scenario)": []}
     for _ in range(repeat):  # interleaved
         rows["table build (per seed)"].append(
             best_of(lambda: ISO8608(road_class="C", seed=next(seeds)).table(), 1))
         rows["hermite eval (per point)"].append(best_of(lambda: hermite_many(
             table.x0, table.dx, table.period, table.values, table.slopes, x), 1) / x.size)
         rows["cosine sum (per point)"].append(best_of(direct, 1) / xs.size)
+        rows["stationary start (per scenario)"].append(best_of(
+            lambda: stationary_state(vm, offsets, road, speed, -road.approach), 1))
+        rows["100 m approach ride (per scenario)"].append(best_of(approach, 1))
+        rows["smooth scenario, batch of 200 (per scenario)"].append(
+            best_of(lambda: run_batch(smooth), 1) / len(smooth))
     print(f"ISO 8608 C, band {road.band} cycle/m: {k.size} components, table of "
           f"{table.values.size} points (dx = {table.dx:.4g} m, {2 * table.values.nbytes / 1e6:.2f}"
           " MB with slopes)")
@@ -52,6 +190,11 @@ def main() -> None:
         print(f"  {name:26s} best {min(values) * 1e6:10.3f} us")
     ratio = min(rows["cosine sum (per point)"]) / min(rows["hermite eval (per point)"])
     print(f"  cosine sum / hermite per point: {ratio:.0f}x")
+    smooth_cost = min(rows["smooth scenario, batch of 200 (per scenario)"])
+    for name in ("stationary start (per scenario)", "100 m approach ride (per scenario)"):
+        print(f"  {name} / smooth scenario: {min(rows[name]) / smooth_cost:.3f}x "
+              f"({n_approach} exact steps at {speed:g} m/s)" if "ride" in name else
+              f"  {name} / smooth scenario: {min(rows[name]) / smooth_cost:.3f}x")
     # check they agree (the table is the sum at its grid, Hermite in between)
     r_table, _ = table(xs)
     print(f"  max |hermite - cosine sum| = {np.max(np.abs(r_table - direct())):.2e} m "

@@ -93,12 +93,34 @@ class ProfileTable:
 @numba.njit(cache=True, inline="always")
 def hermite(x0: float, dx: float, period: float, values: np.ndarray, slopes: np.ndarray,
             x: float) -> tuple[float, float]:
-    """Cubic Hermite interpolation of (r, r') at x on a uniform table (numba)."""
+    """Cubic Hermite interpolation of (r, r') at x on a uniform table (numba).
+
+    Parameters
+    ----------
+    x0, dx, period : the table's first point, spacing and period (0: not periodic) [m]
+    values, slopes : r [m] and r' [1] at the table points
+    x : position along the road [m]
+    """
+    return hermite_in(x0, dx, period, 0, values.size, values, slopes, x)
+
+
+@numba.njit(cache=True, inline="always")
+def hermite_in(x0: float, dx: float, period: float, first: int, n: int, values: np.ndarray,
+               slopes: np.ndarray, x: float) -> tuple[float, float]:
+    """:func:`hermite` on the table of n points from index ``first`` of longer arrays (the
+    engine keeps a batch's tables end to end).
+
+    Parameters
+    ----------
+    x0, dx, period : the table's first point, spacing and period (0: not periodic) [m]
+    first, n : where the table starts in ``values`` / ``slopes`` and its length
+    values, slopes : r [m] and r' [1] at the table points
+    x : position along the road [m]
+    """
     s = x - x0
     if period > 0.0:
         s = s - period * math.floor(s / period)
     u = s / dx
-    n = values.size
     j = math.floor(u)
     if j < 0:
         j, u = 0, 0.0
@@ -109,8 +131,8 @@ def hermite(x0: float, dx: float, period: float, values: np.ndarray, slopes: np.
             j, u = n - 2, float(n - 1)
     t = u - j
     j1 = j + 1 if j + 1 < n else 0
-    p0, p1 = values[j], values[j1]
-    m0, m1 = slopes[j] * dx, slopes[j1] * dx
+    p0, p1 = values[first + j], values[first + j1]
+    m0, m1 = slopes[first + j] * dx, slopes[first + j1] * dx
     t2 = t * t
     t3 = t2 * t
     r = (2 * t3 - 3 * t2 + 1) * p0 + (t3 - 2 * t2 + t) * m0 + (-2 * t3 + 3 * t2) * p1 \
@@ -144,8 +166,18 @@ class Smooth:
         """Fastest excitation at ``speed`` [rad/s]: none."""
         return 0.0
 
+    def harmonics(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """No component: empty (n [cycle/m], amplitude [m], phase [rad])."""
+        empty = np.zeros(0)
+        return empty, empty.copy(), empty.copy()
+
     def evaluate(self, x: np.ndarray | float) -> tuple[np.ndarray, np.ndarray]:
-        """(r(x), r'(x)) = (0, 0)."""
+        """(r(x), r'(x)) = (0, 0).
+
+        Parameters
+        ----------
+        x : positions along the road [m]
+        """
         zero = np.zeros_like(np.asarray(x, dtype=np.float64))
         return zero, zero.copy()
 
@@ -175,14 +207,34 @@ class Harmonic:
         """Excitation at ``speed`` [m/s]: 2 pi v / wavelength [rad/s]."""
         return 2.0 * math.pi * speed / self.wavelength
 
+    def harmonics(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The one component as r = A cos(2 pi n x + phase): (n [cycle/m], A [m], phase [rad])."""
+        return (np.array([1.0 / self.wavelength]), np.array([float(self.amplitude)]),
+                np.array([-0.5 * math.pi]))
+
     def evaluate(self, x: np.ndarray | float) -> tuple[np.ndarray, np.ndarray]:
-        """(r(x) [m], r'(x) [1]), exact."""
+        """(r(x) [m], r'(x) [1]), exact.
+
+        Parameters
+        ----------
+        x : positions along the road [m]
+        """
         k = 2.0 * math.pi / self.wavelength
         x = np.asarray(x, dtype=np.float64)
         return self.amplitude * np.sin(k * x), self.amplitude * k * np.cos(k * x)
 
+    def periodic_table(self) -> ProfileTable:
+        """One wavelength tabulated (4 POINTS_PER_WAVELENGTH points), periodic: the table
+        the engine rides."""
+        return _harmonic_table(float(self.amplitude), float(self.wavelength))
+
     def table(self, x_start: float, x_end: float) -> ProfileTable:
-        """Tabulated over [x_start, x_end] with POINTS_PER_WAVELENGTH per wavelength."""
+        """Tabulated over [x_start, x_end] with POINTS_PER_WAVELENGTH per wavelength.
+
+        Parameters
+        ----------
+        x_start, x_end : the stretch to tabulate [m]
+        """
         dx = self.wavelength / (4 * POINTS_PER_WAVELENGTH)
         n = max(2, math.ceil((x_end - x_start) / dx) + 1)
         x = x_start + dx * np.arange(n)
@@ -259,6 +311,11 @@ class ISO8608:
         phase = 2.0 * math.pi * np.random.Generator(np.random.PCG64(self.seed)).random(k.size)
         return k, amplitude, phase
 
+    def harmonics(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The superposition as r = sum A cos(2 pi n x + phase): (n [cycle/m], A [m], phase
+        [rad]); the table is this sum at its grid points."""
+        return _iso_harmonics(self.road_class, self.seed, self.band)
+
     def table(self, x_start: float | None = None, x_end: float | None = None) -> ProfileTable:
         """One whole period tabulated by inverse FFT (the arguments only check the stretch)."""
         if x_start is not None and x_end is not None and x_end - x_start > ROAD_PERIOD:
@@ -267,9 +324,35 @@ class ISO8608:
                               f"profile period {ROAD_PERIOD:g} m")
         return _iso_table(self.road_class, self.seed, self.band)
 
+    def periodic_table(self) -> ProfileTable:
+        """The whole period tabulated (the table the engine rides, cached per process)."""
+        return self.table()
+
     def evaluate(self, x: np.ndarray | float) -> tuple[np.ndarray, np.ndarray]:
         """(r(x) [m], r'(x) [1]) through the table (see :meth:`table`)."""
         return self.table()(x)
+
+
+@functools.lru_cache(maxsize=TABLE_CACHE)
+def _harmonic_table(amplitude: float, wavelength: float) -> ProfileTable:
+    """One wavelength of a harmonic road, periodic (values and exact slopes)."""
+    n = 4 * POINTS_PER_WAVELENGTH
+    dx = wavelength / n
+    x = dx * np.arange(n)
+    k = 2.0 * math.pi / wavelength
+    return ProfileTable(0.0, dx, amplitude * np.sin(k * x), amplitude * k * np.cos(k * x),
+                        period=wavelength)
+
+
+@functools.lru_cache(maxsize=TABLE_CACHE)
+def _iso_harmonics(road_class: str, seed: int,
+                   band: tuple[float, float]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(n [cycle/m], amplitude [m], phase [rad]) of one road, built once per process."""
+    k, amplitude, phase = ISO8608(road_class, seed, band).components()
+    out = (k / ROAD_PERIOD, amplitude, phase)
+    for a in out:
+        a.flags.writeable = False
+    return out
 
 
 @functools.lru_cache(maxsize=TABLE_CACHE)

@@ -1,0 +1,69 @@
+"""The compiled engine rides the road (issue 10): run_batch on rough roads against closed
+forms and the DOP853 reference path (vbi.engine.reference), and determinism.
+
+- a quarter car on a stiff short bridge (10 m, 160 Hz) over a harmonic road: the body
+  displacement peak equals the closed-form transmissibility of a base-excited 1-DOF
+  oscillator (REFERENCES.md) at r = 0.5, 1, 2 within 0.5 %;
+- a quarter car on the paper's bridge (2 modes) over an ISO 8608 class C road (band to
+  1 cycle/m): peaks against the reference path, displacements within 1e-3, accelerations
+  within 1e-2;
+- same seed, same result: the peaks of every scenario are bit-identical whether it runs
+  alone, in a batch with other seeds and speeds, or in another order;
+- a rough road is not refused any more (``require_smooth`` is gone).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from test_road_ride import stiff_short_bridge
+
+from vbi.engine import run_batch
+from vbi.engine.reference import reference_solve
+from vbi.engine.scenario import Scenario, Solver
+from vbi.model import Bridge
+from vbi.road import ISO8608, Harmonic
+from vbi.vehicle import Vehicle
+
+
+def test_a_rough_road_is_not_refused():
+    s = Scenario(bridge=Bridge(n_modes=1), vehicle=Vehicle.quarter_car(speed=100.0),
+                 road=Harmonic(approach=1.0), solver=Solver(free_vibration=0.0))
+    assert run_batch([s]).ok.all()
+
+
+@pytest.mark.parametrize("ratio", [0.5, 1.0, 2.0])
+def test_body_amplitude_is_the_transmissibility(ratio):
+    s, amplitude, want = stiff_short_bridge(ratio)
+    got = run_batch([s]).peaks["body_disp_max"][0] / amplitude
+    assert got == pytest.approx(want, rel=5e-3)
+
+
+def test_iso_road_peaks_match_the_reference():
+    s = Scenario(bridge=Bridge(n_modes=2), vehicle=Vehicle.quarter_car(speed=40.0),
+                 road=ISO8608("C", seed=2, band=(0.011, 1.0), approach=20.0),
+                 solver=Solver(free_vibration=0.5))
+    ref = reference_solve(s, samples_per_second=4000.0, rtol=1e-9, atol=1e-13).peaks
+    got = run_batch([s]).peaks
+    for name, rtol in (("midspan_disp_max", 1e-3), ("body_disp_max", 1e-3),
+                       ("midspan_acc_max", 1e-2), ("body_acc_max", 1e-2)):
+        assert got[name][0] == pytest.approx(ref[name], rel=rtol), name
+
+
+def test_same_seed_same_peaks_in_any_batch():
+    def scenario(speed, seed):
+        return Scenario(bridge=Bridge(n_modes=2), vehicle=Vehicle.quarter_car(speed=speed),
+                        road=ISO8608("C", seed=seed, approach=10.0),
+                        solver=Solver(free_vibration=0.2))
+
+    grid = [(speed, seed) for speed in (60.0, 90.0) for seed in (0, 1, 2)]
+    together = run_batch([scenario(*g) for g in grid]).peaks
+    backwards = run_batch([scenario(*g) for g in grid[::-1]]).peaks
+    for i, g in enumerate(grid):
+        alone = run_batch([scenario(*g)]).peaks
+        for name in ("midspan_disp_max", "midspan_acc_max", "body_disp_max", "body_acc_max"):
+            assert together[name][i] == alone[name][0]
+            assert backwards[name][len(grid) - 1 - i] == alone[name][0]
+    # another seed is another road
+    assert together["body_acc_max"][0] != together["body_acc_max"][1]
+    assert np.all(np.isfinite(together["body_acc_max"]))

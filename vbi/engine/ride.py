@@ -1,0 +1,339 @@
+"""The passive vehicle alone on the road: an exact discrete propagator and its stationary state.
+
+Off the span (the approach before the entry, the ride after the exit) a passive vehicle
+is linear and time invariant: with x = [q, q'] (its 2D dofs and rates, vbi.vehicle) and
+the road r_a(t) = r(x_a(t)) under each axle, ẋ = A x + B0 r + B1 ṙ, where the contact
+element of axle a (stiffness k_a, damping c_a, vehicle point l_a) adds
+M^-1 l_a (k_a r_a + c_a ṙ_a) to the accelerations. Shifting z = x - B1 r removes the rate
+input, ż = A z + (A B1 + B0) r, and over one step h the road under each axle is held as the
+cubic Hermite polynomial of its end values and rates (r, ṙ = v r'): a third-order hold,
+exact for a road that is cubic in time over the step (the table's own interpolant when a
+step crosses one table cell), error O(h^4) otherwise. The step is then
+
+    x1 = Phi x0 + W0 r0 + W1 ṙ0 + W2 r1 + W3 ṙ1,
+
+with Phi = e^{A h} and the W_i from one augmented matrix exponential (Van Loan 1978), as
+Nigam & Jennings (1969) propagate a piecewise-linear load exactly. A step costs a few
+small matrix-vector products, whatever the road's wavelengths: the approach and the ride
+after the exit are nearly free.
+
+The stationary state (a vehicle that has ridden the road forever) is the sum over the
+road's harmonic components of the frequency response, exact for the superposition the
+road is generated from (:func:`stationary_state`).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numba
+import numpy as np
+from scipy.linalg import expm
+
+from vbi.road import hermite_in
+from vbi.vehicle import VehicleMatrices
+
+#: Columns of a scenario's road row in the kernel: on (0/1), x0 [m], dx [m], period [m],
+#: first index and length of its table in the batch's concatenated tables.
+ROAD_FIELDS = 6
+
+
+@dataclass(frozen=True)
+class RideSystem:
+    """First-order form of the passive vehicle alone on the road (2D states, A axles).
+
+    Parameters
+    ----------
+    a : state matrix A (2D, 2D) [1/s, 1/s^2]
+    b_disp : weight B0 (2D, A) of each axle's road height r_a [m]
+    b_rate : weight B1 (2D, A) of each axle's road rate ṙ_a [m/s]
+    """
+
+    a: np.ndarray
+    b_disp: np.ndarray
+    b_rate: np.ndarray
+
+
+@dataclass(frozen=True)
+class RidePropagator:
+    """One exact step of :class:`RideSystem` with a cubic Hermite hold of the road:
+    x1 = transition x0 + hold[0] r0 + hold[1] ṙ0 + hold[2] r1 + hold[3] ṙ1.
+
+    Parameters
+    ----------
+    step : time step h [s]
+    transition : e^{A h} (2D, 2D)
+    hold : (4, 2D, A) weights of r0 [m], ṙ0 [m/s], r1 [m], ṙ1 [m/s]
+    """
+
+    step: float
+    transition: np.ndarray  # (2D, 2D)
+    hold: np.ndarray  # (4, 2D, A)
+
+
+def ride_system(matrices: VehicleMatrices) -> RideSystem:
+    """The vehicle alone on the road (passive: internal plus contact elements).
+
+    Parameters
+    ----------
+    matrices : the vehicle's linear form (vbi.vehicle.VehicleMatrices)
+    """
+    d = matrices.n_dofs
+    kk, cc = matrices.rigid_road()
+    inv_m = 1.0 / matrices.mass if d else np.zeros(0)
+    a = np.zeros((2 * d, 2 * d))
+    a[:d, d:] = np.eye(d)
+    a[d:, :d] = -inv_m[:, None] * kk
+    a[d:, d:] = -inv_m[:, None] * cc
+    lm = inv_m[:, None] * matrices.contact.T  # (D, A): M^-1 l_a
+    b_disp = np.zeros((2 * d, matrices.contact.shape[0]))
+    b_rate = np.zeros_like(b_disp)
+    b_disp[d:] = lm * matrices.contact_stiffness
+    b_rate[d:] = lm * matrices.contact_damping
+    return RideSystem(a, b_disp, b_rate)
+
+
+def ride_propagator(system: RideSystem, step: float) -> RidePropagator:
+    """The exact step of ``system`` over ``step`` [s] with a cubic Hermite road hold.
+
+    Parameters
+    ----------
+    system : the vehicle alone on the road (:func:`ride_system`)
+    step : time step h [s], > 0
+    """
+    a, b0, b1 = system.a, system.b_disp, system.b_rate
+    n, na = b0.shape
+    e = a @ b1 + b0  # input of z = x - B1 r
+    # Van Loan: expm([[A h, E h, 0, 0, 0], [0, 0, I h, 0, 0], ...]) has the top row
+    # [Phi, J0 E, J1 E, J2 E, J3 E], J_p = int_0^h e^{A (h - s)} s^p / p! ds
+    size = n + 4 * na
+    big = np.zeros((size, size))
+    big[:n, :n] = a * step
+    big[:n, n:n + na] = e * step
+    for p in range(3):
+        lo = n + p * na
+        big[lo:lo + na, lo + na:lo + 2 * na] = np.eye(na) * step
+    top = expm(big)[:n]
+    phi = top[:, :n]
+    # S_p = int_0^h e^{A (h - s)} (s / h)^p ds E = p! / h^p J_p E
+    s_p = [top[:, n + p * na:n + (p + 1) * na] * (math.factorial(p) / step**p)
+           for p in range(4)]
+    g00 = s_p[0] - 3 * s_p[2] + 2 * s_p[3]  # Hermite basis 1 - 3t^2 + 2t^3
+    g10 = s_p[1] - 2 * s_p[2] + s_p[3]  # t - 2t^2 + t^3 (times h r'0)
+    g01 = 3 * s_p[2] - 2 * s_p[3]  # 3t^2 - 2t^3
+    g11 = -s_p[2] + s_p[3]  # -t^2 + t^3 (times h r'1)
+    # back from z to x = z + B1 r at both ends
+    hold = np.stack([g00 - phi @ b1, step * g10, g01 + b1, step * g11])
+    return RidePropagator(float(step), phi, hold)
+
+
+def ride_step(prop: RidePropagator, state: np.ndarray, r0: np.ndarray, rate0: np.ndarray,
+              r1: np.ndarray, rate1: np.ndarray) -> np.ndarray:
+    """The state [q, q'] one step later.
+
+    Parameters
+    ----------
+    prop : the propagator (:func:`ride_propagator`)
+    state : [q, q'] at the start of the step (2D,)
+    r0, rate0 : road height [m] and rate v r'(x_a) [m/s] under each axle at the start (A,)
+    r1, rate1 : the same at the end of the step (A,)
+    """
+    h = prop.hold
+    return prop.transition @ state + h[0] @ r0 + h[1] @ rate0 + h[2] @ r1 + h[3] @ rate1
+
+
+def road_under_axles(road, speed: float, offsets: np.ndarray,
+                     x_first: np.ndarray | float) -> tuple[np.ndarray, np.ndarray]:
+    """(r_a [m], ṙ_a = v r'(x_a) [m/s]) under each axle, the first one at ``x_first``.
+
+    Parameters
+    ----------
+    road : a profile of vbi.road (``evaluate``)
+    speed : vehicle speed v [m/s]
+    offsets : axle offsets behind the first axle (A,) [m]
+    x_first : position(s) of the first axle [m], shape (T,) or scalar
+    """
+    x = np.asarray(x_first, dtype=float)[..., None] - np.asarray(offsets, dtype=float)
+    r, slope = road.evaluate(x)
+    return r, speed * slope
+
+
+def ride(prop: RidePropagator, road, speed: float, offsets: np.ndarray, x_start: float,
+         n_steps: int, state: np.ndarray) -> np.ndarray:
+    """States [q, q'] (n_steps + 1, 2D) at the step points, the first axle from
+    ``x_start`` [m] onwards at ``speed`` [m/s], starting from ``state``.
+
+    Parameters
+    ----------
+    prop : the propagator of the step (:func:`ride_propagator`)
+    road : a profile of vbi.road
+    speed : vehicle speed v [m/s]
+    offsets : axle offsets behind the first axle (A,) [m]
+    x_start : first axle's position at the first step point [m]
+    n_steps : number of steps
+    state : [q, q'] at the first step point (2D,)
+    """
+    xs = x_start + speed * prop.step * np.arange(n_steps + 1)
+    r, rate = road_under_axles(road, speed, offsets, xs)
+    out = np.empty((n_steps + 1, state.size))
+    out[0] = state
+    for i in range(n_steps):
+        out[i + 1] = ride_step(prop, out[i], r[i], rate[i], r[i + 1], rate[i + 1])
+    return out
+
+
+@numba.njit(cache=True)
+def ride_table(transition: np.ndarray, hold: np.ndarray, state: np.ndarray,
+               road: np.ndarray, values: np.ndarray, slopes: np.ndarray, speed: float,
+               offsets: np.ndarray, x_start: float, step: float, n_steps: int) -> np.ndarray:
+    """The state [q, q'] after ``n_steps`` exact steps on a tabulated road (numba; the
+    compiled form of :func:`ride`, allocation-free inside the loop).
+
+    Parameters
+    ----------
+    transition, hold : the propagator's arrays (:class:`RidePropagator`)
+    state : [q, q'] at the start (2D,)
+    road : the road's row (ROAD_FIELDS: on, x0, dx, period, first index, length), e.g. a
+        row of :func:`road_tables`
+    values, slopes : the tables it points into [m], [1]
+    speed : vehicle speed v [m/s]
+    offsets : axle offsets behind the first axle (A,) [m]
+    x_start : first axle's position at the start [m]
+    step : time step h [s] of the propagator
+    n_steps : number of steps
+    """
+    na = offsets.size
+    n = state.size
+    r0 = np.empty(na)
+    d0 = np.empty(na)
+    r1 = np.empty(na)
+    d1 = np.empty(na)
+    x = state.copy()
+    y = np.empty(n)
+    for a in range(na):
+        r0[a], d0[a] = hermite_flat(road, 1, values, slopes, x_start - offsets[a])
+        d0[a] *= speed
+    for i in range(n_steps):
+        xf = x_start + speed * step * (i + 1)
+        for a in range(na):
+            r1[a], d1[a] = hermite_flat(road, 1, values, slopes, xf - offsets[a])
+            d1[a] *= speed
+        for j in range(n):
+            acc = 0.0
+            for k in range(n):
+                acc += transition[j, k] * x[k]
+            for a in range(na):
+                acc += (hold[0, j, a] * r0[a] + hold[1, j, a] * d0[a] + hold[2, j, a] * r1[a]
+                        + hold[3, j, a] * d1[a])
+            y[j] = acc
+        x, y = y, x
+        for a in range(na):
+            r0[a], d0[a] = r1[a], d1[a]
+    return x
+
+
+@numba.njit(cache=True, inline="always")
+def hermite_flat(row: np.ndarray, at: int, values: np.ndarray, slopes: np.ndarray,
+                 x: float) -> tuple[float, float]:
+    """(r [m], r' [1]) at x [m] from a table stored in a batch's concatenated tables (numba).
+
+    Parameters
+    ----------
+    row : a scenario's flat parameter row
+    at : where its table's x0, dx, period, first index, length start in ``row``
+    values, slopes : every table of the batch end to end [m], [1]
+    x : position along the road [m]
+    """
+    return hermite_in(row[at], row[at + 1], row[at + 2], int(row[at + 3]), int(row[at + 4]),
+                      values, slopes, x)
+
+
+def road_tables(roads: list) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Kernel inputs of a batch's roads: rows (B, ROAD_FIELDS) and the distinct tables end to
+    end (values [m], slopes [1]); a smooth road's row is all zeros.
+
+    Parameters
+    ----------
+    roads : each scenario's profile (vbi.road)
+    """
+    rows = np.zeros((len(roads), ROAD_FIELDS))
+    values: list[np.ndarray] = []
+    slopes: list[np.ndarray] = []
+    where: dict[int, tuple[int, int]] = {}
+    first = 0
+    tables = {}
+    for b, road in enumerate(roads):
+        if road.kind == "smooth":
+            continue
+        table = road.periodic_table()
+        key = id(table)
+        tables[key] = table  # keep it alive while its id is a key
+        if key not in where:
+            where[key] = (first, table.values.size)
+            values.append(table.values)
+            slopes.append(table.slopes)
+            first += table.values.size
+        start, size = where[key]
+        rows[b] = (1.0, table.x0, table.dx, table.period, start, size)
+    if not values:
+        return rows, np.zeros(2), np.zeros(2)
+    return rows, np.concatenate(values), np.concatenate(slopes)
+
+
+def stationary_state(matrices: VehicleMatrices, offsets: np.ndarray, road, speed: float,
+                     x_first: float) -> np.ndarray:
+    """State [q, q'] (2D,) of the passive vehicle that has ridden ``road`` forever, when
+    its first axle is at ``x_first`` [m]: the frequency response summed over the road's
+    harmonic components (exact for the superposition; zero on a smooth road).
+
+    Parameters
+    ----------
+    matrices : the vehicle's linear form (vbi.vehicle.VehicleMatrices)
+    offsets : axle offsets behind the first axle (A,) [m]
+    road : a profile of vbi.road (``harmonics``)
+    speed : vehicle speed v [m/s]
+    x_first : position of the first axle [m]
+    """
+    d = matrices.n_dofs
+    n, amplitude, phase = road.harmonics()
+    if d == 0 or n.size == 0:
+        return np.zeros(2 * d)
+    system = ride_system(matrices)
+    # x = Re sum_k (i w_k - A)^-1 (B0 + i w_k B1) u_k, in A's eigenbasis: one division per
+    # component and state instead of one solve per component (a damped A is diagonalisable)
+    lam, vec = np.linalg.eig(system.a)
+    w_disp = np.linalg.solve(vec, system.b_disp)
+    w_rate = np.linalg.solve(vec, system.b_rate)
+    x_axles = x_first - np.asarray(offsets, dtype=float)
+    modal = _stationary_sum(n, amplitude, phase, speed, x_axles, w_disp, w_rate, lam)
+    return (vec @ modal).real
+
+
+@numba.njit(cache=True)
+def _stationary_sum(n: np.ndarray, amplitude: np.ndarray, phase: np.ndarray, speed: float,
+                    x_axles: np.ndarray, w_disp: np.ndarray, w_rate: np.ndarray,
+                    lam: np.ndarray) -> np.ndarray:
+    """sum_k (i w_k - lam)^-1 (W0 + i w_k W1) u_k in the eigenbasis (numba: K components).
+
+    Parameters
+    ----------
+    n, amplitude, phase : the road's components (K,) [cycle/m], [m], [rad]
+    speed : vehicle speed v [m/s]
+    x_axles : the axles' positions (A,) [m]
+    w_disp, w_rate : B0 and B1 in the eigenbasis (2D, A)
+    lam : eigenvalues of A (2D,) [1/s]
+    """
+    out = np.zeros(lam.size, dtype=np.complex128)
+    u = np.empty(x_axles.size, dtype=np.complex128)
+    for k in range(n.size):
+        omega = 2.0 * math.pi * n[k] * speed
+        for a in range(x_axles.size):
+            theta = 2.0 * math.pi * n[k] * x_axles[a] + phase[k]
+            u[a] = amplitude[k] * complex(math.cos(theta), math.sin(theta))
+        for j in range(lam.size):
+            acc = 0j
+            for a in range(x_axles.size):
+                acc += (w_disp[j, a] + 1j * omega * w_rate[j, a]) * u[a]
+            out[j] += acc / (1j * omega - lam[j])
+    return out
