@@ -81,10 +81,19 @@ def test_workers_of_each_cluster_kind():
 
 
 def test_a_dry_run_of_ten_million_scenarios_has_bounded_memory(tmp_path):
-    """On main this took 239 s and 1.4 GB (issue 15); the child reports its peak RSS."""
-    code = ("import resource, sys\nfrom vbi.cli.sweep import main\n"
-            "rc = main(sys.argv[1:])\n"
-            "print('peak', resource.getrusage(resource.RUSAGE_SELF).ru_maxrss)\n"
+    """On main this took 239 s and 1.4 GB (issue 15); the child reports its peak RSS.
+
+    A small dry run first loads (or, on a cold numba cache, compiles: about 1 GB of LLVM
+    for a minute, once per install) the kernels that the time estimate samples; the peak
+    is then reset (Linux's /proc/self/clear_refs) so that it measures the 10^7 dry run."""
+    code = ("import sys\nfrom vbi.cli.sweep import main\n"
+            "args = sys.argv[1:]\n"
+            "small = [a.replace('10000000)', '10)') for a in args]\n"
+            "assert main(small) == 0\n"
+            "open('/proc/self/clear_refs', 'w').write('5')\n"
+            "rc = main(args)\n"
+            "hwm = [l for l in open('/proc/self/status') if l.startswith('VmHWM')][0]\n"
+            "print('peak', hwm.split()[1])\n"
             "sys.exit(rc)")
     args = ["sweep=smoke", "sweep.axes.vehicle.speed=linspace(10,200,10000000)",
             "sweep.axes.bridge.n_modes=[2]", "sweep.axes.tmd=[none]",
@@ -93,7 +102,8 @@ def test_a_dry_run_of_ten_million_scenarios_has_bounded_memory(tmp_path):
                          capture_output=True, text=True, timeout=300)
     assert out.returncode == 0, out.stderr
     lines = out.stdout.splitlines()
-    assert lines[0].startswith("vbi-sweep: 10000000 scenarios on (speed=10000000, ")
+    assert any(line.startswith("vbi-sweep: 10000000 scenarios on (speed=10000000, ")
+               for line in lines), out.stdout
     assert "estimated store size" in out.stdout
     peak_mb = int(lines[-1].split()[1]) / 1024
     assert peak_mb < 600, peak_mb  # 80 MB of speeds on top of the imports

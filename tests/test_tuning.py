@@ -20,6 +20,7 @@ Validates, against closed forms and independent numerics:
 from __future__ import annotations
 
 import math
+import shutil
 
 import numpy as np
 import pytest
@@ -174,6 +175,10 @@ def test_an_unfinished_store_of_an_older_vbi_is_refused(tmp_path, monkeypatch, c
     for name in ("tmd_mass", "tmd_stiffness", "tmd_damping"):
         del group[name]
     group["status"][0] = 0
+    # an older vbi wrote no chunk records either: in a store with records, a missing
+    # variable is damage to this vbi's store and is rebuilt (tests/test_store_urls.py)
+    del group.attrs["integrity"]
+    shutil.rmtree(path / ".vbi" / "chunks")
     zarr.consolidate_metadata(str(path))
     capsys.readouterr()
     before = sorted(p.relative_to(path) for p in path.rglob("*"))

@@ -78,6 +78,12 @@ class RowOffsets(NamedTuple):
         where each :class:`Car` field starts in the row [index]
     ctrl : int
         where the controller's parameter row (C_* columns) starts [index]
+    road : int
+        where the road's table description starts: on (0/1), x0 [m], dx [m], period [m],
+        first index and length in the batch's road arrays [index]
+    start : int
+        where the vehicle's initial state [q, q'] starts (its stationary state on a rough
+        road, zero on a smooth one) [index]
     size : int
         the row's length
     """
@@ -103,8 +109,8 @@ class RowOffsets(NamedTuple):
     upper: int
     lower: int
     ctrl: int
-    road: int  # the road's table: on (0/1), x0, dx, period, first index, length
-    start: int  # the vehicle's initial [q, q'] (its stationary state on a rough road)
+    road: int
+    start: int
     size: int
 
 
