@@ -24,6 +24,7 @@ from _timing import best_of
 
 from vbi.config import PAPER_TMD_DEVICES, scenario_from_config
 from vbi.engine import run_batch
+from vbi.engine.batch import run_kernel
 from vbi.engine.ride import (
     ride,
     ride_propagator,
@@ -114,16 +115,63 @@ def engine_ratio(quick: bool) -> None:
         "C, band to 0.5": batch(lambda i: {"kind": "iso8608", "class": "C", "seed": i,
                                            "band": [0.011, 0.5]}),
     }
+    runs = {name: (lambda s=scenarios: run_batch(s)) for name, scenarios in cases.items()}
+    if not quick:  # today's path for context: the road in the RK4 step (slow)
+        runs["C, 2.83, road in RK4"] = lambda s=cases["C, band to 2.83"]: run_kernel(s)
     for scenarios in cases.values():
         run_batch(scenarios[:2])  # compile, build the tables
-    times = {name: [] for name in cases}
+    run_kernel(cases["C, band to 2.83"][:1])
+    times = {name: [] for name in runs}
     for _ in range(repeat):  # interleaved
-        for name, scenarios in cases.items():
-            times[name].append(best_of(lambda s=scenarios: run_batch(s), 1) / len(speeds))
+        for name, run in runs.items():
+            times[name].append(best_of(run, 1) / len(speeds))
     smooth = min(times["smooth"])
-    print(f"run_batch per scenario, paper's case, {len(speeds)} speeds 20..100 m/s:")
+    print(f"run_batch per scenario, paper's case, {len(speeds)} speeds 20..100 m/s, "
+          f"interleaved, best of {repeat}:")
     for name, values in times.items():
-        print(f"  {name:16s} {min(values) * 1e3:8.3f} ms  {min(values) / smooth:7.1f}x smooth")
+        print(f"  {name:22s} {min(values) * 1e3:8.3f} ms  {min(values) / smooth:7.2f}x smooth")
+
+
+def superposition_cases() -> list[tuple[str, object]]:
+    """(label, scenario): the paper's bridge with TMDs, a 25 m 3-mode bridge, the stiff
+    short bridge of the transmissibility test (harmonic road at resonance)."""
+    iso = {"kind": "iso8608", "class": "C", "seed": 1, "approach": 20.0}
+    car = Vehicle.quarter_car()
+    omega_n = float(np.sqrt(car.stiffness / car.mass))
+    return [
+        ("paper 100 m + TMDs, 30 m/s, C     ", scenario_from_config({
+            "vehicle": {"speed": 30.0}, "tmd": {"devices": PAPER_TMD_DEVICES}, "road": iso,
+            "solver": {"free_vibration": 0.5}})),
+        ("25 m, 3 modes, 30 m/s, C to 1     ", scenario_from_config({
+            "bridge": {"length": 25.0, "youngs_modulus": 3.5e10, "second_moment": 1.3901,
+                       "mass_per_length": 18358.0, "damping": None, "damping_ratio": 0.03,
+                       "n_modes": 3},
+            "vehicle": {"speed": 30.0}, "road": {**iso, "band": [0.011, 1.0]},
+            "solver": {"free_vibration": 0.3}})),
+        ("10 m 160 Hz, harmonic 10 m, r = 1 ", scenario_from_config({
+            "bridge": {"length": 10.0, "second_moment": 10.0, "n_modes": 1},
+            "vehicle": {"speed": omega_n * 10.0 / (2 * np.pi)},
+            "road": {"kind": "harmonic", "amplitude": 0.005, "wavelength": 10.0,
+                     "approach": 5.0},
+            "solver": {"free_vibration": 1.0}})),
+    ]
+
+
+def accuracy() -> None:
+    """The superposition (run_batch on a rough road, vbi.engine.rough) against the DOP853
+    reference path on three cases: relative peak errors (the neglected deck feedback, the
+    fine grid's sampling and the linear force hold together)."""
+    from vbi.engine.reference import reference_solve
+
+    names = ("midspan_disp_max", "midspan_acc_max", "body_disp_max", "body_acc_max",
+             "suspension_stroke_max", "daf")
+    print("superposition against DOP853 (rtol 1e-9, 4 kHz samples), peak / reference - 1:")
+    print("  case" + "".join(f"{n:>24s}" for n in names))
+    for label, s in superposition_cases():
+        got = run_batch([s]).peaks
+        ref = reference_solve(s, samples_per_second=4000.0, rtol=1e-9, atol=1e-13).peaks
+        row = "".join(f"{got[n][0] / ref[n] - 1:+24.1e}" for n in names)
+        print(f"  {label}{row}")
 
 
 def main() -> None:
@@ -131,7 +179,12 @@ def main() -> None:
     parser.add_argument("--quick", action="store_true")
     parser.add_argument("--engine", action="store_true",
                         help="only the rough-against-smooth cost through run_batch")
+    parser.add_argument("--accuracy", action="store_true",
+                        help="only the superposition against the DOP853 reference")
     args = parser.parse_args()
+    if args.accuracy:
+        accuracy()
+        return
     engine_ratio(args.quick)
     if args.engine:
         return

@@ -34,7 +34,8 @@ def simulate(config: Mapping | None = None) -> xr.Dataset:
     ``*_envelope`` over the points, per-body bounce/pitch peaks on ``body`` for vehicles
     with several bodies or pitch, ``tmd_stroke_max(tmd_index)``, ``frequency(mode)``
     [Hz], both critical speeds [m/s], and the histories on ``time`` [s] when
-    ``output.histories`` is true.
+    ``output.histories`` is true (on a rough road also ``road_disp`` [m], the profile
+    under the first axle).
     """
     resolved = resolve(config)
     scenario = scenario_from_resolved(resolved)
@@ -43,6 +44,11 @@ def simulate(config: Mapping | None = None) -> xr.Dataset:
     result = run_batch([scenario], histories=resolved["output"]["histories"],
                        points=resolved["output"]["points"])
     ds = scenario_dataset(scenario, result, 0, resolved)
+    if scenario.road.kind != "smooth" and "time" in ds.dims:
+        # the road under the first axle (issue 10), on the histories' time axis
+        x_first = scenario.vehicle.speed * ds["time"].values - scenario.vehicle.offsets[0]
+        ds["road_disp"] = ("time", scenario.road.evaluate(x_first)[0],
+                           {"units": "m", "long_name": "road profile under the first axle"})
     history_dt = resolved["output"]["history_dt"]
     if history_dt is not None and "time" in ds.dims:
         # resample onto a uniform axis (the peaks stay those of the integrator)

@@ -11,6 +11,7 @@ from vbi.engine import kernel
 from vbi.engine.assemble import assemble, output_points
 from vbi.engine.free import free_propagators
 from vbi.engine.moving_force import run_force_trains
+from vbi.engine.rough import run_rough, superposable
 from vbi.engine.scenario import Scenario
 
 PEAK_NAMES = (
@@ -90,6 +91,11 @@ def run_batch(scenarios: Sequence[Scenario], histories: bool = False,
     """
     if scenarios and is_force_train(scenarios[0]):
         return run_forces(scenarios, histories, points)
+    if scenarios and not histories and superposable(scenarios[0]):
+        # a passive vehicle on a rough road: smooth run + road response (vbi.engine.rough)
+        result = run_rough(scenarios, points)
+        if result is not None:
+            return result
     return run_kernel(scenarios, histories, points)
 
 
@@ -116,11 +122,30 @@ def run_kernel(scenarios: Sequence[Scenario], histories: bool = False,
         final_state=np.zeros((nb, lay.size)), record=bool(histories),
         hist_t=np.full((rows, n_rows), np.nan), hist=np.full((rows, n_rows, kernel.N_HIST), np.nan),
         hist_tmd=np.full((rows, n_rows, lay.m), np.nan),
-        hist_vehicle=np.full((rows, n_rows, lay.n_hist_vehicle), np.nan))
+        hist_vehicle=np.full((rows, n_rows, lay.n_hist_vehicle), np.nan),
+        hist_state=np.zeros((1, 1, 0)))
     fp = free_propagators(asm.arrays, lay.n, lay.m, st.dt_free, st.n_sub)
     free = kernel.Free(fp.index, fp.exact, fp.n_keep, fp.mu, fp.vinv, fp.vw, fp.gain, fp.vehicle)
     kernel.integrate_batch(lay, asm.deck, asm.car, asm.control, asm.convective, asm.mid,
                            st.kernel(), free, out)
+    return kernel_result(scenarios, asm, out, points, histories)
+
+
+def kernel_result(scenarios: Sequence[Scenario], asm, out: kernel.Out,
+                  points: Sequence[float], histories: bool) -> BatchResult:
+    """The :class:`BatchResult` of a batch from the kernel's outputs (peak channels, rms,
+    final states and, with ``histories``, the history arrays), whoever filled them.
+
+    Parameters
+    ----------
+    scenarios : the batch
+    asm : its kernel inputs (vbi.engine.assemble.Assembled)
+    out : the filled outputs (kernel.Out)
+    points : span fractions x / L of the asked deck output points
+    histories : whether ``out`` holds histories to return
+    """
+    lay, st = asm.layout, asm.steps
+    nb = len(scenarios)
     peaks, final = out.peaks, out.final_state
     rms = out.body_acc_rms[:, 0] if lay.nbody else np.zeros(nb)
     ok = (np.isfinite(peaks).all(axis=1) & np.isfinite(final).all(axis=1)

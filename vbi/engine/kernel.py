@@ -456,6 +456,11 @@ class Out(NamedTuple):
         whether to fill the histories
     hist_t, hist, hist_tmd, hist_vehicle : ndarray
         (B, H) times [s]; (B, H, N_HIST), (B, H, m), (B, H, n_hist_vehicle) histories
+    hist_state : ndarray
+        (B, H, 3 size) with ``record``: the crossing's states, their derivatives and, at a
+        segment's end (an axle event, the exit), the left limit of the derivative (NaN
+        elsewhere); the exit row holds the exit state (vbi.engine.rough interpolates
+        them). (B, H, 0): not recorded
     """
 
     peaks: np.ndarray  # (B, n_channels)
@@ -466,6 +471,7 @@ class Out(NamedTuple):
     hist: np.ndarray  # (B, H, N_HIST)
     hist_tmd: np.ndarray  # (B, H, m)
     hist_vehicle: np.ndarray  # (B, H, n_hist_vehicle): Layout's h_* columns
+    hist_state: np.ndarray  # (B, H, 3 size) crossing states, derivatives, left limits; or (B, H, 0)
 
 
 @njit(cache=True, inline="always")
@@ -1512,6 +1518,11 @@ def integrate_batch(lay, deck, car, ctrl, convective, mid, st, fr, out):
             t = t0 + steps * dt
             _left_limit(x, t, dt, on, shapes, channels, dense, model, stages, work, tr)
             _accumulate_rms(stages.k2, dt, True, lay, ints, rms)
+            if out.record and out.hist_state.shape[2] == 3 * ns:
+                for i in range(ns):  # the left limit at the event; the exit row's state
+                    out.hist_state[b, row, 2 * ns + i] = stages.k2[i]
+                    out.hist_state[b, row, i] = x[i]
+                    out.hist_state[b, row, ns + i] = stages.k2[i]
         # the free phase: every axle off the span
         if fr.exact[fr.index[b]]:
             _free_exact(b, x, t, row, model, st, fr, out, tr, rigid)
@@ -1542,3 +1553,7 @@ def _record(out, b, row, t, x, k1, model, work):
     _record_vehicle(out, b, row, x, k1, model, work)
     for k in range(lay.m):
         out.hist_tmd[b, row, k] = x[lay.z + k]
+    if out.hist_state.shape[2] == 3 * lay.size:
+        for i in range(lay.size):
+            out.hist_state[b, row, i] = x[i]
+            out.hist_state[b, row, lay.size + i] = k1[i]

@@ -587,3 +587,63 @@ def _band(max_frequency, frequencies: np.ndarray) -> np.ndarray:
         raise ConfigError("max_frequency", max_frequency,
                           "must be null, 'en1990' or a number > 0 [Hz]")
     return np.full(frequencies.shape[0], float(max_frequency))
+
+
+# ------------------------------------------------------- a known force that varies in time
+
+
+def held_force_structures(deck, points: np.ndarray) -> tuple:
+    """Eigen data and output gains of each distinct deck (+ TMDs) of a batch for a known
+    modal force F_j(t) that varies in time (q' = lambda q + G F, the moving-force path's
+    eigenbasis), with every mode in the deck accelerations, and the inverse of the state map.
+
+    Parameters
+    ----------
+    deck : kernel.Deck-like arrays (B, ...): inv_n [1/kg], cm [N s/m], km [N/m], phi_t [1],
+        mt [kg], kt [N/m], ct [N s/m]
+    points : (P,) span fractions of the deck output points
+
+    Returns
+    -------
+    (index, exact, n_keep, lam, gmat, gains, state_inverse): as :func:`run_force_trains`'s
+    structures (gains "disp", "acc", "force_acc", "stroke", "state"), and ``state_inverse``
+    (U, 2K, N) real: [Re q; Im q] = state_inverse @ s for a state s = Re(state q).
+    """
+    nb, n = deck.inv_n.shape
+    m = deck.mt.shape[1]
+    a = {"speed": np.zeros(nb), "omega": np.sqrt(deck.km * deck.inv_n), "inv_n": deck.inv_n,
+         "km": deck.km, "cm": deck.cm, "phi_t": deck.phi_t, "mt": deck.mt, "kt": deck.kt,
+         "ct": deck.ct}
+    band = a["omega"].max(axis=1) / (2.0 * np.pi)  # every mode in the accelerations
+    index, exact, n_keep, lam, gmat, _, _, gains, _ = _structures(
+        a, n, m, np.asarray(points, dtype=float), band)
+    vw = gains["state"]  # (U, N, K): s = Re(vw q)
+    real = np.concatenate([vw.real, -vw.imag], axis=2)  # s = [Re vw, -Im vw] [Re q; Im q]
+    state_inverse = np.linalg.pinv(real)  # minimum norm: Im q = 0 for a real eigenvalue
+    return index, exact, n_keep, lam, gmat, gains, np.ascontiguousarray(state_inverse)
+
+
+@njit(cache=True, inline="always")
+def linear_hold(lam, d):
+    """(exp(lam d), w0, w1): the exact step of q' = lam q + f(t) over d [s] for a force held
+    linearly between its end values, q(d) = exp(lam d) q(0) + w0 f(0) + w1 f(d).
+
+    Parameters
+    ----------
+    lam : complex eigenvalue [1/s]
+    d : step [s]
+    """
+    z = lam * d
+    el = np.exp(z)
+    if abs(z) < SERIES_LIMIT:
+        # phi_1 = sum z^k / (k+1)!, phi_2 = sum z^k / (k+2)! (|z| < 0.1: error < 1e-19)
+        p1 = 1.0 + 0.0j
+        p2 = 1.0 + 0.0j
+        for k in range(11, 0, -1):
+            p1 = 1.0 + z * p1 / (k + 1)
+            p2 = 1.0 + z * p2 / (k + 2)
+        p2 = p2 / 2.0
+    else:
+        p1 = (el - 1.0) / z
+        p2 = (el - 1.0 - z) / (z * z)
+    return el, d * (p1 - p2), d * p2

@@ -1,0 +1,91 @@
+"""A rough road by superposition (vbi.engine.rough, issue 10): a passive vehicle's run is
+the smooth-road run + the vehicle alone on the road + the deck driven by that ride.
+
+- against the DOP853 reference path (vbi.engine.reference, every axle on deck + road) on
+  an ISO 8608 class C road: the quarter car on the paper's bridge (2 modes) and a half
+  car with wheels on a 25 m, 3-mode bridge; displacement and stroke peaks within 5e-4,
+  acceleration peaks within 2e-3 (measured: 7e-5 and 3e-4; docs/roughness.md);
+- against today's path (run_kernel: the road in the RK4 step) at a fine step
+  (solver.dt 2e-4 s) with TMDs on the deck: every peak channel (deck points, bodies,
+  strokes, TMD strokes), the rms and the DAF within 2e-3 of the channel;
+- run_batch sends a passive vehicle on a rough road to the superposition and an active
+  controller to the kernel (which rides the road in its step).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from test_road_ride import HALF_CAR
+
+from vbi.config import PAPER_TMD_DEVICES, scenario_from_config
+from vbi.engine import run_batch
+from vbi.engine.batch import run_kernel
+from vbi.engine.reference import reference_solve
+from vbi.engine.rough import run_rough, superposable
+from vbi.engine.scenario import Scenario, Solver
+from vbi.model import Bridge
+from vbi.road import ISO8608
+from vbi.vehicle import Vehicle
+
+SHORT_BRIDGE = {"length": 25.0, "youngs_modulus": 3.5e10, "second_moment": 1.3901,
+                "mass_per_length": 18358.0, "damping": None, "damping_ratio": 0.03,
+                "n_modes": 3}
+REFERENCE = {"samples_per_second": 4000.0, "rtol": 1e-9, "atol": 1e-13}
+
+
+def quarter_car_case() -> Scenario:
+    return Scenario(bridge=Bridge(n_modes=2), vehicle=Vehicle.quarter_car(speed=40.0),
+                    road=ISO8608("C", seed=2, band=(0.011, 1.0), approach=20.0),
+                    solver=Solver(free_vibration=0.5))
+
+
+def half_car_case() -> Scenario:
+    return scenario_from_config({"bridge": SHORT_BRIDGE, "vehicle": HALF_CAR,
+                                 "road": {"kind": "iso8608", "class": "C", "seed": 3,
+                                          "band": [0.011, 1.0], "approach": 20.0},
+                                 "solver": {"free_vibration": 0.3}})
+
+
+@pytest.mark.parametrize("case", [quarter_car_case, half_car_case])
+def test_superposition_against_the_reference(case):
+    s = case()
+    assert superposable(s)
+    got = run_rough([s])
+    ref = reference_solve(s, **REFERENCE).peaks
+    for name, rtol in (("midspan_disp_max", 5e-4), ("body_disp_max", 5e-4),
+                       ("midspan_acc_max", 2e-3), ("body_acc_max", 2e-3),
+                       ("suspension_stroke_max", 5e-4)):
+        assert got.peaks[name][0] == pytest.approx(ref[name], rel=rtol), name
+    body, want = got.body_peaks[0], ref["body_peaks"]
+    has = np.isfinite(want)
+    np.testing.assert_allclose(body[has], want[has], rtol=2e-3)
+
+
+def test_superposition_against_the_road_in_the_rk4_step():
+    scenarios = [scenario_from_config({
+        "bridge": {"n_modes": 2}, "vehicle": {"speed": v}, "tmd": {"devices": PAPER_TMD_DEVICES},
+        "road": {"kind": "iso8608", "class": "C", "seed": 5, "band": [0.011, 1.0],
+                 "approach": 10.0},
+        "solver": {"dt": 2e-4, "free_vibration": 0.3}}) for v in (30.0, 80.0)]
+    points = (0.25, 0.5)
+    new, old = run_rough(scenarios, points), run_kernel(scenarios, points=points)
+    for name, value in old.peaks.items():
+        assert new.peaks[name] == pytest.approx(value, rel=2e-3, abs=1e-12), name
+    for name in ("deck_disp_max", "deck_acc_max", "tmd_stroke_max"):
+        np.testing.assert_allclose(getattr(new, name), getattr(old, name), rtol=2e-3)
+    np.testing.assert_allclose(new.body_peaks[:, :, :2], old.body_peaks[:, :, :2], rtol=2e-3)
+
+
+def test_run_batch_dispatch():
+    passive = quarter_car_case()
+    np.testing.assert_array_equal(run_batch([passive]).peaks["body_acc_max"],
+                                  run_rough([passive]).peaks["body_acc_max"])
+    active = scenario_from_config({"bridge": {"n_modes": 1}, "vehicle": {"speed": 60.0},
+                                   "controller": {"kind": "skyhook"},
+                                   "road": {"kind": "iso8608", "class": "C", "seed": 1,
+                                            "band": [0.011, 0.5], "approach": 5.0},
+                                   "solver": {"free_vibration": 0.1}})
+    assert not superposable(active)
+    np.testing.assert_array_equal(run_batch([active]).peaks["body_acc_max"],
+                                  run_kernel([active]).peaks["body_acc_max"])
