@@ -2,8 +2,8 @@
 the smooth-road run + the vehicle alone on the road + the deck driven by that ride.
 
 - against the DOP853 reference path (vbi.engine.reference, every axle on deck + road) on
-  an ISO 8608 class C road: the quarter car on the paper's bridge (2 modes) and a half
-  car with wheels on a 25 m, 3-mode bridge; displacement and stroke peaks within 5e-4,
+  an ISO 8608 class C road (band to 1 cycle/m): the quarter car and a half car with
+  wheels on a 25 m, 3-mode bridge (tests/test_road_engine.py has the paper's bridge); displacement and stroke peaks within 5e-4,
   acceleration peaks within 2e-3 (measured: 7e-5 and 3e-4; docs/roughness.md);
 - against today's path (run_kernel: the road in the RK4 step) at a fine step
   (solver.dt 2e-4 s) with TMDs on the deck: every peak channel (deck points, bodies,
@@ -35,9 +35,9 @@ REFERENCE = {"samples_per_second": 4000.0, "rtol": 1e-9, "atol": 1e-13}
 
 
 def quarter_car_case() -> Scenario:
-    return Scenario(bridge=Bridge(n_modes=2), vehicle=Vehicle.quarter_car(speed=40.0),
+    return Scenario(bridge=Bridge(**SHORT_BRIDGE), vehicle=Vehicle.quarter_car(speed=30.0),
                     road=ISO8608("C", seed=2, band=(0.011, 1.0), approach=20.0),
-                    solver=Solver(free_vibration=0.5))
+                    solver=Solver(free_vibration=0.3))
 
 
 def half_car_case() -> Scenario:
