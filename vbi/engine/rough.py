@@ -117,11 +117,12 @@ def run_rough(scenarios: Sequence[Scenario], points: Sequence[float] = (0.5,)):
     k = lam.shape[1]
     re_im = np.einsum("bij,bj->bi", state_inverse[index], deck_part)
     q_exit = np.ascontiguousarray(re_im[:, :k] + 1j * re_im[:, k:])
-    superpose(lay, asm.deck, asm.car, asm.convective, out.hist_t, out.hist_state, n_on, *grid, *ride_arrays,
+    superpose(lay, asm.deck, asm.car, asm.convective, out.hist_t, out.hist_state, n_on, *grid,
+              st.dt_free, *ride_arrays,
               roads, values, slopes, index, n_keep, lam, gmat, gains["disp"], gains["rate"],
               gains["acc"], gains["force_acc"], gains["stroke"], gains["stroke_rate"],
               gains["state"], q_exit,
-              out.peaks, out.body_acc_rms, out.final_state)
+              out.peaks, out.body_acc_rms, out.final_state, _work(lay, lam.shape[1]))
     return kernel_result(scenarios, asm, out, points, False)
 
 
@@ -214,22 +215,22 @@ def _ride_step(transition, hold, x, scratch, u0, du0, u1, du1):
 
 
 @njit(cache=True, inline="always")
-def _deck_forces(car, b, x, u, du, on, shape, force):
+def _deck_forces(kc, cc, contact, x, u, du, on, shape, force):
     """Modal forces [N] (n,) on the deck of the vehicle state x riding inputs u [m], du [m/s]
-    under each axle (the contact forces, upward, on the axles on the span)."""
-    d = car.contact.shape[2]
+    under each axle (the contact forces, upward, on the axles on the span; contact
+    stiffness kc, damping cc and points (A, D))."""
+    d = contact.shape[1]
     n = force.shape[0]
     for j in range(n):
         force[j] = 0.0
     for a in range(on.shape[0]):
-        kc = car.kc[b, a]
-        if on[a] and kc != 0.0:
+        if on[a] and kc[a] != 0.0:
             p = 0.0
             pd = 0.0
             for i in range(d):
-                p += car.contact[b, a, i] * x[i]
-                pd += car.contact[b, a, i] * x[d + i]
-            fa = kc * (p - u[a]) + car.cc[b, a] * (pd - du[a])
+                p += contact[a, i] * x[i]
+                pd += contact[a, i] * x[d + i]
+            fa = kc[a] * (p - u[a]) + cc[a] * (pd - du[a])
             for j in range(n):
                 force[j] += shape[a, j] * fa
 
@@ -264,11 +265,46 @@ def _rate(a_ride, b_disp, b_rate, x, u, du, out):
         out[i] = acc
 
 
-@njit(cache=True)
-def superpose(lay, deck, car, convective, hist_t, hist_state, n_on, h, to_exit, n_total,
+@njit(cache=True, inline="always")
+def _track_bodies(lay, body_dofs, vehicle, vehicle_acc, t, peak, prev_s, prev_t, count):
+    """Each body's bounce and pitch peaks (displacement with its rate, acceleration) at t."""
+    d = vehicle_acc.shape[0]
+    for kb in range(lay.nbody):
+        for w in range(2):
+            dof = body_dofs[kb, w]
+            if dof >= 0:
+                ch = lay.c_body + 4 * kb + 2 * w
+                _track_smooth(ch, vehicle[dof], vehicle[d + dof], t, peak, prev_s, prev_t, count)
+                _track(ch + 1, vehicle_acc[dof], t, peak, prev_s, prev_t, count)
+
+
+def _work(lay, kmax: int) -> tuple:
+    """The scratch arrays of :func:`superpose` (allocated here: it runs without numba's
+    reference counting, which cost most of a fine step when arrays came out of tuples).
+
+    Parameters
+    ----------
+    lay : the batch's kernel.Layout
+    kmax : eigen-coordinates per deck
+    """
+    n, d, na, size, nch, nbody = lay.n, lay.d, lay.a, lay.size, lay.n_channels, lay.nbody
+    d2 = 2 * d
+    def zeros(k, count, dtype=float):
+        return tuple(np.zeros(k, dtype=dtype) for _ in range(count))
+
+    # in superpose's order: eigen-coordinates and weights, vehicle states, axle inputs,
+    # modal forces, mode shapes, the smooth state, the outputs' trackers, the rms
+    return (*zeros(kmax, 10, complex), *zeros(d2, 5), *zeros(na, 8), *zeros(n, 4),
+            *zeros((na, n), 2), np.zeros(na, dtype=np.bool_), *zeros(size, 2), np.zeros(n),
+            np.zeros(d2), np.zeros(d), np.zeros(nch), *zeros((nch, 2), 2),
+            np.zeros(nch, dtype=np.int64), *zeros(nbody, 2))
+
+
+@njit(cache=True, _nrt=False)
+def superpose(lay, deck, car, convective, hist_t, hist_state, n_on, h, to_exit, n_total, dt_free,
               transition, hold, a_ride, b_disp, b_rate, start, roads, values, slopes, index,
               n_keep, lam, gmat, g_disp, g_rate, g_acc, g_force, g_stroke, g_stroke_rate,
-              g_state, q_exit, peaks, rms, final):
+              g_state, q_exit, peaks, rms, final, work):
     """Steps 2-4 of the module docstring for every scenario: fills ``peaks`` (B, channels,
     the kernel's order), ``rms`` (B, bodies) and ``final`` (B, state) (numba).
 
@@ -284,61 +320,27 @@ def superpose(lay, deck, car, convective, hist_t, hist_state, n_on, h, to_exit, 
     hist_t, hist_state, n_on : the smooth run's step times [s] (B, H), states, derivatives
         and left limits (B, H, 3 size), the exit's row (B,)
     h, to_exit, n_total : the fine grid (:func:`fine_grid`)
+    dt_free : (B,) the kernel's free step [s]: the deck's outputs after the exit
     transition, hold, a_ride, b_disp, b_rate, start : the ride (B, ...) (vbi.engine.ride)
     roads, values, slopes : road rows and tables (vbi.engine.ride.road_tables)
     index, n_keep, lam, gmat : the decks' eigen data (held_force_structures)
     g_disp, g_rate, g_acc, g_force, g_stroke, g_stroke_rate, g_state : its output gains
     q_exit : (B, K) the smooth run's exit state of the deck in that eigenbasis
     peaks, rms, final : the outputs, filled in place
+    work : the scratch arrays (:func:`_work`)
     """
     nb = h.shape[0]
     n, m, d, na, ns, npt = lay.n, lay.m, lay.d, lay.a, lay.s, lay.p
     size = lay.size
     d2 = 2 * d
-    kmax = lam.shape[1]
-    qr = np.empty(kmax, dtype=np.complex128)
-    qc = np.empty(kmax, dtype=np.complex128)
-    q = np.empty(kmax, dtype=np.complex128)
-    el = np.empty(kmax, dtype=np.complex128)
-    w0 = np.empty(kmax, dtype=np.complex128)
-    w1 = np.empty(kmax, dtype=np.complex128)
-    gr0 = np.empty(kmax, dtype=np.complex128)
-    gr1 = np.empty(kmax, dtype=np.complex128)
-    gc0 = np.empty(kmax, dtype=np.complex128)
-    gc1 = np.empty(kmax, dtype=np.complex128)
-    xr = np.empty(d2)
-    xc = np.empty(d2)
-    scratch = np.empty(d2)
-    xdot = np.empty(d2)
-    xcdot = np.empty(d2)
-    r0 = np.empty(na)
-    v0 = np.empty(na)
-    r1 = np.empty(na)
-    v1 = np.empty(na)
-    e0 = np.zeros(na)
-    ev0 = np.zeros(na)
-    e1 = np.zeros(na)
-    ev1 = np.zeros(na)
-    force_r = np.empty(n)
-    force_c = np.empty(n)
-    eta_r = np.empty(n)
-    eta_rd = np.empty(n)
-    shape = np.zeros((na, n))
-    slope = np.zeros((na, n))
-    on = np.zeros(na, dtype=np.bool_)
-    sm = np.zeros(size)  # the smooth state at a fine time, and its rate
-    smd = np.zeros(size)
-    eta = np.empty(n)
-    vehicle = np.empty(d2)
-    vehicle_acc = np.empty(d)
+    (qr, qc, q, el, w0, w1, gr0, gr1, gc0, gc1, xr, xc, scratch, xdot, xcdot, r0, v0,
+     r1, v1, e0, ev0, e1, ev1, force_r, force_c, eta_r, eta_rd, shape, slope, on, sm,
+     smd, eta, vehicle, vehicle_acc, peak, prev_s, prev_t, count, rms_acc, prev_sq) = work
     nch = lay.n_channels
-    peak = np.zeros(nch)
-    prev_s = np.zeros((nch, 2))
-    prev_t = np.zeros((nch, 2))
-    count = np.zeros(nch, dtype=np.int64)
+    bdofs, lic, sax = car.body_dofs, car.lower_is_contact, car.susp_axle
     wheel = False
     for s in range(ns):
-        if car.lower_is_contact[s]:
+        if lic[s]:
             wheel = True
     for b in range(nb):
         u = index[b]
@@ -349,6 +351,12 @@ def superpose(lay, deck, car, convective, hist_t, hist_state, n_on, h, to_exit, 
         hb = h[b]
         row = roads[b]
         kx = to_exit[b]
+        # this scenario's arrays, taken once (a view per use would cost a reference count)
+        trans, hld, ar, bd, br = transition[b], hold[b], a_ride[b], b_disp[b], b_rate[b]
+        gm, gs, gd, gr, ga, gfo = gmat[u], g_state[u], g_disp[u], g_rate[u], g_acc[u], g_force[u]
+        gst, gsr, hs, ht = g_stroke[u], g_stroke_rate[u], hist_state[b], hist_t[b]
+        off, kcb, ccb, con = car.offset[b], car.kc[b], car.cc[b], car.contact[b]
+        upp, low, phip, phit = car.upper[b], car.lower[b], deck.phi_pts[b], deck.phi_t[b]
         for k in range(nk):
             el[k], w0[k], w1[k] = linear_hold(lam[u, k], hb)
             qr[k] = 0.0j
@@ -358,30 +366,32 @@ def superpose(lay, deck, car, convective, hist_t, hist_state, n_on, h, to_exit, 
             xc[i] = 0.0
         peak[:] = 0.0
         count[:] = 0
-        rms_acc = np.zeros(lay.nbody)
-        prev_sq = np.zeros(lay.nbody)
+        rms_acc[:] = 0.0
+        prev_sq[:] = 0.0
+        e0[:] = 0.0
+        ev0[:] = 0.0
         i_coarse = 0
         last = n_on[b]
-        for step in range(n_total[b] + 1):
+        for step in range(kx + 1):  # the crossing, to the last exit
             t = step * hb
             # the vehicle alone on the road, one exact step on
             for a in range(na):
-                r1[a], v1[a] = hermite_flat(row, 1, values, slopes, v * t - car.offset[b, a])
+                r1[a], v1[a] = hermite_flat(row, 1, values, slopes, v * t - off[a])
                 v1[a] *= v
-                xa = v * t - car.offset[b, a]
+                xa = v * t - off[a]
                 on[a] = step <= kx and 0.0 <= xa <= span
                 if on[a]:
                     for j in range(n):
                         shape[a, j] = math.sin((j + 1) * beta * xa)
                         slope[a, j] = (j + 1) * beta * math.cos((j + 1) * beta * xa)
             if step > 0:
-                _ride_step(transition[b], hold[b], xr, scratch, r0, v0, r1, v1)
+                _ride_step(trans, hld, xr, scratch, r0, v0, r1, v1)
             # the deck it drives, and that deck's motion under the axles
-            _deck_forces(car, b, xr, r1, v1, on, shape, force_r)
-            _deck_step(qr, el, w0, w1, gr0, gr1, gmat[u], force_r, nk, step)
+            _deck_forces(kcb, ccb, con, xr, r1, v1, on, shape, force_r)
+            _deck_step(qr, el, w0, w1, gr0, gr1, gm, force_r, nk, step)
             for j in range(n):
-                eta_r[j] = _re_dot(g_state[u], j, qr, nk)
-                eta_rd[j] = _re_dot(g_state[u], n + j, qr, nk)
+                eta_r[j] = _re_dot(gs, j, qr, nk)
+                eta_rd[j] = _re_dot(gs, n + j, qr, nk)
             for a in range(na):
                 e1[a] = 0.0
                 ev1[a] = 0.0
@@ -393,9 +403,9 @@ def superpose(lay, deck, car, convective, hist_t, hist_state, n_on, h, to_exit, 
                             ev1[a] += v * slope[a, j] * eta_r[j]
             # the first feedback term: the vehicle riding that motion, the deck it drives
             if step > 0:
-                _ride_step(transition[b], hold[b], xc, scratch, e0, ev0, e1, ev1)
-            _deck_forces(car, b, xc, e1, ev1, on, shape, force_c)
-            _deck_step(qc, el, w0, w1, gc0, gc1, gmat[u], force_c, nk, step)
+                _ride_step(trans, hld, xc, scratch, e0, ev0, e1, ev1)
+            _deck_forces(kcb, ccb, con, xc, e1, ev1, on, shape, force_c)
+            _deck_step(qc, el, w0, w1, gc0, gc1, gm, force_c, nk, step)
             for a in range(na):
                 r0[a] = r1[a]
                 v0[a] = v1[a]
@@ -408,20 +418,19 @@ def superpose(lay, deck, car, convective, hist_t, hist_state, n_on, h, to_exit, 
                 for k in range(nk):
                     qc[k] += q_exit[b, k]
                 for i in range(d2):
-                    xr[i] += hist_state[b, last, lay.q + i]
+                    xr[i] += hs[last, lay.q + i]
             if smooth:
-                while i_coarse + 1 < last and hist_t[b, i_coarse + 1] <= t:
+                while i_coarse + 1 < last and ht[i_coarse + 1] <= t:
                     i_coarse += 1
-                t0 = hist_t[b, i_coarse]
-                dt = hist_t[b, i_coarse + 1] - t0
+                t0 = ht[i_coarse]
+                dt = ht[i_coarse + 1] - t0
                 uu = (t - t0) / dt
                 for i in range(size):
-                    m1 = hist_state[b, i_coarse + 1, 2 * size + i]
+                    m1 = hs[i_coarse + 1, 2 * size + i]
                     if math.isnan(m1):
-                        m1 = hist_state[b, i_coarse + 1, size + i]
-                    sm[i], smd[i] = _hermite(hist_state[b, i_coarse, i],
-                                             hist_state[b, i_coarse, size + i],
-                                             hist_state[b, i_coarse + 1, i], m1, dt, uu)
+                        m1 = hs[i_coarse + 1, size + i]
+                    sm[i], smd[i] = _hermite(hs[i_coarse, i], hs[i_coarse, size + i],
+                                             hs[i_coarse + 1, i], m1, dt, uu)
             else:
                 for i in range(size):
                     sm[i] = 0.0
@@ -430,67 +439,94 @@ def superpose(lay, deck, car, convective, hist_t, hist_state, n_on, h, to_exit, 
                 q[k] = qr[k] + qc[k]
             # the outputs, the kernel's channels
             for pt in range(npt):
-                disp = _re_dot(g_disp[u], pt, q, nk)
-                rate = _re_dot(g_rate[u], pt, q, nk)
-                acc = _re_dot(g_acc[u], pt, q, nk)
+                disp = _re_dot(gd, pt, q, nk)
+                rate = _re_dot(gr, pt, q, nk)
+                acc = _re_dot(ga, pt, q, nk)
                 for j in range(n):
-                    acc += g_force[u, pt, j] * (force_r[j] + force_c[j])
-                    disp += deck.phi_pts[b, pt, j] * sm[j]
-                    rate += deck.phi_pts[b, pt, j] * sm[n + j]
-                    acc += deck.phi_pts[b, pt, j] * smd[n + j]
+                    acc += gfo[pt, j] * (force_r[j] + force_c[j])
+                    disp += phip[pt, j] * sm[j]
+                    rate += phip[pt, j] * sm[n + j]
+                    acc += phip[pt, j] * smd[n + j]
                 _track_smooth(lay.c_disp + pt, disp, rate, t, peak, prev_s, prev_t, count)
                 _track(lay.c_acc + pt, acc, t, peak, prev_s, prev_t, count)
             for i in range(m):
-                stroke = _re_dot(g_stroke[u], i, q, nk) + sm[lay.z + i]
-                rate = _re_dot(g_stroke_rate[u], i, q, nk) + sm[lay.zd + i]
+                stroke = _re_dot(gst, i, q, nk) + sm[lay.z + i]
+                rate = _re_dot(gsr, i, q, nk) + sm[lay.zd + i]
                 for j in range(n):
-                    stroke -= deck.phi_t[b, i, j] * sm[j]
-                    rate -= deck.phi_t[b, i, j] * sm[n + j]
+                    stroke -= phit[i, j] * sm[j]
+                    rate -= phit[i, j] * sm[n + j]
                 _track_smooth(lay.c_tmd + i, stroke, rate, t, peak, prev_s, prev_t, count)
-            _rate(a_ride[b], b_disp[b], b_rate[b], xr, r1, v1, xdot)
-            _rate(a_ride[b], b_disp[b], b_rate[b], xc, e1, ev1, xcdot)
+            _rate(ar, bd, br, xr, r1, v1, xdot)
+            _rate(ar, bd, br, xc, e1, ev1, xcdot)
             for i in range(d):
                 vehicle[i] = xr[i] + xc[i] + sm[lay.q + i]
                 vehicle[d + i] = xr[d + i] + xc[d + i] + sm[lay.qd + i]
                 vehicle_acc[i] = xdot[d + i] + xcdot[d + i] + smd[lay.qd + i]
+            _track_bodies(lay, bdofs, vehicle, vehicle_acc, t, peak, prev_s, prev_t, count)
             for kb in range(lay.nbody):
-                for w in range(2):
-                    dof = car.body_dofs[kb, w]
-                    if dof >= 0:
-                        ch = lay.c_body + 4 * kb + 2 * w
-                        _track_smooth(ch, vehicle[dof], vehicle[d + dof], t, peak, prev_s,
-                                      prev_t, count)
-                        _track(ch + 1, vehicle_acc[dof], t, peak, prev_s, prev_t, count)
-                if step <= kx:
-                    sq = vehicle_acc[car.body_dofs[kb, 0]] ** 2
-                    if step > 0:
-                        rms_acc[kb] += 0.5 * (prev_sq[kb] + sq) * hb
-                    prev_sq[kb] = sq
-            if step <= kx and ns:
+                sq = vehicle_acc[bdofs[kb, 0]] ** 2
+                if step > 0:
+                    rms_acc[kb] += 0.5 * (prev_sq[kb] + sq) * hb
+                prev_sq[kb] = sq
+            if ns:
                 if wheel:
                     for j in range(n):
-                        eta[j] = sm[j] + _re_dot(g_state[u], j, q, nk)
+                        eta[j] = sm[j] + _re_dot(gs, j, q, nk)
                 for s in range(ns):
                     y = 0.0
                     lo = 0.0
                     for i in range(d):
-                        y += car.upper[b, s, i] * vehicle[i]
-                        lo += car.lower[b, s, i] * vehicle[i]
-                    if car.lower_is_contact[s]:
-                        a = car.susp_axle[s]
+                        y += upp[s, i] * vehicle[i]
+                        lo += low[s, i] * vehicle[i]
+                    if lic[s]:
+                        a = sax[s]
                         lo = r1[a]
                         if on[a]:
                             for j in range(n):
                                 lo += shape[a, j] * eta[j]
                     _track(lay.c_stroke + s, y - lo, t, peak, prev_s, prev_t, count)
+        # the free phase: the vehicle (both parts now one) rides the road on the fine grid,
+        # the deck is free: its outputs at the kernel's free step, as a smooth run samples
+        for i in range(d2):
+            xr[i] += xc[i]
+        stride = max(1, int(dt_free[b] / hb))
+        since = 0
+        for step in range(kx + 1, n_total[b] + 1):
+            t = step * hb
+            for a in range(na):
+                r1[a], v1[a] = hermite_flat(row, 1, values, slopes, v * t - off[a])
+                v1[a] *= v
+            _ride_step(trans, hld, xr, scratch, r0, v0, r1, v1)
+            for a in range(na):
+                r0[a] = r1[a]
+                v0[a] = v1[a]
+            _rate(ar, bd, br, xr, r1, v1, xdot)
+            for i in range(d):
+                vehicle[i] = xr[i]
+                vehicle[d + i] = xr[d + i]
+                vehicle_acc[i] = xdot[d + i]
+            _track_bodies(lay, bdofs, vehicle, vehicle_acc, t, peak, prev_s, prev_t, count)
+            since += 1
+            if since == stride or step == n_total[b]:
+                for k in range(nk):
+                    q[k] *= np.exp(lam[u, k] * (since * hb))
+                since = 0
+                for pt in range(npt):
+                    _track_smooth(lay.c_disp + pt, _re_dot(gd, pt, q, nk),
+                                  _re_dot(gr, pt, q, nk), t, peak, prev_s, prev_t, count)
+                    _track(lay.c_acc + pt, _re_dot(ga, pt, q, nk), t, peak, prev_s, prev_t,
+                           count)
+                for i in range(m):
+                    _track_smooth(lay.c_tmd + i, _re_dot(gst, i, q, nk), _re_dot(gsr, i, q, nk),
+                                  t, peak, prev_s, prev_t, count)
         for c in range(nch):
             peaks[b, c] = peak[c]
         for kb in range(lay.nbody):
             rms[b, kb] = math.sqrt(rms_acc[kb] / (kx * hb))
         for i in range(2 * n + 2 * m):
             at = i if i < 2 * n else i + d2
-            final[b, at] = _re_dot(g_state[u], i, q, nk)
+            final[b, at] = _re_dot(gs, i, q, nk)
         for i in range(d2):
-            final[b, lay.q + i] = xr[i] + xc[i]
+            final[b, lay.q + i] = xr[i]
         for i in range(ns):
             final[b, lay.ua + i] = 0.0
