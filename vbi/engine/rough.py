@@ -35,6 +35,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import replace
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit
@@ -117,12 +118,10 @@ def run_rough(scenarios: Sequence[Scenario], points: Sequence[float] = (0.5,)):
     k = lam.shape[1]
     re_im = np.einsum("bij,bj->bi", state_inverse[index], deck_part)
     q_exit = np.ascontiguousarray(re_im[:, :k] + 1j * re_im[:, k:])
-    superpose(lay, asm.deck, asm.car, asm.convective, out.hist_t, out.hist_state, n_on, *grid,
-              st.dt_free, *ride_arrays,
-              roads, values, slopes, index, n_keep, lam, gmat, gains["disp"], gains["rate"],
-              gains["acc"], gains["force_acc"], gains["stroke"], gains["stroke_rate"],
-              gains["state"], q_exit,
-              out.peaks, out.body_acc_rms, out.final_state, _work(lay, lam.shape[1]))
+    modes = Modes(index, n_keep, lam, gmat, *(gains[k] for k in Modes._fields[4:11]), q_exit)
+    superpose(lay, asm.deck, asm.car, asm.convective, Coarse(out.hist_t, out.hist_state, n_on),
+              Fine(*grid, st.dt_free), Ride(*ride_arrays), Roads(roads, values, slopes), modes,
+              Outputs(out.peaks, out.body_acc_rms, out.final_state), scratch(lay, k))
     return kernel_result(scenarios, asm, out, points, False)
 
 
@@ -175,6 +174,190 @@ def _propagator(matrices, h: float) -> tuple[np.ndarray, ...]:
     return hit
 
 
+class Coarse(NamedTuple):
+    """The smooth run at its steps (kernel.Out.hist_state).
+
+    Parameters
+    ----------
+    t : (B, H) step times [s]
+    state : (B, H, 3 size) states, derivatives, left limits of the derivatives
+    n_on : (B,) the exit's row
+    """
+
+    t: np.ndarray
+    state: np.ndarray
+    n_on: np.ndarray
+
+
+class Fine(NamedTuple):
+    """The fine grid (:func:`fine_grid`) and the kernel's free step.
+
+    Parameters
+    ----------
+    h : (B,) step [s]
+    to_exit, n_total : (B,) steps to the last exit, in all
+    dt_free : (B,) the kernel's free step [s]: the deck's outputs after the exit
+    """
+
+    h: np.ndarray
+    to_exit: np.ndarray
+    n_total: np.ndarray
+    dt_free: np.ndarray
+
+
+class Ride(NamedTuple):
+    """The vehicle alone on the road per scenario (vbi.engine.ride).
+
+    Parameters
+    ----------
+    transition, hold : (B, 2D, 2D), (B, 4, 2D, A) the exact step over h
+    a, b_disp, b_rate : (B, 2D, 2D), (B, 2D, A), (B, 2D, A) its system
+    start : (B, 2D) the stationary state at the entry [m, m/s]
+    """
+
+    transition: np.ndarray
+    hold: np.ndarray
+    a: np.ndarray
+    b_disp: np.ndarray
+    b_rate: np.ndarray
+    start: np.ndarray
+
+
+class Roads(NamedTuple):
+    """Road rows and tables (vbi.engine.ride.road_tables).
+
+    Parameters
+    ----------
+    rows : (B, ROAD_FIELDS)
+    values, slopes : the tables end to end [m], [1]
+    """
+
+    rows: np.ndarray
+    values: np.ndarray
+    slopes: np.ndarray
+
+
+class Modes(NamedTuple):
+    """The decks' eigen data and output gains (moving_force.held_force_structures).
+
+    Parameters
+    ----------
+    index, n_keep, lam, gmat : structure per scenario, kept eigenvalues, eigenvalues
+        [1/s], modal force weights
+    disp, rate, acc, force_acc, stroke, stroke_rate, state : output gains
+    q_exit : (B, K) the smooth run's exit state of the deck in that eigenbasis
+    """
+
+    index: np.ndarray
+    n_keep: np.ndarray
+    lam: np.ndarray
+    gmat: np.ndarray
+    disp: np.ndarray
+    rate: np.ndarray
+    acc: np.ndarray
+    force_acc: np.ndarray
+    stroke: np.ndarray
+    stroke_rate: np.ndarray
+    state: np.ndarray
+    q_exit: np.ndarray
+
+
+class Outputs(NamedTuple):
+    """What :func:`superpose` fills.
+
+    Parameters
+    ----------
+    peaks : (B, channels) in the kernel's channel order
+    rms : (B, bodies) rms bounce acceleration over the crossing [m/s^2]
+    final : (B, size) the final state
+    """
+
+    peaks: np.ndarray
+    rms: np.ndarray
+    final: np.ndarray
+
+
+class Scratch(NamedTuple):
+    """Scratch arrays of :func:`superpose` (allocated outside it: it runs without numba's
+    reference counting, which cost most of a fine step when arrays came out of tuples).
+
+    Parameters
+    ----------
+    qr, qc, q, el, w0, w1, gr0, gr1, gc0, gc1 : (K,) complex: the deck driven by the ride,
+        by the feedback ride, their sum; the linear hold's weights; G F at a step's ends
+    xr, xc, tmp, xdot, xcdot, vehicle : (2D,) the ride, the feedback ride, scratch, their
+        rates, the whole vehicle state
+    vehicle_acc : (D,) its accelerations
+    r0, v0, r1, v1, e0, ev0, e1, ev1 : (A,) road and deck motion under the axles [m, m/s]
+    force_r, force_c, eta_r, eta_rd, eta : (n,) modal forces, deck modes and rates
+    shape, slope : (A, n) mode shapes and slopes under the axles
+    on : (A,) bool, the axle on the span
+    sm, smd : (size,) the smooth state and its rate at a fine time
+    peak, prev_s, prev_t, count : the trackers (kernel.Trackers)
+    rms : (2, bodies) the rms integrals and the previous squares
+    """
+
+    qr: np.ndarray
+    qc: np.ndarray
+    q: np.ndarray
+    el: np.ndarray
+    w0: np.ndarray
+    w1: np.ndarray
+    gr0: np.ndarray
+    gr1: np.ndarray
+    gc0: np.ndarray
+    gc1: np.ndarray
+    xr: np.ndarray
+    xc: np.ndarray
+    tmp: np.ndarray
+    xdot: np.ndarray
+    xcdot: np.ndarray
+    vehicle: np.ndarray
+    vehicle_acc: np.ndarray
+    r0: np.ndarray
+    v0: np.ndarray
+    r1: np.ndarray
+    v1: np.ndarray
+    e0: np.ndarray
+    ev0: np.ndarray
+    e1: np.ndarray
+    ev1: np.ndarray
+    force_r: np.ndarray
+    force_c: np.ndarray
+    eta_r: np.ndarray
+    eta_rd: np.ndarray
+    eta: np.ndarray
+    shape: np.ndarray
+    slope: np.ndarray
+    on: np.ndarray
+    sm: np.ndarray
+    smd: np.ndarray
+    peak: np.ndarray
+    prev_s: np.ndarray
+    prev_t: np.ndarray
+    count: np.ndarray
+    rms: np.ndarray
+
+
+def scratch(lay, kmax: int) -> Scratch:
+    """The :class:`Scratch` of a batch.
+
+    Parameters
+    ----------
+    lay : the batch's kernel.Layout
+    kmax : eigen-coordinates per deck
+    """
+    n, d2, na, nch = lay.n, 2 * lay.d, lay.a, lay.n_channels
+
+    def zeros(k, count, dtype=float):
+        return tuple(np.zeros(k, dtype=dtype) for _ in range(count))
+
+    return Scratch(*zeros(kmax, 10, complex), *zeros(d2, 6), np.zeros(lay.d), *zeros(na, 8),
+                   *zeros(n, 5), *zeros((na, n), 2), np.zeros(na, dtype=np.bool_),
+                   *zeros(lay.size, 2), np.zeros(nch), *zeros((nch, 2), 2),
+                   np.zeros(nch, dtype=np.int64), np.zeros((2, lay.nbody)))
+
+
 @njit(cache=True, inline="always")
 def _hermite(y0, m0, y1, m1, dt, u):
     """Cubic Hermite value and time derivative at u in [0, 1] of a step of dt [s]."""
@@ -197,9 +380,9 @@ def _re_dot(g, r, q, nk):
 
 
 @njit(cache=True, inline="always")
-def _ride_step(transition, hold, x, scratch, u0, du0, u1, du1):
+def _ride_step(transition, hold, x, tmp, u0, du0, u1, du1):
     """x <- one exact ride step (vbi.engine.ride) with inputs u [m], du [m/s] under each axle
-    at the step's ends; ``scratch`` (2D,) is overwritten."""
+    at the step's ends; ``tmp`` (2D,) is overwritten."""
     d2 = x.shape[0]
     na = u0.shape[0]
     for i in range(d2):
@@ -209,9 +392,9 @@ def _ride_step(transition, hold, x, scratch, u0, du0, u1, du1):
         for a in range(na):
             acc += hold[0, i, a] * u0[a] + hold[1, i, a] * du0[a] + hold[2, i, a] * u1[a] \
                 + hold[3, i, a] * du1[a]
-        scratch[i] = acc
+        tmp[i] = acc
     for i in range(d2):
-        x[i] = scratch[i]
+        x[i] = tmp[i]
 
 
 @njit(cache=True, inline="always")
@@ -266,267 +449,275 @@ def _rate(a_ride, b_disp, b_rate, x, u, du, out):
 
 
 @njit(cache=True, inline="always")
-def _track_bodies(lay, body_dofs, vehicle, vehicle_acc, t, peak, prev_s, prev_t, count):
+def _track_bodies(lay, body_dofs, w, t):
     """Each body's bounce and pitch peaks (displacement with its rate, acceleration) at t."""
-    d = vehicle_acc.shape[0]
+    d = w.vehicle_acc.shape[0]
     for kb in range(lay.nbody):
-        for w in range(2):
-            dof = body_dofs[kb, w]
+        for side in range(2):
+            dof = body_dofs[kb, side]
             if dof >= 0:
-                ch = lay.c_body + 4 * kb + 2 * w
-                _track_smooth(ch, vehicle[dof], vehicle[d + dof], t, peak, prev_s, prev_t, count)
-                _track(ch + 1, vehicle_acc[dof], t, peak, prev_s, prev_t, count)
+                ch = lay.c_body + 4 * kb + 2 * side
+                _track_smooth(ch, w.vehicle[dof], w.vehicle[d + dof], t, w.peak, w.prev_s,
+                              w.prev_t, w.count)
+                _track(ch + 1, w.vehicle_acc[dof], t, w.peak, w.prev_s, w.prev_t, w.count)
 
 
-def _work(lay, kmax: int) -> tuple:
-    """The scratch arrays of :func:`superpose` (allocated here: it runs without numba's
-    reference counting, which cost most of a fine step when arrays came out of tuples).
+@njit(cache=True, inline="always")
+def _road_inputs(b, t, kx, step, deck, car, roads, w):
+    """The road under each axle at t (w.r1, w.v1), which axles are on the span and their
+    mode shapes and slopes."""
+    v = car.speed[b]
+    beta = deck.beta[b]
+    span = math.pi / beta
+    row = roads.rows[b]
+    for a in range(w.on.shape[0]):
+        xa = v * t - car.offset[b, a]
+        w.r1[a], w.v1[a] = hermite_flat(row, 1, roads.values, roads.slopes, xa)
+        w.v1[a] *= v
+        w.on[a] = step <= kx and 0.0 <= xa <= span
+        if w.on[a]:
+            for j in range(w.shape.shape[1]):
+                w.shape[a, j] = math.sin((j + 1) * beta * xa)
+                w.slope[a, j] = (j + 1) * beta * math.cos((j + 1) * beta * xa)
 
-    Parameters
-    ----------
-    lay : the batch's kernel.Layout
-    kmax : eigen-coordinates per deck
-    """
-    n, d, na, size, nch, nbody = lay.n, lay.d, lay.a, lay.size, lay.n_channels, lay.nbody
-    d2 = 2 * d
-    def zeros(k, count, dtype=float):
-        return tuple(np.zeros(k, dtype=dtype) for _ in range(count))
 
-    # in superpose's order: eigen-coordinates and weights, vehicle states, axle inputs,
-    # modal forces, mode shapes, the smooth state, the outputs' trackers, the rms
-    return (*zeros(kmax, 10, complex), *zeros(d2, 5), *zeros(na, 8), *zeros(n, 4),
-            *zeros((na, n), 2), np.zeros(na, dtype=np.bool_), *zeros(size, 2), np.zeros(n),
-            np.zeros(d2), np.zeros(d), np.zeros(nch), *zeros((nch, 2), 2),
-            np.zeros(nch, dtype=np.int64), *zeros(nbody, 2))
+@njit(cache=True, inline="always")
+def _road_part(b, u, step, convective, car, ride, modes, w):
+    """One fine step of the road part: the ride (w.xr) and the deck it drives (w.qr), then
+    the first feedback term: the ride of that deck's motion under the axles (w.xc) and the
+    deck it drives (w.qc)."""
+    nk = modes.n_keep[u]
+    n = w.force_r.shape[0]
+    v = car.speed[b]
+    tr, hd = ride.transition[b], ride.hold[b]
+    kc, cc, contact = car.kc[b], car.cc[b], car.contact[b]
+    if step > 0:
+        _ride_step(tr, hd, w.xr, w.tmp, w.r0, w.v0, w.r1, w.v1)
+    _deck_forces(kc, cc, contact, w.xr, w.r1, w.v1, w.on, w.shape, w.force_r)
+    _deck_step(w.qr, w.el, w.w0, w.w1, w.gr0, w.gr1, modes.gmat[u], w.force_r, nk, step)
+    gs = modes.state[u]
+    for j in range(n):
+        w.eta_r[j] = _re_dot(gs, j, w.qr, nk)
+        w.eta_rd[j] = _re_dot(gs, n + j, w.qr, nk)
+    for a in range(w.on.shape[0]):
+        w.e1[a] = 0.0
+        w.ev1[a] = 0.0
+        if w.on[a]:
+            for j in range(n):
+                w.e1[a] += w.shape[a, j] * w.eta_r[j]
+                w.ev1[a] += w.shape[a, j] * w.eta_rd[j]
+                if convective:
+                    w.ev1[a] += v * w.slope[a, j] * w.eta_r[j]
+    if step > 0:
+        _ride_step(tr, hd, w.xc, w.tmp, w.e0, w.ev0, w.e1, w.ev1)
+    _deck_forces(kc, cc, contact, w.xc, w.e1, w.ev1, w.on, w.shape, w.force_c)
+    _deck_step(w.qc, w.el, w.w0, w.w1, w.gc0, w.gc1, modes.gmat[u], w.force_c, nk, step)
+    for a in range(w.on.shape[0]):
+        w.r0[a] = w.r1[a]
+        w.v0[a] = w.v1[a]
+        w.e0[a] = w.e1[a]
+        w.ev0[a] = w.ev1[a]
+
+
+@njit(cache=True, inline="always")
+def _smooth_at(b, t, i, coarse, w):
+    """The smooth state and its rate at t (w.sm, w.smd) by cubic Hermite between the
+    kernel's steps i and i + 1 (the left limit of the derivative at i + 1); returns the
+    interval, searched on from i."""
+    ht = coarse.t[b]
+    hs = coarse.state[b]
+    size = w.sm.shape[0]
+    last = coarse.n_on[b]
+    while i + 1 < last and ht[i + 1] <= t:
+        i += 1
+    t0 = ht[i]
+    dt = ht[i + 1] - t0
+    uu = (t - t0) / dt
+    for k in range(size):
+        m1 = hs[i + 1, 2 * size + k]
+        if math.isnan(m1):
+            m1 = hs[i + 1, size + k]
+        w.sm[k], w.smd[k] = _hermite(hs[i, k], hs[i, size + k], hs[i + 1, k], m1, dt, uu)
+    return i
+
+
+@njit(cache=True, inline="always")
+def _deck_outputs(b, u, t, lay, deck, modes, w, forced):
+    """Deck point and TMD stroke peaks at t: the road part (w.q, with the forces' direct
+    term when ``forced``) plus the smooth part (w.sm, w.smd)."""
+    nk = modes.n_keep[u]
+    n = lay.n
+    phi, phi_t = deck.phi_pts[b], deck.phi_t[b]
+    gd, gr, ga, gf = modes.disp[u], modes.rate[u], modes.acc[u], modes.force_acc[u]
+    for pt in range(lay.p):
+        disp = _re_dot(gd, pt, w.q, nk)
+        rate = _re_dot(gr, pt, w.q, nk)
+        acc = _re_dot(ga, pt, w.q, nk)
+        for j in range(n):
+            if forced:
+                acc += gf[pt, j] * (w.force_r[j] + w.force_c[j])
+            disp += phi[pt, j] * w.sm[j]
+            rate += phi[pt, j] * w.sm[n + j]
+            acc += phi[pt, j] * w.smd[n + j]
+        _track_smooth(lay.c_disp + pt, disp, rate, t, w.peak, w.prev_s, w.prev_t, w.count)
+        _track(lay.c_acc + pt, acc, t, w.peak, w.prev_s, w.prev_t, w.count)
+    for i in range(lay.m):
+        stroke = _re_dot(modes.stroke[u], i, w.q, nk) + w.sm[lay.z + i]
+        rate = _re_dot(modes.stroke_rate[u], i, w.q, nk) + w.sm[lay.zd + i]
+        for j in range(n):
+            stroke -= phi_t[i, j] * w.sm[j]
+            rate -= phi_t[i, j] * w.sm[n + j]
+        _track_smooth(lay.c_tmd + i, stroke, rate, t, w.peak, w.prev_s, w.prev_t, w.count)
+
+
+@njit(cache=True, inline="always")
+def _vehicle_outputs(b, u, t, lay, car, ride, modes, w):
+    """Body peaks and (on the crossing) suspension stroke peaks at t: both rides plus the
+    smooth part; the strokes ending on the contact see road + deck under their axle."""
+    d = lay.d
+    n = lay.n
+    _rate(ride.a[b], ride.b_disp[b], ride.b_rate[b], w.xr, w.r1, w.v1, w.xdot)
+    _rate(ride.a[b], ride.b_disp[b], ride.b_rate[b], w.xc, w.e1, w.ev1, w.xcdot)
+    for i in range(d):
+        w.vehicle[i] = w.xr[i] + w.xc[i] + w.sm[lay.q + i]
+        w.vehicle[d + i] = w.xr[d + i] + w.xc[d + i] + w.sm[lay.qd + i]
+        w.vehicle_acc[i] = w.xdot[d + i] + w.xcdot[d + i] + w.smd[lay.qd + i]
+    _track_bodies(lay, car.body_dofs, w, t)
+    nk = modes.n_keep[u]
+    for j in range(n):
+        w.eta[j] = w.sm[j] + _re_dot(modes.state[u], j, w.q, nk)
+    for s in range(lay.s):
+        y = 0.0
+        lo = 0.0
+        for i in range(d):
+            y += car.upper[b, s, i] * w.vehicle[i]
+            lo += car.lower[b, s, i] * w.vehicle[i]
+        if car.lower_is_contact[s]:
+            a = car.susp_axle[s]
+            lo = w.r1[a]
+            if w.on[a]:
+                for j in range(n):
+                    lo += w.shape[a, j] * w.eta[j]
+        _track(lay.c_stroke + s, y - lo, t, w.peak, w.prev_s, w.prev_t, w.count)
+
+
+@njit(cache=True, inline="always")
+def _crossing(b, lay, deck, car, convective, coarse, fine, ride, roads, modes, w):
+    """The fine grid from the entry to the last exit; at the exit the smooth run's state
+    joins the road part. Fills the trackers and the rms integrals."""
+    u = modes.index[b]
+    nk = modes.n_keep[u]
+    hb = fine.h[b]
+    kx = fine.to_exit[b]
+    last = coarse.n_on[b]
+    i_coarse = 0
+    for step in range(kx + 1):
+        t = step * hb
+        _road_inputs(b, t, kx, step, deck, car, roads, w)
+        _road_part(b, u, step, convective, car, ride, modes, w)
+        if step < kx:
+            i_coarse = _smooth_at(b, t, i_coarse, coarse, w)
+        else:  # the exit: the smooth run's state joins the road part, which carries on
+            for k in range(nk):
+                w.qc[k] += modes.q_exit[b, k]
+            for i in range(2 * lay.d):
+                w.xr[i] += coarse.state[b, last, lay.q + i]
+            w.sm[:] = 0.0
+            w.smd[:] = 0.0
+        for k in range(nk):
+            w.q[k] = w.qr[k] + w.qc[k]
+        _deck_outputs(b, u, t, lay, deck, modes, w, True)
+        _vehicle_outputs(b, u, t, lay, car, ride, modes, w)
+        for kb in range(lay.nbody):
+            sq = w.vehicle_acc[car.body_dofs[kb, 0]] ** 2
+            if step > 0:
+                w.rms[0, kb] += 0.5 * (w.rms[1, kb] + sq) * hb
+            w.rms[1, kb] = sq
+
+
+@njit(cache=True, inline="always")
+def _free_phase(b, lay, deck, car, fine, ride, roads, modes, w):
+    """After the last exit: the vehicle (both rides now one) rides the road on the fine
+    grid; the deck is free, its outputs at the kernel's free step, as a smooth run's."""
+    u = modes.index[b]
+    nk = modes.n_keep[u]
+    hb = fine.h[b]
+    v = car.speed[b]
+    d = lay.d
+    row = roads.rows[b]
+    tr, hd = ride.transition[b], ride.hold[b]
+    for i in range(2 * d):
+        w.xr[i] += w.xc[i]
+    stride = max(1, int(fine.dt_free[b] / hb))
+    since = 0
+    for step in range(fine.to_exit[b] + 1, fine.n_total[b] + 1):
+        t = step * hb
+        for a in range(w.on.shape[0]):
+            w.r1[a], w.v1[a] = hermite_flat(row, 1, roads.values, roads.slopes,
+                                            v * t - car.offset[b, a])
+            w.v1[a] *= v
+        _ride_step(tr, hd, w.xr, w.tmp, w.r0, w.v0, w.r1, w.v1)
+        for a in range(w.on.shape[0]):
+            w.r0[a] = w.r1[a]
+            w.v0[a] = w.v1[a]
+        _rate(ride.a[b], ride.b_disp[b], ride.b_rate[b], w.xr, w.r1, w.v1, w.xdot)
+        for i in range(d):
+            w.vehicle[i] = w.xr[i]
+            w.vehicle[d + i] = w.xr[d + i]
+            w.vehicle_acc[i] = w.xdot[d + i]
+        _track_bodies(lay, car.body_dofs, w, t)
+        since += 1
+        if since == stride or step == fine.n_total[b]:
+            for k in range(nk):
+                w.q[k] *= np.exp(modes.lam[u, k] * (since * hb))
+            since = 0
+            _deck_outputs(b, u, t, lay, deck, modes, w, False)
 
 
 @njit(cache=True, _nrt=False)
-def superpose(lay, deck, car, convective, hist_t, hist_state, n_on, h, to_exit, n_total, dt_free,
-              transition, hold, a_ride, b_disp, b_rate, start, roads, values, slopes, index,
-              n_keep, lam, gmat, g_disp, g_rate, g_acc, g_force, g_stroke, g_stroke_rate,
-              g_state, q_exit, peaks, rms, final, work):
-    """Steps 2-4 of the module docstring for every scenario: fills ``peaks`` (B, channels,
-    the kernel's order), ``rms`` (B, bodies) and ``final`` (B, state) (numba).
+def superpose(lay, deck, car, convective, coarse, fine, ride, roads, modes, out, w):
+    """Steps 2-4 of the module docstring for every scenario of a batch (numba).
 
-    The road part is the vehicle alone on the road (state xr) with the deck it drives
-    (eigen-coordinates qr), plus the first feedback term: the vehicle alone riding qr's
-    deck motion under its axles (xc) with the deck that drives (qc); what is left out is
-    qc's motion under the axles, second order in the deck's compliance.
+    The road part is the vehicle alone on the road (w.xr) with the deck it drives (w.qr),
+    plus the first feedback term: the vehicle alone riding w.qr's deck motion under its
+    axles (w.xc) with the deck that drives (w.qc); what is left out is w.qc's motion under
+    the axles, second order in the deck's compliance.
 
     Parameters
     ----------
     lay, deck, car : the batch's kernel.Layout, kernel.Deck, kernel.Car
     convective : the contact's convective term (v phi'(x) eta in the deck's rate)
-    hist_t, hist_state, n_on : the smooth run's step times [s] (B, H), states, derivatives
-        and left limits (B, H, 3 size), the exit's row (B,)
-    h, to_exit, n_total : the fine grid (:func:`fine_grid`)
-    dt_free : (B,) the kernel's free step [s]: the deck's outputs after the exit
-    transition, hold, a_ride, b_disp, b_rate, start : the ride (B, ...) (vbi.engine.ride)
-    roads, values, slopes : road rows and tables (vbi.engine.ride.road_tables)
-    index, n_keep, lam, gmat : the decks' eigen data (held_force_structures)
-    g_disp, g_rate, g_acc, g_force, g_stroke, g_stroke_rate, g_state : its output gains
-    q_exit : (B, K) the smooth run's exit state of the deck in that eigenbasis
-    peaks, rms, final : the outputs, filled in place
-    work : the scratch arrays (:func:`_work`)
+    coarse, fine, ride, roads, modes : :class:`Coarse`, :class:`Fine`, :class:`Ride`,
+        :class:`Roads`, :class:`Modes`
+    out : :class:`Outputs`, filled in place
+    w : :class:`Scratch`
     """
-    nb = h.shape[0]
-    n, m, d, na, ns, npt = lay.n, lay.m, lay.d, lay.a, lay.s, lay.p
-    size = lay.size
-    d2 = 2 * d
-    (qr, qc, q, el, w0, w1, gr0, gr1, gc0, gc1, xr, xc, scratch, xdot, xcdot, r0, v0,
-     r1, v1, e0, ev0, e1, ev1, force_r, force_c, eta_r, eta_rd, shape, slope, on, sm,
-     smd, eta, vehicle, vehicle_acc, peak, prev_s, prev_t, count, rms_acc, prev_sq) = work
-    nch = lay.n_channels
-    bdofs, lic, sax = car.body_dofs, car.lower_is_contact, car.susp_axle
-    wheel = False
-    for s in range(ns):
-        if lic[s]:
-            wheel = True
-    for b in range(nb):
-        u = index[b]
-        nk = n_keep[u]
-        v = car.speed[b]
-        beta = deck.beta[b]
-        span = math.pi / beta
-        hb = h[b]
-        row = roads[b]
-        kx = to_exit[b]
-        # this scenario's arrays, taken once (a view per use would cost a reference count)
-        trans, hld, ar, bd, br = transition[b], hold[b], a_ride[b], b_disp[b], b_rate[b]
-        gm, gs, gd, gr, ga, gfo = gmat[u], g_state[u], g_disp[u], g_rate[u], g_acc[u], g_force[u]
-        gst, gsr, hs, ht = g_stroke[u], g_stroke_rate[u], hist_state[b], hist_t[b]
-        off, kcb, ccb, con = car.offset[b], car.kc[b], car.cc[b], car.contact[b]
-        upp, low, phip, phit = car.upper[b], car.lower[b], deck.phi_pts[b], deck.phi_t[b]
+    for b in range(fine.h.shape[0]):
+        u = modes.index[b]
+        nk = modes.n_keep[u]
         for k in range(nk):
-            el[k], w0[k], w1[k] = linear_hold(lam[u, k], hb)
-            qr[k] = 0.0j
-            qc[k] = 0.0j
-        for i in range(d2):
-            xr[i] = start[b, i]
-            xc[i] = 0.0
-        peak[:] = 0.0
-        count[:] = 0
-        rms_acc[:] = 0.0
-        prev_sq[:] = 0.0
-        e0[:] = 0.0
-        ev0[:] = 0.0
-        i_coarse = 0
-        last = n_on[b]
-        for step in range(kx + 1):  # the crossing, to the last exit
-            t = step * hb
-            # the vehicle alone on the road, one exact step on
-            for a in range(na):
-                r1[a], v1[a] = hermite_flat(row, 1, values, slopes, v * t - off[a])
-                v1[a] *= v
-                xa = v * t - off[a]
-                on[a] = step <= kx and 0.0 <= xa <= span
-                if on[a]:
-                    for j in range(n):
-                        shape[a, j] = math.sin((j + 1) * beta * xa)
-                        slope[a, j] = (j + 1) * beta * math.cos((j + 1) * beta * xa)
-            if step > 0:
-                _ride_step(trans, hld, xr, scratch, r0, v0, r1, v1)
-            # the deck it drives, and that deck's motion under the axles
-            _deck_forces(kcb, ccb, con, xr, r1, v1, on, shape, force_r)
-            _deck_step(qr, el, w0, w1, gr0, gr1, gm, force_r, nk, step)
-            for j in range(n):
-                eta_r[j] = _re_dot(gs, j, qr, nk)
-                eta_rd[j] = _re_dot(gs, n + j, qr, nk)
-            for a in range(na):
-                e1[a] = 0.0
-                ev1[a] = 0.0
-                if on[a]:
-                    for j in range(n):
-                        e1[a] += shape[a, j] * eta_r[j]
-                        ev1[a] += shape[a, j] * eta_rd[j]
-                        if convective:
-                            ev1[a] += v * slope[a, j] * eta_r[j]
-            # the first feedback term: the vehicle riding that motion, the deck it drives
-            if step > 0:
-                _ride_step(trans, hld, xc, scratch, e0, ev0, e1, ev1)
-            _deck_forces(kcb, ccb, con, xc, e1, ev1, on, shape, force_c)
-            _deck_step(qc, el, w0, w1, gc0, gc1, gm, force_c, nk, step)
-            for a in range(na):
-                r0[a] = r1[a]
-                v0[a] = v1[a]
-                e0[a] = e1[a]
-                ev0[a] = ev1[a]
-            # the smooth part: Hermite between the kernel's steps; at the exit it joins
-            # the road part (deck eigen-coordinates and ride state), which carries on alone
-            smooth = step < kx
-            if step == kx:
-                for k in range(nk):
-                    qc[k] += q_exit[b, k]
-                for i in range(d2):
-                    xr[i] += hs[last, lay.q + i]
-            if smooth:
-                while i_coarse + 1 < last and ht[i_coarse + 1] <= t:
-                    i_coarse += 1
-                t0 = ht[i_coarse]
-                dt = ht[i_coarse + 1] - t0
-                uu = (t - t0) / dt
-                for i in range(size):
-                    m1 = hs[i_coarse + 1, 2 * size + i]
-                    if math.isnan(m1):
-                        m1 = hs[i_coarse + 1, size + i]
-                    sm[i], smd[i] = _hermite(hs[i_coarse, i], hs[i_coarse, size + i],
-                                             hs[i_coarse + 1, i], m1, dt, uu)
-            else:
-                for i in range(size):
-                    sm[i] = 0.0
-                    smd[i] = 0.0
-            for k in range(nk):
-                q[k] = qr[k] + qc[k]
-            # the outputs, the kernel's channels
-            for pt in range(npt):
-                disp = _re_dot(gd, pt, q, nk)
-                rate = _re_dot(gr, pt, q, nk)
-                acc = _re_dot(ga, pt, q, nk)
-                for j in range(n):
-                    acc += gfo[pt, j] * (force_r[j] + force_c[j])
-                    disp += phip[pt, j] * sm[j]
-                    rate += phip[pt, j] * sm[n + j]
-                    acc += phip[pt, j] * smd[n + j]
-                _track_smooth(lay.c_disp + pt, disp, rate, t, peak, prev_s, prev_t, count)
-                _track(lay.c_acc + pt, acc, t, peak, prev_s, prev_t, count)
-            for i in range(m):
-                stroke = _re_dot(gst, i, q, nk) + sm[lay.z + i]
-                rate = _re_dot(gsr, i, q, nk) + sm[lay.zd + i]
-                for j in range(n):
-                    stroke -= phit[i, j] * sm[j]
-                    rate -= phit[i, j] * sm[n + j]
-                _track_smooth(lay.c_tmd + i, stroke, rate, t, peak, prev_s, prev_t, count)
-            _rate(ar, bd, br, xr, r1, v1, xdot)
-            _rate(ar, bd, br, xc, e1, ev1, xcdot)
-            for i in range(d):
-                vehicle[i] = xr[i] + xc[i] + sm[lay.q + i]
-                vehicle[d + i] = xr[d + i] + xc[d + i] + sm[lay.qd + i]
-                vehicle_acc[i] = xdot[d + i] + xcdot[d + i] + smd[lay.qd + i]
-            _track_bodies(lay, bdofs, vehicle, vehicle_acc, t, peak, prev_s, prev_t, count)
-            for kb in range(lay.nbody):
-                sq = vehicle_acc[bdofs[kb, 0]] ** 2
-                if step > 0:
-                    rms_acc[kb] += 0.5 * (prev_sq[kb] + sq) * hb
-                prev_sq[kb] = sq
-            if ns:
-                if wheel:
-                    for j in range(n):
-                        eta[j] = sm[j] + _re_dot(gs, j, q, nk)
-                for s in range(ns):
-                    y = 0.0
-                    lo = 0.0
-                    for i in range(d):
-                        y += upp[s, i] * vehicle[i]
-                        lo += low[s, i] * vehicle[i]
-                    if lic[s]:
-                        a = sax[s]
-                        lo = r1[a]
-                        if on[a]:
-                            for j in range(n):
-                                lo += shape[a, j] * eta[j]
-                    _track(lay.c_stroke + s, y - lo, t, peak, prev_s, prev_t, count)
-        # the free phase: the vehicle (both parts now one) rides the road on the fine grid,
-        # the deck is free: its outputs at the kernel's free step, as a smooth run samples
-        for i in range(d2):
-            xr[i] += xc[i]
-        stride = max(1, int(dt_free[b] / hb))
-        since = 0
-        for step in range(kx + 1, n_total[b] + 1):
-            t = step * hb
-            for a in range(na):
-                r1[a], v1[a] = hermite_flat(row, 1, values, slopes, v * t - off[a])
-                v1[a] *= v
-            _ride_step(trans, hld, xr, scratch, r0, v0, r1, v1)
-            for a in range(na):
-                r0[a] = r1[a]
-                v0[a] = v1[a]
-            _rate(ar, bd, br, xr, r1, v1, xdot)
-            for i in range(d):
-                vehicle[i] = xr[i]
-                vehicle[d + i] = xr[d + i]
-                vehicle_acc[i] = xdot[d + i]
-            _track_bodies(lay, bdofs, vehicle, vehicle_acc, t, peak, prev_s, prev_t, count)
-            since += 1
-            if since == stride or step == n_total[b]:
-                for k in range(nk):
-                    q[k] *= np.exp(lam[u, k] * (since * hb))
-                since = 0
-                for pt in range(npt):
-                    _track_smooth(lay.c_disp + pt, _re_dot(gd, pt, q, nk),
-                                  _re_dot(gr, pt, q, nk), t, peak, prev_s, prev_t, count)
-                    _track(lay.c_acc + pt, _re_dot(ga, pt, q, nk), t, peak, prev_s, prev_t,
-                           count)
-                for i in range(m):
-                    _track_smooth(lay.c_tmd + i, _re_dot(gst, i, q, nk), _re_dot(gsr, i, q, nk),
-                                  t, peak, prev_s, prev_t, count)
-        for c in range(nch):
-            peaks[b, c] = peak[c]
+            w.el[k], w.w0[k], w.w1[k] = linear_hold(modes.lam[u, k], fine.h[b])
+            w.qr[k] = 0.0j
+            w.qc[k] = 0.0j
+        for i in range(2 * lay.d):
+            w.xr[i] = ride.start[b, i]
+            w.xc[i] = 0.0
+        w.e0[:] = 0.0
+        w.ev0[:] = 0.0
+        w.sm[:] = 0.0
+        w.peak[:] = 0.0
+        w.count[:] = 0
+        w.rms[:, :] = 0.0
+        _crossing(b, lay, deck, car, convective, coarse, fine, ride, roads, modes, w)
+        _free_phase(b, lay, deck, car, fine, ride, roads, modes, w)
+        for c in range(lay.n_channels):
+            out.peaks[b, c] = w.peak[c]
         for kb in range(lay.nbody):
-            rms[b, kb] = math.sqrt(rms_acc[kb] / (kx * hb))
-        for i in range(2 * n + 2 * m):
-            at = i if i < 2 * n else i + d2
-            final[b, at] = _re_dot(gs, i, q, nk)
-        for i in range(d2):
-            final[b, lay.q + i] = xr[i]
-        for i in range(ns):
-            final[b, lay.ua + i] = 0.0
+            out.rms[b, kb] = math.sqrt(w.rms[0, kb] / (fine.to_exit[b] * fine.h[b]))
+        for i in range(2 * lay.n + 2 * lay.m):
+            at = i if i < 2 * lay.n else i + 2 * lay.d
+            out.final[b, at] = _re_dot(modes.state[u], i, w.q, nk)
+        for i in range(2 * lay.d):
+            out.final[b, lay.q + i] = w.xr[i]
+        for i in range(lay.s):
+            out.final[b, lay.ua + i] = 0.0
