@@ -475,10 +475,15 @@ def _road_inputs(b, t, kx, step, deck, car, roads, w):
         w.r1[a], w.v1[a] = hermite_flat(row, 1, roads.values, roads.slopes, xa)
         w.v1[a] *= v
         w.on[a] = step <= kx and 0.0 <= xa <= span
-        if w.on[a]:
+        if w.on[a]:  # sin(j theta), cos(j theta) by the Chebyshev recurrence (kernel)
+            s1 = math.sin(beta * xa)
+            c1 = math.cos(beta * xa)
+            s_prev, c_prev, s_j, c_j = 0.0, 1.0, s1, c1
             for j in range(w.shape.shape[1]):
-                w.shape[a, j] = math.sin((j + 1) * beta * xa)
-                w.slope[a, j] = (j + 1) * beta * math.cos((j + 1) * beta * xa)
+                w.shape[a, j] = s_j
+                w.slope[a, j] = (j + 1) * beta * c_j
+                s_prev, s_j = s_j, 2.0 * c1 * s_j - s_prev
+                c_prev, c_j = c_j, 2.0 * c1 * c_j - c_prev
 
 
 @njit(cache=True, inline="always")
