@@ -164,14 +164,16 @@ def accuracy() -> None:
     from vbi.engine.reference import reference_solve
 
     names = ("midspan_disp_max", "midspan_acc_max", "body_disp_max", "body_acc_max",
-             "suspension_stroke_max", "daf")
-    print("superposition against DOP853 (rtol 1e-9, 4 kHz samples), peak / reference - 1:")
-    print("  case" + "".join(f"{n:>24s}" for n in names))
+             "suspension_stroke_max")
+    print("run_batch (the superposition) and run_kernel (the road in the RK4 step) against "
+          "DOP853 (rtol 1e-9, 4 kHz samples), peak / reference - 1:")
+    print(" " * 38 + "".join(f"{n:>22s}" for n in names), flush=True)
     for label, s in superposition_cases():
-        got = run_batch([s]).peaks
         ref = reference_solve(s, samples_per_second=4000.0, rtol=1e-9, atol=1e-13).peaks
-        row = "".join(f"{got[n][0] / ref[n] - 1:+24.1e}" for n in names)
-        print(f"  {label}{row}")
+        for path, run in (("superposition", run_batch), ("road in RK4", run_kernel)):
+            got = run([s]).peaks
+            row = "".join(f"{got[n][0] / ref[n] - 1:+22.1e}" for n in names)
+            print(f"  {label}{path:>14s}{row}", flush=True)
 
 
 def main() -> None:
