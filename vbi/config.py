@@ -31,7 +31,7 @@ GENERIC_VEHICLE_DEFAULTS: dict[str, Any] = {"model": None, "speed": DEFAULTS["ve
 AXLE_KEYS = ("offset", "load", "suspension", "wheel")
 SUSPENSION_KEYS = ("stiffness", "damping")
 WHEEL_KEYS = ("mass", "stiffness", "damping")
-BODY_KEYS = ("mass", "pitch_inertia", "position", "axles")
+BODY_KEYS = ("mass", "pitch_inertia", "position", "axles", "bodies", "suspension")
 
 #: the paper's Table 1 (vbi/conf/tmd/paper.yaml)
 PAPER_TMD_DEVICES: list[dict[str, Any]] = option("tmd", "paper")["devices"]
@@ -220,14 +220,28 @@ def resolve_vehicle(given: Any) -> dict[str, Any]:
     bodies = out["bodies"] or []
     if not isinstance(bodies, list):
         raise ConfigError("vehicle.bodies", bodies, "must be a list of {mass, axles, ...}")
-    out["bodies"] = [{"position": None, "pitch_inertia": None,
-                      **_section(f"vehicle.bodies[{b}]", body, BODY_KEYS, ("mass",))}
-                     for b, body in enumerate(bodies)]
-    for b, body in enumerate(out["bodies"]):
-        if not isinstance(body.get("axles"), list) or not body["axles"]:
-            raise ConfigError(f"vehicle.bodies[{b}].axles", body.get("axles"),
-                              "a body needs a list of the axles that hold it, e.g. [0, 1]")
+    out["bodies"] = [_body(b, body) for b, body in enumerate(bodies)]
     return out
+
+
+def _body(b: int, given: Any) -> dict[str, Any]:
+    """One resolved body: on axles, or on bodies through a secondary suspension."""
+    key = f"vehicle.bodies[{b}]"
+    # the keys of a body on bodies only when given: a body on axles resolves as before
+    body = {"position": None, "pitch_inertia": None,
+            **_section(key, given, BODY_KEYS, ("mass",))}
+    if body.get("bodies"):
+        if not isinstance(body["bodies"], list):
+            raise ConfigError(f"{key}.bodies", body["bodies"], "must be a list of the "
+                              "indices of the bodies that hold it, e.g. [1, 2]")
+        body.setdefault("axles", [])
+        if body.get("suspension") is not None:
+            body["suspension"] = {"damping": 0.0, **_section(
+                f"{key}.suspension", body["suspension"], SUSPENSION_KEYS, ("stiffness",))}
+    elif not isinstance(body.get("axles"), list) or not body["axles"]:
+        raise ConfigError(f"{key}.axles", body.get("axles"), "a body needs a list of the "
+                          "axles that hold it, e.g. [0, 1] (or of the bodies: bodies: [1, 2])")
+    return body
 
 
 def build_vehicle(section: Mapping[str, Any]) -> Vehicle:
@@ -283,9 +297,18 @@ def _build_vehicle(section: Mapping[str, Any]) -> Vehicle:
                                                  where=f"{key}.suspension"),
             None if wheel is None else Wheel(wheel["mass"], wheel["stiffness"],
                                              wheel["damping"], where=f"{key}.wheel")))
-    bodies = tuple(Body(b["mass"], tuple(b["axles"]), b["position"], b["pitch_inertia"])
-                   for b in section["bodies"])
+    bodies = tuple(Body(b["mass"], tuple(b["axles"]), b["position"], b["pitch_inertia"],
+                        tuple(b.get("bodies") or ()), _secondary(b.get("suspension"), i))
+                   for i, b in enumerate(section["bodies"]))
     return Vehicle(model, section["speed"], tuple(axles), bodies)
+
+
+def _secondary(given: Mapping[str, Any] | None, b: int) -> Suspension | None:
+    """The secondary Suspension of body b (None for a body on axles)."""
+    if given is None:
+        return None
+    return Suspension(given["stiffness"], given["damping"],
+                      where=f"vehicle.bodies[{b}].suspension")
 
 
 def build_controller(cfg: Mapping[str, Any]) -> Controller:

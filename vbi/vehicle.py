@@ -2,12 +2,14 @@
 
 One description covers every model: a moving-force train is axles with loads and
 nothing else; a quarter car is one body on one suspended axle; a half car is one body
-with bounce and pitch on two suspended axles (optionally with unsprung wheel masses).
+with bounce and pitch on two suspended axles (optionally with unsprung wheel masses); a
+railway coach is a car body resting through secondary suspensions on two bogies, each a
+body on two suspended axles.
 
 The engine needs only the linear-algebra form of it (:class:`VehicleMatrices`, the
 formulation of VBI-2D): vehicle degrees of freedom q (every body's bounce and, if it has
 one, pitch; every wheel's bounce) with a diagonal mass M, internal stiffness and damping
-K, C (suspensions that end on a wheel), and per axle a *contact element* (the tyre, or
+K, C (suspensions that end on a wheel, secondary suspensions between bodies), and per axle a *contact element* (the tyre, or
 the suspension itself when there is no wheel) of stiffness k_a and damping c_a joining
 the vehicle point l_a . q to the road or deck under the axle. Coordinates are measured
 from static equilibrium on a rigid road; z is up; a body's pitch theta [rad] is positive
@@ -97,22 +99,31 @@ class Axle:
 
 @dataclass(frozen=True)
 class Body:
-    """A rigid body held up by the suspensions of ``axles``.
+    """A rigid body held up by the suspensions of ``axles``, or by other bodies.
+
+    A body on bodies (a railway car body on its bogies) rests on each of them through
+    one ``suspension`` (the secondary suspension: spring and damper, no actuator) joining
+    its point over that body's centre of mass to that centre; the bodies under it rest
+    on axles.
 
     Parameters
     ----------
     mass : [kg]
-    axles : indices of the axles whose suspensions hold it
+    axles : indices of the axles whose suspensions hold it (empty for a body on bodies)
     position : offset of the centre of mass behind the first axle [m]; None = the mean
-        of its axles' offsets
+        of its supports' offsets (axles, or the centres of the bodies under it)
     pitch_inertia : about the centre of mass [kg m^2]; needed (and only allowed) when
-        the body's axles are at two or more offsets
+        the body's supports are at two or more offsets
+    bodies : indices of the bodies that hold it (a body on bodies has no axles)
+    suspension : the secondary suspension at each of ``bodies`` (required with them)
     """
 
     mass: float
     axles: tuple[int, ...]
     position: float | None = None
     pitch_inertia: float | None = None
+    bodies: tuple[int, ...] = ()
+    suspension: Suspension | None = None
 
     @property
     def has_pitch(self) -> bool:
@@ -322,6 +333,8 @@ def _check(v: Vehicle) -> None:
     for b, body in enumerate(v.bodies):
         key = f"vehicle.bodies[{b}]"
         check_number(f"{key}.mass", body.mass, unit=" [kg]")
+        if body.bodies or body.suspension is not None:
+            continue  # checked below, once every body on axles is
         if not body.axles:
             raise ConfigError(f"{key}.axles", list(body.axles), "a body needs at least one axle")
         for a in body.axles:
@@ -336,27 +349,83 @@ def _check(v: Vehicle) -> None:
                 raise ConfigError(f"{key}.axles", list(body.axles),
                                   f"axle {a} already holds body {held[a]}")
             held[a] = b
-        offsets = {float(v.axles[a].offset) for a in body.axles}
-        position = body.position
-        if position is not None:
-            check_number(f"{key}.position", position, strict=False, minimum=-math.inf,
-                         unit=" [m]")
-        if len(offsets) > 1:
-            if body.pitch_inertia is None:
-                raise ConfigError(f"{key}.pitch_inertia", None, "is required for a body on "
-                                  "axles at different offsets [kg m^2]")
-            check_number(f"{key}.pitch_inertia", body.pitch_inertia, unit=" [kg m^2]")
-        else:
-            if body.pitch_inertia is not None:
-                raise ConfigError(f"{key}.pitch_inertia", body.pitch_inertia, "a body on axles "
-                                  "at one offset cannot pitch: leave it out")
-            if position is not None and float(position) != offsets.pop():
-                raise ConfigError(f"{key}.position", position, "a body on axles at one offset "
-                                  "has its centre of mass over them (it cannot pitch)")
+        _check_pitch(key, body, {float(v.axles[a].offset) for a in body.axles}, "axles")
+    for b, body in enumerate(v.bodies):
+        if body.bodies or body.suspension is not None:
+            _check_on_bodies(v, b)
     for i, axle in enumerate(v.axles):
         if axle.suspension is not None and i not in held:
             raise ConfigError(f"vehicle.axles[{i}].suspension", axle.suspension.stiffness,
                               "a suspension must hold a body: list the axle in a body's axles")
+
+
+def _check_pitch(key: str, body: Body, offsets: set[float], supports: str) -> None:
+    """A body pitches exactly when its supports are at two or more offsets."""
+    position = body.position
+    if position is not None:
+        check_number(f"{key}.position", position, strict=False, minimum=-math.inf,
+                     unit=" [m]")
+    if len(offsets) > 1:
+        if body.pitch_inertia is None:
+            raise ConfigError(f"{key}.pitch_inertia", None, f"is required for a body on "
+                              f"{supports} at different offsets [kg m^2]")
+        check_number(f"{key}.pitch_inertia", body.pitch_inertia, unit=" [kg m^2]")
+    else:
+        if body.pitch_inertia is not None:
+            raise ConfigError(f"{key}.pitch_inertia", body.pitch_inertia, f"a body on "
+                              f"{supports} at one offset cannot pitch: leave it out")
+        if position is not None and float(position) != offsets.pop():
+            raise ConfigError(f"{key}.position", position, f"a body on {supports} at one "
+                              "offset has its centre of mass over them (it cannot pitch)")
+
+
+def _check_on_bodies(v: Vehicle, b: int) -> None:
+    """A body on bodies: valid supports that rest on axles, one secondary suspension."""
+    body, key = v.bodies[b], f"vehicle.bodies[{b}]"
+    if body.axles:
+        raise ConfigError(f"{key}.axles", list(body.axles), "a body on bodies rests on them, "
+                          "not on axles: leave its axles empty")
+    if not body.bodies:
+        raise ConfigError(f"{key}.bodies", [], "a body with a suspension of its own needs "
+                          "the bodies that hold it, e.g. [1, 2]")
+    if body.suspension is None:
+        raise ConfigError(f"{key}.suspension", None, "a body on bodies needs the secondary "
+                          "suspension {stiffness, damping} it rests on")
+    for s in body.bodies:
+        if isinstance(s, bool) or not isinstance(s, int | np.integer) or not (
+                0 <= s < len(v.bodies)) or s == b:
+            raise ConfigError(f"{key}.bodies", list(body.bodies),
+                              f"must be indices of other bodies 0..{len(v.bodies) - 1}")
+        if not v.bodies[s].axles:
+            raise ConfigError(f"{key}.bodies", list(body.bodies), f"body {s} rests on bodies "
+                              "itself: a body on bodies rests on bodies that rest on axles")
+    _check_pitch(key, body, {_centre(v, s) for s in body.bodies}, "bodies")
+
+
+def _centre(v: Vehicle, b: int) -> float:
+    """Offset [m] of body b's centre of mass behind the first axle."""
+    body = v.bodies[b]
+    if body.position is not None:
+        return float(body.position)
+    if body.axles:
+        return float(np.mean([v.axles[a].offset for a in body.axles]))
+    return float(np.mean([_centre(v, s) for s in body.bodies]))
+
+
+def _secondary(v: Vehicle, body_dofs: np.ndarray, d: int) -> tuple[np.ndarray, np.ndarray]:
+    """Internal (K, C) of the secondary suspensions: body point over each support's centre
+    minus that centre (the support's bounce: its pitch has no arm there)."""
+    k_int, c_int = np.zeros((d, d)), np.zeros((d, d))
+    for b, body in enumerate(v.bodies):
+        for s in body.bodies:
+            g = np.zeros(d)
+            g[body_dofs[b, 0]] = 1.0
+            if body_dofs[b, 1] >= 0:
+                g[body_dofs[b, 1]] = _centre(v, s) - _centre(v, b)
+            g[body_dofs[s, 0]] -= 1.0
+            k_int += body.suspension.stiffness * np.outer(g, g)
+            c_int += body.suspension.damping * np.outer(g, g)
+    return k_int, c_int
 
 
 def _matrices(v: Vehicle) -> VehicleMatrices:
@@ -372,8 +441,7 @@ def _matrices(v: Vehicle) -> VehicleMatrices:
         if body.has_pitch:
             body_dofs[b, 1] = len(mass)
             mass.append(float(body.pitch_inertia))
-        offsets = [v.axles[a].offset for a in body.axles]
-        centre = float(np.mean(offsets)) if body.position is None else float(body.position)
+        centre = _centre(v, b)
         for a in body.axles:
             layout.append((a, int(body_dofs[b, 0]), 1.0))
             if body.has_pitch:
@@ -388,8 +456,7 @@ def _matrices(v: Vehicle) -> VehicleMatrices:
         point[a] = np.zeros(d)
     for a, dof, coef in layout:
         point[a][dof] += coef
-    k_int = np.zeros((d, d))
-    c_int = np.zeros((d, d))
+    k_int, c_int = _secondary(v, body_dofs, d)
     kc = np.zeros(n_axles)
     cc = np.zeros(n_axles)
     contact = np.zeros((n_axles, d))
