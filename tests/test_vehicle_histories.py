@@ -9,6 +9,10 @@ deck only while that axle is on the span: zero before it enters (t < d_a / v) an
 it leaves, non-zero in between; and the rms of each body is the time average of the
 square of its recorded bounce acceleration over the crossing (trapezoids on the recorded
 steps; the kernel also samples the left limit at each axle event, hence the tolerance).
+A sweep store with histories keeps every part too: a grid of the half car and the coach
+(three bodies, four axles and suspensions) stores each scenario's per-part histories on
+the common time axis, equal to the engine's interpolated onto it (1e-12), NaN for the
+parts a vehicle does not have; a quarter-car store keeps its layout (no axle dim).
 """
 
 from __future__ import annotations
@@ -20,7 +24,7 @@ import yaml
 from vbi.config import scenario_from_config
 from vbi.engine import run_batch
 from vbi.engine.batch import VEHICLE_HISTORY_NAMES
-from vbi.results import scenario_dataset
+from vbi.results import VEHICLE_HISTORIES, scenario_dataset
 
 CAR_A = {"mass": 2172.0, "stiffness": 85439.6, "damping": 2219.6}
 CAR_B = {"mass": 3500.0, "stiffness": 150000.0, "damping": 4000.0}
@@ -115,3 +119,51 @@ def test_dataset_carries_every_part(half_car):
     assert ds["body_bounce_acc_rms"].dims == ("body",)
     assert set(VEHICLE_HISTORY_NAMES) <= set(ds.data_vars)
     assert ds["contact_disp"].dims == ("time",)  # the quarter car's name is kept
+
+
+def _history_sweep(path, vehicles):
+    import xarray as xr
+    from distributed import Client
+
+    from vbi.sweep import build_plan, resolved_config, run
+    from vbi.sweep.plan import file_option_loader
+
+    config = {"bridge": {"length": 25.0}, "output": {"histories": True},
+              "sweep": {"axes": {"vehicle": {"option": vehicles, "speed": [30.0, 60.0]},
+                                 "bridge": {"n_modes": [3]}, "tmd": ["none"],
+                                 "controller": ["passive"]},
+                        "chunk_size": 2, "progress": False},
+              "store": {"path": str(path)}}
+    plan = build_plan(config, file_option_loader())
+    with Client(processes=False, n_workers=1, threads_per_worker=1,
+                dashboard_address=None) as client:
+        run(plan, client, resolved_config(config))
+    return xr.open_zarr(path, consolidated=True), plan
+
+
+def test_sweep_store_keeps_every_part(tmp_path):
+    ds, plan = _history_sweep(tmp_path / "parts.zarr", ["half_car", "coach"])
+    assert (ds.sizes["body"], ds.sizes["axle"], ds.sizes["suspension"]) == (3, 4, 4)
+    t = ds["time"].values
+    for i, option in enumerate(["half_car", "coach"]):
+        for j in range(2):
+            index = (i, j, 0, 0, 0)
+            scenario = plan.grid.scenarios(tuple(slice(k, k + 1) for k in index))[0]
+            result = run_batch([scenario], histories=True)
+            for name, (dim, *_) in VEHICLE_HISTORIES.items():
+                series = result.vehicle_histories[name][0]
+                stored = ds[name].isel(vehicle=i, speed=j).squeeze().values
+                assert ds[name].dims[-2:] == ("time", dim)
+                for k in range(ds.sizes[dim]):
+                    if k >= series.shape[1]:
+                        assert np.isnan(stored[:, k]).all(), (option, name, k)
+                        continue
+                    want = np.interp(t, result.time[0], series[:, k], right=np.nan)
+                    np.testing.assert_allclose(stored[:, k], want, rtol=1e-12, atol=0,
+                                               equal_nan=True, err_msg=f"{option} {name}")
+
+
+def test_quarter_car_store_keeps_its_layout(tmp_path):
+    ds, _ = _history_sweep(tmp_path / "qc.zarr", ["quarter_car"])
+    assert not {"axle", "suspension", "body"} & set(ds.dims)
+    assert not set(VEHICLE_HISTORIES) & set(ds.data_vars)

@@ -175,7 +175,10 @@ class Grid:
     n_modes : largest ``bridge.n_modes`` (size of ``mode``)
     explicit_dt : some scenario has an explicit ``solver.dt``
     points : ``output.points``, the deck output points (size of ``point``)
-    n_body : size of ``body`` for the per-body peaks (0: no vehicle needs them)
+    n_body : size of ``body`` for the per-body peaks and histories (0: no vehicle needs
+        them)
+    n_axle, n_suspension : sizes of ``axle`` and ``suspension`` for the per-part histories
+        (0: no histories, or no vehicle has more than one body, axle or suspension)
     """
 
     base: Mapping[str, Any]
@@ -189,6 +192,8 @@ class Grid:
     explicit_dt: bool = False
     points: tuple[float, ...] = (0.5,)
     n_body: int = 0
+    n_axle: int = 0
+    n_suspension: int = 0
 
     # -- shape -------------------------------------------------------------------------
     @property

@@ -39,7 +39,7 @@ from vbi.config import resolve, to_plain
 from vbi.engine import Scenario
 from vbi.engine.assemble import choose_steps
 from vbi.errors import ConfigError, check_keys, check_number
-from vbi.results import per_body
+from vbi.results import per_body, per_part_histories
 from vbi.sweep.axes import AxisValues, value_count
 from vbi.sweep.grid import (
     SECTION_BUILDERS,
@@ -314,6 +314,21 @@ def _state_size(s: Scenario) -> int:
     return 2 * s.bridge.n_modes + 2 * len(s.tmds) + 2 * vm.n_dofs + len(vm.suspension_axle)
 
 
+def _part_sizes(scenarios: Sequence[Scenario], histories: bool) -> dict[str, int]:
+    """Sizes of ``body`` (per-body peaks; with histories, per-part histories too),
+    ``axle`` and ``suspension`` (per-part histories) over the base scenarios."""
+    sizes = {"n_body": max((len(s.vehicle.bodies) for s in scenarios if per_body(s)),
+                           default=0), "n_axle": 0, "n_suspension": 0}
+    if histories:
+        # the exact moving-force path has no per-part histories: sprung vehicles only
+        parts = [s.vehicle for s in scenarios if s.vehicle.has_body and per_part_histories(s)]
+        if parts:
+            sizes["n_body"] = max(sizes["n_body"], *(len(v.bodies) for v in parts))
+            sizes["n_axle"] = max(v.n_axles for v in parts)
+            sizes["n_suspension"] = max(len(v.matrices.suspension_axle) for v in parts)
+    return sizes
+
+
 def build_plan(config: Mapping[str, Any], load_option: OptionLoader) -> Plan:
     """Parse, validate and chunk a composed sweep config.
 
@@ -378,7 +393,7 @@ def build_plan(config: Mapping[str, Any], load_option: OptionLoader) -> Plan:
     n_tmd = max(len(s.tmds) for s in scenarios)
     n_modes = max(s.bridge.n_modes for s in scenarios)
     explicit_dt = any(s.solver.dt is not None for s in scenarios)
-    n_body = max((len(s.vehicle.bodies) for s in scenarios if per_body(s)), default=0)
+    parts = _part_sizes(scenarios, grid.histories)
     time_step, n_time = 0.0, 0
     if grid.histories:
         time_step = history_dt or min(extent[0], *(v[0] for v in steps.values()))
@@ -386,12 +401,13 @@ def build_plan(config: Mapping[str, Any], load_option: OptionLoader) -> Plan:
         n_time = math.ceil(longest / time_step - 1e-9) + 1
     target = settings["chunk_size"]
     if grid.histories:
-        per_scenario = 8 * n_time * (7 + n_tmd)
+        per_scenario = 8 * n_time * (7 + n_tmd + 2 * parts["n_body"] + parts["n_axle"]
+                                     + parts["n_suspension"])
         target = max(1, min(target, HISTORY_TASK_BYTES // per_scenario))
     chunks = plan_chunks(grid.shape, [a.structural for a in grid.axes], target)
     grid = replace(grid, chunks=chunks, time_step=float(time_step), n_time=n_time,
                    n_tmd=n_tmd, n_modes=n_modes, explicit_dt=explicit_dt,
-                   points=tuple(resolved["output"]["points"]), n_body=n_body)
+                   points=tuple(resolved["output"]["points"]), **parts)
     plan = Plan(grid, settings, store, cost, checked=len(seen), history_dt=history_dt)
     if explicit_dt:
         check_every_step(grid, limit)

@@ -140,7 +140,22 @@ def _histories(grid: Grid, result: Any, shape: tuple[int, ...]) -> dict[str, np.
     arrays = {name: v.reshape((*shape, grid.n_time)) for name, v in out.items()}
     if tmd is not None:
         arrays["tmd_disp"] = tmd.reshape((*shape, grid.n_tmd, grid.n_time))
+    for name, size in store.part_series(grid).items():
+        arrays[name] = _part_history(t, result, name, size).reshape((*shape, grid.n_time, size))
     return arrays
+
+
+def _part_history(t: np.ndarray, result: Any, name: str, size: int) -> np.ndarray:
+    """One per-part history (B, T, size) on the common time axis; NaN where a scenario
+    has fewer parts, ends earlier or has no per-part histories (one structure a chunk)."""
+    out = np.full((len(result.time), t.shape[0], size), np.nan)
+    if result.vehicle_histories is None:
+        return out
+    for b, tb in enumerate(result.time):
+        series = result.vehicle_histories[name][b]
+        for k in range(min(size, series.shape[1])):
+            out[b, :, k] = np.interp(t, tb, series[:, k], right=np.nan)
+    return out
 
 
 def _share(grid: Grid) -> Grid:

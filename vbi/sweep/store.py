@@ -10,7 +10,10 @@ This module is the only one that writes the store. Layout (see docs/sweep.md):
   ``tmd_stiffness``, ``tmd_damping`` on ``tmd_index``, resolved from any tuning rule)
   and ``status`` (int8, 0 pending / 1 done / 2 failed); with histories the series of
   :data:`vbi.results.HISTORIES` on ``time`` (Zarr shards of one task's region, inner
-  chunks of one scenario, so reading one history is one small read);
+  chunks of one scenario, so reading one history is one small read), and, when a
+  vehicle of the grid has more than one body, axle or suspension, those of
+  :data:`vbi.results.VEHICLE_HISTORIES` on (``time``, ``body`` | ``axle`` |
+  ``suspension``) (:func:`part_series`);
 - ``frequency``, ``critical_speed_paper``, ``critical_speed_resonance`` on ``mode`` and
   any swept bridge dims they depend on; ``tmd_span_fraction`` on ``tmd_index``.
 
@@ -72,6 +75,7 @@ from vbi.results import (
     STATUS_PENDING,
     TMD_CONSTANTS,
     TMD_PEAKS,
+    VEHICLE_HISTORIES,
     attrs,
 )
 from vbi.sweep.grid import Grid
@@ -81,6 +85,21 @@ if TYPE_CHECKING:  # xarray and dask.array load lazily: workers only write with 
     import xarray as xr
 
 SERIES = tuple(name for name in HISTORIES if name != "tmd_disp")
+
+
+def part_series(grid: Grid) -> dict[str, int]:
+    """The per-part histories a grid's store holds (name: size of its body / axle /
+    suspension dim); empty unless some vehicle has more than one body, axle or
+    suspension and histories are on.
+
+    Parameters
+    ----------
+    grid : the sweep's grid
+    """
+    if not (grid.histories and grid.n_axle):
+        return {}
+    sizes = {"body": grid.n_body, "axle": grid.n_axle, "suspension": grid.n_suspension}
+    return {name: sizes[dim] for name, (dim, *_) in VEHICLE_HISTORIES.items() if sizes[dim]}
 MODAL_NAMES = tuple(MODAL)
 SWEPT = "<swept>"
 #: Root attribute of stores whose tasks record their chunks (value: the record format).
@@ -213,6 +232,9 @@ def _sweep_coords(grid: Grid) -> dict[str, Any]:
     coords["point"] = ("point", np.array(grid.points, dtype=float), attrs("point"))
     if grid.n_body:
         coords["body"] = ("body", np.arange(grid.n_body), attrs("body"))
+    for dim, size in (("axle", grid.n_axle), ("suspension", grid.n_suspension)):
+        if size:
+            coords[dim] = (dim, np.arange(size), attrs(dim))
     if grid.histories:
         coords["time"] = ("time", np.arange(grid.n_time) * grid.time_step, attrs("time"))
     return coords
@@ -304,6 +326,9 @@ def template(grid: Grid, root_attrs: Mapping[str, Any]) -> tuple[xr.Dataset, dic
         if grid.n_tmd:
             lazy("tmd_disp", (("tmd_index", grid.n_tmd), ("time", grid.n_time)),
                  inner=(*ones, grid.n_tmd, grid.n_time))
+        for name, size in part_series(grid).items():
+            dim = VEHICLE_HISTORIES[name][0]
+            lazy(name, (("time", grid.n_time), (dim, size)), inner=(*ones, grid.n_time, size))
     lazy("status", (), dtype=np.int8, fill=np.int8(STATUS_PENDING))
     ds.attrs.update(root_attrs)
     return ds, encoding
