@@ -81,7 +81,9 @@ def run_batch(scenarios: Sequence[Scenario], histories: bool = False,
 
     Vehicles without degrees of freedom (moving forces, HSLM-A trains, any axle list
     without bodies) go to the exact modal solver :func:`vbi.engine.moving_force.run_force_trains`,
-    every other vehicle to the RK4 kernel; both give the same outputs.
+    passive vehicles on a rough road (no histories) to the superposition
+    :func:`vbi.engine.rough.run_rough`, every other vehicle to the RK4 kernel; all give the
+    same outputs.
 
     Parameters
     ----------

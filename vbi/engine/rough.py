@@ -1,9 +1,9 @@
-"""A rough road at smooth-road cost: a passive vehicle's run as smooth run + road response.
+"""A passive vehicle on a rough road by superposition: the smooth run + the road response.
 
 A passive vehicle (every vehicle with a body, controller ``passive``) on the deck is linear,
 so the coupled run on a road r is exactly the smooth-road run plus the coupled system's
-response to the road. That response is split in two exact, cheap parts and one neglected
-term (docs/roughness.md measures it against the DOP853 reference path):
+response to the road, computed here in four steps (docs/roughness.md measures the result
+against the DOP853 reference path):
 
 1. the smooth-road coupled run, as today (the RK4 kernel at its coarse step; it records
    its states and their derivatives at its steps, ``kernel.Out.hist_state``);
@@ -14,20 +14,20 @@ term (docs/roughness.md measures it against the DOP853 reference path):
    moving-force path's eigenbasis with the force held linearly over a fine step
    (:func:`vbi.engine.moving_force.linear_hold`), exact for that hold;
 4. the outputs on the fine grid: the smooth part by cubic Hermite interpolation of the
-   kernel's states between its steps (values and derivatives; accelerations as the
-   derivative of the interpolated rates) plus the road part. After the last exit the
-   smooth run's exit state joins the road part, which then carries the whole state (the
-   deck free, the vehicle riding the road), so the free phase needs no kernel steps.
+   kernel's states between its steps (accelerations as the derivative of the interpolated
+   rates) plus the road part, tracked by the kernel's trackers (cubic Hermite with the
+   rate for displacements and TMD strokes, a three-point parabola for accelerations and
+   suspension strokes). At the last exit the smooth run's exit state joins the road part,
+   which then carries the whole state (the deck free, the vehicle riding the road), so the
+   free phase needs no kernel steps.
 
-The deck's feedback on the road-driven vehicle (the deck motion of part 3 under the axles,
-which the vehicle of part 2 does not see) is taken to first order on the same grid: the
+The deck's feedback on the road-driven vehicle (the deck motion of step 3 under the axles,
+which the vehicle of step 2 does not see) is taken to first order on the same grid: the
 vehicle alone riding that motion (the same exact propagator, the motion as its input) and
 the deck driven by that ride. What is left out is second order in the deck's compliance
-(the first order alone was 4e-3 of the body peaks on the paper's bridge: docs/roughness.md). Peaks are tracked on the fine grid by the
-kernel's trackers (cubic Hermite with the rate for displacements and TMD strokes, a
-three-point parabola for accelerations and suspension strokes; the grid has at least 8
-samples per shortest road wavelength, vbi.road). Active controllers are not linear: they keep the kernel with the road in the
-RK4 step (``vbi.engine.batch.run_kernel``).
+(without the term the body peaks were 4e-3 off on the paper's bridge). Active controllers
+are not linear: they keep the kernel with the road in the RK4 step
+(``vbi.engine.batch.run_kernel``).
 """
 
 from __future__ import annotations
@@ -118,7 +118,7 @@ def run_rough(scenarios: Sequence[Scenario], points: Sequence[float] = (0.5,)):
     k = lam.shape[1]
     re_im = np.einsum("bij,bj->bi", state_inverse[index], deck_part)
     q_exit = np.ascontiguousarray(re_im[:, :k] + 1j * re_im[:, k:])
-    modes = Modes(index, n_keep, lam, gmat, *(gains[k] for k in Modes._fields[4:11]), q_exit)
+    modes = Modes(index, n_keep, lam, gmat, *(gains[name] for name in Modes._fields[4:11]), q_exit)
     superpose(lay, asm.deck, asm.car, asm.convective, Coarse(out.hist_t, out.hist_state, n_on),
               Fine(*grid, st.dt_free), Ride(*ride_arrays), Roads(roads, values, slopes), modes,
               Outputs(out.peaks, out.body_acc_rms, out.final_state), scratch(lay, k))
