@@ -7,7 +7,9 @@ the smooth-road run + the vehicle alone on the road + the deck driven by that ri
   acceleration peaks within 2e-3 (measured: 7e-5 and 3e-4; docs/roughness.md);
 - against today's path (run_kernel: the road in the RK4 step) at a fine step
   (solver.dt 2e-4 s) with TMDs on the deck: every peak channel (deck points, bodies,
-  strokes, TMD strokes), the rms and the DAF within 2e-3 of the channel;
+  strokes), the rms and the DAF within 1e-4 (measured 1.1e-5), the TMD strokes within
+  1e-3 (measured 2.4e-4: after the exit the superposition samples the deck at the
+  kernel's free step);
 - run_batch sends a passive vehicle on a rough road to the superposition and an active
   controller to the kernel (which rides the road in its step).
 """
@@ -71,10 +73,11 @@ def test_superposition_against_the_road_in_the_rk4_step():
     points = (0.25, 0.5)
     new, old = run_rough(scenarios, points), run_kernel(scenarios, points=points)
     for name, value in old.peaks.items():
-        assert new.peaks[name] == pytest.approx(value, rel=2e-3, abs=1e-12), name
-    for name in ("deck_disp_max", "deck_acc_max", "tmd_stroke_max"):
-        np.testing.assert_allclose(getattr(new, name), getattr(old, name), rtol=2e-3)
-    np.testing.assert_allclose(new.body_peaks[:, :, :2], old.body_peaks[:, :, :2], rtol=2e-3)
+        assert new.peaks[name] == pytest.approx(value, rel=1e-4, abs=1e-12), name
+    for name in ("deck_disp_max", "deck_acc_max"):
+        np.testing.assert_allclose(getattr(new, name), getattr(old, name), rtol=1e-4)
+    np.testing.assert_allclose(new.tmd_stroke_max, old.tmd_stroke_max, rtol=1e-3)
+    np.testing.assert_allclose(new.body_peaks[:, :, :2], old.body_peaks[:, :, :2], rtol=1e-4)
 
 
 def test_run_batch_dispatch():
