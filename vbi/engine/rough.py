@@ -651,6 +651,7 @@ def _free_phase(b, lay, deck, car, fine, ride, roads, modes, w):
     d = lay.d
     row = roads.rows[b]
     tr, hd = ride.transition[b], ride.hold[b]
+    am, bd, br, off = ride.a[b], ride.b_disp[b], ride.b_rate[b], car.offset[b]
     for i in range(2 * d):
         w.xr[i] += w.xc[i]
     stride = max(1, int(fine.dt_free[b] / hb))
@@ -658,14 +659,13 @@ def _free_phase(b, lay, deck, car, fine, ride, roads, modes, w):
     for step in range(fine.to_exit[b] + 1, fine.n_total[b] + 1):
         t = step * hb
         for a in range(w.on.shape[0]):
-            w.r1[a], w.v1[a] = hermite_flat(row, 1, roads.values, roads.slopes,
-                                            v * t - car.offset[b, a])
+            w.r1[a], w.v1[a] = hermite_flat(row, 1, roads.values, roads.slopes, v * t - off[a])
             w.v1[a] *= v
         _ride_step(tr, hd, w.xr, w.tmp, w.r0, w.v0, w.r1, w.v1)
         for a in range(w.on.shape[0]):
             w.r0[a] = w.r1[a]
             w.v0[a] = w.v1[a]
-        _rate(ride.a[b], ride.b_disp[b], ride.b_rate[b], w.xr, w.r1, w.v1, w.xdot)
+        _rate(am, bd, br, w.xr, w.r1, w.v1, w.xdot)
         for i in range(d):
             w.vehicle[i] = w.xr[i]
             w.vehicle[d + i] = w.xr[d + i]
