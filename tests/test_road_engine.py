@@ -9,7 +9,9 @@ forms and the DOP853 reference path (vbi.engine.reference), and determinism.
   within 1e-2;
 - same seed, same result: the peaks of every scenario are bit-identical whether it runs
   alone, in a batch with other seeds and speeds, or in another order;
-- a rough road is not refused any more (``require_smooth`` is gone).
+- a rough road is not refused any more (``require_smooth`` is gone);
+- ``vbi.simulate`` with histories on a rough road also returns ``road_disp``, the profile
+  under the first axle, on the history times (a harmonic road: its closed form, 1e-12 m).
 """
 
 from __future__ import annotations
@@ -18,6 +20,7 @@ import numpy as np
 import pytest
 from test_road_ride import stiff_short_bridge
 
+from vbi import simulate
 from vbi.engine import run_batch
 from vbi.engine.reference import reference_solve
 from vbi.engine.scenario import Scenario, Solver
@@ -67,3 +70,15 @@ def test_same_seed_same_peaks_in_any_batch():
     # another seed is another road
     assert together["body_acc_max"][0] != together["body_acc_max"][1]
     assert np.all(np.isfinite(together["body_acc_max"]))
+
+
+def test_simulate_records_the_road_under_the_first_axle():
+    amplitude, wavelength, speed = 0.005, 10.0, 60.0
+    ds = simulate({"bridge": {"n_modes": 1}, "vehicle": {"speed": speed},
+                   "road": {"kind": "harmonic", "amplitude": amplitude,
+                            "wavelength": wavelength, "approach": 1.0},
+                   "solver": {"free_vibration": 0.1}, "output": {"histories": True}})
+    want = amplitude * np.sin(2.0 * np.pi * speed * ds["time"].values / wavelength)
+    np.testing.assert_allclose(ds["road_disp"].values, want, rtol=0, atol=1e-12)
+    assert ds["road_disp"].attrs["units"] == "m"
+    assert np.ptp(ds["road_disp"].values) > amplitude
