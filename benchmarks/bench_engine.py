@@ -11,6 +11,16 @@ drawn from the engine's grid. Engine and baseline take turns, best of N for both
 
     python benchmarks/bench_engine.py            # full (a few minutes)
     python benchmarks/bench_engine.py --quick    # smaller grid, fewer repeats
+    git archive 24874fb | tar -x -C /tmp/vbi_main   # a baseline tree (e.g. main before a change)
+    python benchmarks/bench_engine.py --baseline /tmp/vbi_main   # throughput ratio to it
+
+``--baseline DIR`` measures the engine's throughput only, this tree against the tree at
+DIR, in one run: each measurement is a fresh process importing vbi from its tree
+(``--measure ROOT``), the two trees alternate for ``--rounds`` rounds, each reports its best
+of 3 batches, and the ratio of the best rates is quoted (contention on a shared machine
+hits both). Two cases: the paper case (RK4 kernel, 2 modes, the paper's TMDs, 2,000
+speeds over 10-200 m/s) and HSLM-A1 on the 20 m railway deck of docs/railway.md (the exact
+moving-force solver, 3 modes, 400 speeds over 40-116.7 m/s), both through ``run_batch``.
 
 One core: numba's kernel is serial; set NUMBA_NUM_THREADS=1 OMP_NUM_THREADS=1 to be sure.
 """
@@ -18,14 +28,23 @@ One core: numba's kernel is serial; set NUMBA_NUM_THREADS=1 OMP_NUM_THREADS=1 to
 from __future__ import annotations
 
 import argparse
+import json
+import os
+import subprocess
+import sys
 import time
+from pathlib import Path
 
 import numpy as np
 
-from vbi.config import PAPER_TMD_DEVICES, scenario_from_config
-from vbi.engine import run_batch
-from vbi.engine.phase_rhs import solve_peaks
-from vbi.engine.reference import reference_solve
+HERE = Path(__file__).resolve().parents[1]
+if "--measure" in sys.argv:  # import vbi from the tree being measured, not this one
+    sys.path.insert(0, sys.argv[sys.argv.index("--measure") + 1])
+
+from vbi.config import PAPER_TMD_DEVICES, scenario_from_config  # noqa: E402
+from vbi.engine import run_batch  # noqa: E402
+from vbi.engine.phase_rhs import solve_peaks  # noqa: E402
+from vbi.engine.reference import reference_solve  # noqa: E402
 
 SAMPLE_SIZE = 48
 SEED = 16
@@ -116,10 +135,78 @@ def fair_ratio(quick: bool) -> None:
           "per call, at rtol 1e-8, 12 even speeds timed once (docs/engine.md)")
 
 
+#: the railway case of --baseline (docs/railway.md): HSLM-A1 on a 20 m deck, 3 modes
+RAIL_BRIDGE = {"length": 20.0, "youngs_modulus": 2.4e10, "second_moment": 1.0,
+               "mass_per_length": 15000.0, "damping": None, "damping_ratio": 0.01,
+               "n_modes": 3}
+
+
+def case_scenarios(case: str, count: int):
+    """The scenarios of one --baseline case, built with the API both trees share."""
+    if case == "paper":
+        return paper_scenarios(np.linspace(10.0, 200.0, count))
+    import yaml
+
+    root = Path(sys.modules["vbi"].__file__).resolve().parent
+    train = yaml.safe_load((root / "conf" / "vehicle" / "hslm_a1.yaml").read_text())
+    return [scenario_from_config({"bridge": RAIL_BRIDGE, "vehicle": {**train, "speed": float(v)}})
+            for v in np.linspace(40.0, 116.7, count)]
+
+
+def measure(case: str, count: int, repeat: int = 3) -> float:
+    """Best-of-``repeat`` scenarios/s of one case through run_batch (after a warm-up)."""
+    scenarios = case_scenarios(case, count)
+    run_batch(scenarios[:4])  # compile (or load the cache)
+    return count / min(elapsed(lambda: run_batch(scenarios)) for _ in range(repeat))
+
+
+def _child(root: str, case: str, count: int) -> float:
+    env = {**os.environ, "NUMBA_NUM_THREADS": "1", "OMP_NUM_THREADS": "1"}
+    out = subprocess.run([sys.executable, __file__, "--measure", root, "--case", case,
+                          "--count", str(count)], capture_output=True, text=True,
+                         check=True, env=env, cwd=root)
+    return float(json.loads(out.stdout.strip().splitlines()[-1])["rate"])
+
+
+def compare(baseline: str, rounds: int) -> None:
+    """This tree's throughput over the baseline tree's, per case, interleaved."""
+    cases = {"paper": 2000, "hslm_a1": 400}
+    for case in cases:  # compile both trees' kernels outside the timing
+        for root in (baseline, str(HERE)):
+            _child(root, case, 4)
+    print(f"load average before: {os.getloadavg()[0]:.1f}")
+    for case, count in cases.items():
+        rates: dict[str, list[float]] = {"baseline": [], "this tree": []}
+        for _ in range(rounds):
+            rates["baseline"].append(_child(baseline, case, count))
+            rates["this tree"].append(_child(str(HERE), case, count))
+        best = {k: max(v) for k, v in rates.items()}
+        print(f"\n## {case}: {count} scenarios per batch, best of 3 batches per process, "
+              f"{rounds} rounds")
+        print("| tree | best scenarios/s | all rounds |")
+        print("|---|---|---|")
+        for k, v in rates.items():
+            print(f"| {k} | {best[k]:.0f} | {', '.join(f'{r:.0f}' for r in v)} |")
+        print(f"this tree / baseline: {best['this tree'] / best['baseline']:.3f}")
+    print(f"load average after: {os.getloadavg()[0]:.1f}")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true")
+    parser.add_argument("--baseline", help="root of a baseline tree (holds vbi/): the "
+                        "throughput ratio only")
+    parser.add_argument("--rounds", type=int, default=3)
+    parser.add_argument("--measure", help=argparse.SUPPRESS)
+    parser.add_argument("--case", default="paper", help=argparse.SUPPRESS)
+    parser.add_argument("--count", type=int, default=2000, help=argparse.SUPPRESS)
     args = parser.parse_args()
+    if args.measure:
+        print(json.dumps({"rate": measure(args.case, args.count)}))
+        return
+    if args.baseline:
+        compare(args.baseline, args.rounds)
+        return
     fair_ratio(args.quick)
 
     print("\n## Accuracy at the default step vs DOP853 (7 speeds over 10-200 m/s)")

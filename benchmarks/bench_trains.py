@@ -4,6 +4,7 @@ a plain per-scenario scipy solve_ivp loop on the same model, measured in the sam
     python benchmarks/bench_trains.py            # full: 10 trains x 400 speeds, 48-scenario baseline
     python benchmarks/bench_trains.py --quick    # 10 trains x 40 speeds, 12-scenario baseline
     python benchmarks/bench_trains.py --sweep    # also the README's vbi-sweep command, end to end
+    python benchmarks/bench_trains.py --modes    # only: mode scaling through output.acceleration_band
 
 Bridge: simply supported, L = 20 m, EI = 2.4e10 N m^2, mu = 15 t/m: f_1 = 4.97 Hz, inside
 EN 1991-2 Figure 6.10's band for 20 m (80/L = 4.0 Hz to 94.76 L^-0.748 = 10.1 Hz), as a
@@ -43,7 +44,12 @@ import numpy as np
 import yaml
 from scipy.integrate import solve_ivp
 
-from vbi.engine.moving_force import default_band, output_step, run_force_trains
+from vbi.engine.moving_force import (
+    default_band,
+    grouped_arguments,
+    output_step,
+    run_force_trains,
+)
 
 ROOT = Path(__file__).resolve().parents[1]
 CONF = ROOT / "vbi" / "conf" / "vehicle"
@@ -89,6 +95,11 @@ def envelope_inputs(speeds, n_modes=N_MODES):
         "tmd_damping": np.zeros((nb, 0)), "points": np.array([0.5]),
         "free_vibration": np.full(nb, 1.0 / frequency_1()),
     }
+
+
+def solve(kw, **extra):
+    """run_force_trains on the flat columns ``kw`` (see envelope_inputs)."""
+    return run_force_trains(**grouped_arguments({**kw, **extra}))
 
 
 def subset(kw, rows):
@@ -147,7 +158,7 @@ def _half(args):
     speeds, part = args
     kw = envelope_inputs(speeds)
     rows = np.arange(kw["speed"].size)[part::2]
-    return run_force_trains(**subset(kw, rows), samples_per_period=SAMPLES)["deck_acc_max"].max()
+    return solve(subset(kw, rows), samples_per_period=SAMPLES)["deck_acc_max"].max()
 
 
 def two_process_envelope(speeds):
@@ -202,6 +213,57 @@ def best_time(fn, repeat, clock=time.perf_counter):
     return best, out
 
 
+#: speeds per train of the mode-scaling run, per band: every mode at 32 modes samples
+#: for f_32 = 5.1 kHz (about 1.5 million output steps a scenario), hence fewer there
+SCALING_SPEEDS = {"en1990": 40, None: 2}
+
+
+def mode_scaling_through_the_key(repeat=3, counts=(2, 32)):
+    """Cost of the ten HSLM-A trains x SCALING_SPEEDS speeds at each mode count, per
+    ``output.acceleration_band`` (en1990 and every mode), through the sweep's own path: the
+    plan of a config carrying the key (``vbi.sweep.build_plan``), its grid's scenarios, and
+    the runner's call ``run_batch(..., acceleration_band=<the key>)`` (as
+    ``vbi.sweep.runner.chunk_arrays`` makes it), timed without building the scenarios.
+    Interleaved over the mode counts, best of ``repeat``, wall and CPU time."""
+    from vbi.engine import run_batch
+    from vbi.sweep import build_plan
+    from vbi.sweep.plan import file_option_loader
+
+    trains_ = [f"hslm_a{k}" for k in range(1, 11)]
+    batches = {}
+    for band, n_speeds in SCALING_SPEEDS.items():
+        speeds = [float(v) for v in np.linspace(40.0, 1.2 * 350 / 3.6, n_speeds)]
+        for n in counts:
+            config = {"bridge": {"length": SPAN, "youngs_modulus": EI, "second_moment": 1.0,
+                                 "mass_per_length": MU, "damping": None,
+                                 "damping_ratio": ZETA, "n_modes": n},
+                      "output": {"acceleration_band": band},
+                      "sweep": {"axes": {"vehicle": {"option": trains_, "speed": speeds}},
+                                "progress": False}}
+            grid = build_plan(config, file_option_loader()).grid
+            key = grid.base["output"]["acceleration_band"]
+            groups = [grid.scenarios(grid.chunk_region(c)) for c in range(grid.n_chunks)]
+            for group in groups:
+                run_batch(group[:1], acceleration_band=key)  # compile / load the cache
+            batches[band, n] = (groups, key)
+    best = {k: [np.inf, np.inf] for k in batches}
+    for _ in range(repeat):  # interleaved: a slow spell of a shared machine hits all
+        for k, (groups, key) in batches.items():
+            for i, clock in enumerate((time.perf_counter, time.process_time)):
+                t0 = clock()
+                for group in groups:
+                    run_batch(group, acceleration_band=key)
+                best[k][i] = min(best[k][i], clock() - t0)
+    for band, n_speeds in SCALING_SPEEDS.items():
+        nb = len(trains_) * n_speeds
+        for i, what in enumerate(("wall", "CPU")):
+            base = best[band, counts[0]][i]
+            print(f"mode scaling through output.acceleration_band={band or 'null'} "
+                  f"({nb} scenarios, run_batch per sweep chunk, best of {repeat}, {what}): "
+                  + ", ".join(f"{n} modes {best[band, n][i]:.3f} s = "
+                              f"{best[band, n][i] / base:.2f}x" for n in counts))
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--quick", action="store_true")
@@ -209,24 +271,29 @@ def main() -> None:
                         help="baseline RK45 rtol (default: matched to vbi's accuracy)")
     parser.add_argument("--sweep", action="store_true",
                         help="also time the README's vbi-sweep command end to end")
+    parser.add_argument("--modes", action="store_true", help="only the mode scaling "
+                        "through the output.acceleration_band key (2 and 32 modes)")
     args = parser.parse_args()
+    if args.modes:
+        mode_scaling_through_the_key()
+        return
     n_speeds, n_sample, repeat = (40, 12, 2) if args.quick else (400, 48, 3)
     speeds = np.linspace(40.0, 1.2 * 350 / 3.6, n_speeds)
     kw = envelope_inputs(speeds)
     nb = kw["speed"].size
     print(f"HSLM-A envelope: 10 trains x {n_speeds} speeds = {nb} scenarios, {N_MODES} modes, "
           f"L = {SPAN} m, f1 = {frequency_1():.3f} Hz, zeta = {ZETA}")
-    run_force_trains(**subset(kw, slice(0, 2)))  # compile / load the kernel cache
+    solve(subset(kw, slice(0, 2)))  # compile / load the kernel cache
     rng = np.random.default_rng(20261216)
     rows = np.sort(rng.choice(nb, size=n_sample, replace=False))
     sample = subset(kw, rows)
-    ref = run_force_trains(**sample, samples_per_period=640.0)
+    ref = solve(sample, samples_per_period=640.0)
 
     def err(res, key):
         return float(np.abs(res / ref[key][:, 0] - 1).max())
 
     def vbi_run(kw):
-        return run_force_trains(**kw, samples_per_period=SAMPLES)
+        return solve(kw, samples_per_period=SAMPLES)
 
     mine = vbi_run(sample)
     target = (err(mine["deck_disp_max"][:, 0], "deck_disp_max"),
@@ -281,9 +348,9 @@ def main() -> None:
         per = {}
         for n in counts:
             kw_n = envelope_inputs(speeds[cols], n_modes=n)
-            run_force_trains(**subset(kw_n, slice(0, 1)))
-            per[n] = [best_time(lambda kw_n=kw_n, band=band: run_force_trains(
-                **kw_n, samples_per_period=SAMPLES, max_frequency=band), repeat, clock)[0]
+            solve(subset(kw_n, slice(0, 1)))
+            per[n] = [best_time(lambda kw_n=kw_n, band=band: solve(
+                kw_n, samples_per_period=SAMPLES, max_frequency=band), repeat, clock)[0]
                 for clock in (time.perf_counter, time.process_time)]
         for i, what in enumerate(("wall", "CPU")):
             print(f"mode scaling, accelerations over {band or 'every mode'} "

@@ -21,25 +21,18 @@ PHYSICAL = {"mass", "stiffness", "damping", "speed", "length", "dt", "time_const
             "free_vibration", "offset", "load", "pitch_inertia", "position", "history_dt"}
 MAX_LINES = 80
 MAX_PARAMETERS = 12
-#: numba kernels of vbi/engine, whose arguments are arrays grouped by the kernel's own
-#: named tuples (each is checked to be a kernel: decorated with njit)
-NUMBA_KERNELS = {"force_train_kernel", "_advance"}
+#: numba kernels of vbi/engine exempt from the parameter limit (each is checked to be a
+#: kernel: decorated with njit); the others group their arrays in named tuples.
+#: ``_advance`` (13) keeps its signature for the time-varying-force kernel of issue 10
+NUMBA_KERNELS = {"_advance"}
 #: Known failures in files other engineers own this session (named in the hand-over).
 #: Length or parameter count: (file, function) -> owner; a fixed one fails
 #: test_pending_failures_still_fail, so the list only shrinks.
-PENDING: dict[tuple[str, str], str] = {
-    ("vbi/engine/kernel.py", "integrate_batch"): "k (kernel)",
-    ("vbi/engine/moving_force.py", "force_train_kernel"): "d (moving-force trains)",
-    ("vbi/engine/moving_force.py", "run_force_trains"): "d (moving-force trains)",
-    ("vbi/engine/moving_force.py", "_validate"): "d (moving-force trains)",
-    ("vbi/engine/batch.py", "run_forces"): "d (moving-force trains)",
-    ("vbi/vehicle.py", "_matrices"): "k (vehicle layout)",
-    ("vbi/sweep/plan.py", "build_plan"): "p1 (sweep plan)",
-}
+PENDING: dict[tuple[str, str], str] = {}
 #: Undocumented parameters per file of another engineer: at most this many (a ratchet;
 #: every other file has none).
 UNDOCUMENTED: dict[str, int] = {
-    "vbi/analysis/store.py": 1,
+    "vbi/analysis/store_reader.py": 1,
     "vbi/analysis/tmd.py": 5,
     "vbi/cli/tune.py": 2,
     "vbi/design/envelope.py": 5,

@@ -32,7 +32,7 @@ from scipy.integrate import solve_ivp
 
 from vbi.config import scenario_from_config
 from vbi.engine.batch import run_kernel
-from vbi.engine.moving_force import run_force_trains
+from vbi.engine.moving_force import grouped_arguments, run_force_trains
 from vbi.errors import ConfigError
 from vbi.model import GRAVITY, Bridge
 
@@ -53,14 +53,14 @@ def run(speed, offsets, loads, *, length=SPAN, ei=EI, mu=MU, zeta=0.0, n=1, tmd=
     nb = speed.size
     zeta = np.broadcast_to(np.asarray(zeta, dtype=float), (n,))
     tmd = np.zeros((4, 0)) if tmd is None else np.asarray(tmd, dtype=float)
-    return run_force_trains(
+    return run_force_trains(**grouped_arguments(dict(
         length=np.full(nb, length), flexural_rigidity=np.full(nb, ei),
         mass_per_length=np.full(nb, mu), damping_ratio=np.tile(zeta, (nb, 1)), speed=speed,
         axle_offset=np.tile(offsets, (nb, 1)), axle_load=np.tile(loads, (nb, 1)),
         tmd_span_fraction=np.tile(tmd[0], (nb, 1)), tmd_mass=np.tile(tmd[1], (nb, 1)),
         tmd_stiffness=np.tile(tmd[2], (nb, 1)), tmd_damping=np.tile(tmd[3], (nb, 1)),
         points=np.asarray(points, dtype=float), free_vibration=np.full(nb, free_vibration),
-        **kw)
+        **kw)))
 
 
 def frequencies(n, length=SPAN, ei=EI, mu=MU):
@@ -341,15 +341,15 @@ def _good(**change):
 ])
 def test_bad_input_names_the_argument(change, key):
     with pytest.raises(ConfigError) as err:
-        run_force_trains(**_good(**change))
+        run_force_trains(**grouped_arguments(_good(**change)))
     assert err.value.key == key
 
 
 def test_padding_is_ignored():
     """Zero-load padding (any offset) changes nothing."""
-    base = run_force_trains(**_good())
-    padded = run_force_trains(**_good(axle_offset=[[0.0, 3.0, 0.0, 99.0]],
-                                      axle_load=[[1e5, 1e5, 0.0, 0.0]]))
+    base = run_force_trains(**grouped_arguments(_good()))
+    padded = run_force_trains(**grouped_arguments(_good(axle_offset=[[0.0, 3.0, 0.0, 99.0]],
+                                      axle_load=[[1e5, 1e5, 0.0, 0.0]])))
     for key in ("deck_disp_max", "deck_acc_max", "tmd_stroke_max", "final_state"):
         np.testing.assert_array_equal(base[key], padded[key])
 
@@ -359,14 +359,14 @@ def test_defective_structure_is_flagged_not_fatal():
     diagonalised: that scenario is ok=False with NaN outputs; the others in the batch are not
     touched."""
     mt, kt = 1000.0, 1.0e6
-    good = run_force_trains(**_good())
+    good = run_force_trains(**grouped_arguments(_good()))
     kw = _good(length=[20.0, 20.0], flexural_rigidity=[EI, EI], mass_per_length=[MU, MU],
                damping_ratio=[[0.01, 0.01]] * 2, speed=[50.0, 50.0],
                axle_offset=[[0.0, 3.0, 0.0]] * 2, axle_load=[[1e5, 1e5, 0.0]] * 2,
                tmd_span_fraction=[[0.5], [0.0]], tmd_mass=[[1e3], [mt]],
                tmd_stiffness=[[1e6], [kt]], tmd_damping=[[0.0], [2 * np.sqrt(kt * mt)]],
                free_vibration=[0.1, 0.1])
-    both = run_force_trains(**kw)
+    both = run_force_trains(**grouped_arguments(kw))
     assert both["ok"].tolist() == [True, False]
     assert np.isnan(both["deck_disp_max"][1]).all()
     np.testing.assert_array_equal(both["deck_disp_max"][0], good["deck_disp_max"][0])

@@ -23,7 +23,7 @@ import xarray as xr
 from distributed import Client
 
 from vbi.analysis import open_store
-from vbi.analysis.store import StoreError
+from vbi.analysis.store_reader import StoreError
 from vbi.sweep import build_plan, resolved_config, run
 from vbi.sweep.lock import StoreLock, StoreLocked
 from vbi.sweep.plan import file_option_loader

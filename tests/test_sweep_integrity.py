@@ -20,7 +20,7 @@ import xarray as xr
 import yaml
 from distributed import Client, LocalCluster
 
-from vbi.analysis.store import StoreError, open_store
+from vbi.analysis.store_reader import StoreError, open_store
 from vbi.cli.report import main as report
 from vbi.cli.sweep import main as sweep_cli
 from vbi.sweep import build_plan, resolved_config, run

@@ -15,6 +15,7 @@ import numpy as np
 
 from vbi.control import LAWS, Controller, controller_defaults
 from vbi.defaults import option, paper_case
+from vbi.engine.moving_force import band_setting
 from vbi.engine.scenario import Scenario, Solver
 from vbi.errors import ConfigError, check_keys, check_number
 from vbi.model import Bridge
@@ -134,6 +135,8 @@ def resolve(config: Mapping | None = None) -> dict[str, Any]:
         raise ConfigError("output.histories", merged["output"]["histories"], "must be true or false")
     check_number("output.history_dt", merged["output"]["history_dt"], allow_none=True, unit=" [s]")
     merged["output"]["points"] = check_points(merged["output"]["points"])
+    merged["output"]["acceleration_band"] = band_setting(
+        merged["output"]["acceleration_band"], "output.acceleration_band")
     return merged
 
 

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import copy
 import functools
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -28,15 +29,72 @@ def _load(relative: str) -> Any:
     return OmegaConf.to_container(OmegaConf.load(CONF_DIR / relative), resolve=True)
 
 
+def read_option(root: Path, group: str, name: str) -> dict[str, Any]:
+    """An option file ``root/group/name.yaml`` as plain data (see :func:`extended`).
+
+    Parameters
+    ----------
+    root : the config tree (a folder laid out like ``vbi/conf``)
+    group : the group's directory (``vehicle``, ``tmd``, ...)
+    name : the option's file name without ``.yaml``
+    """
+    from omegaconf import OmegaConf
+
+    def read(relative: str) -> Any:
+        return OmegaConf.to_container(OmegaConf.load(Path(root) / relative), resolve=True)
+
+    return extended(read, group, name)
+
+
+def extended(read: Callable[[str], Any], group: str, name: str) -> dict[str, Any]:
+    """Option ``group/name`` with the one defaults-list form Hydra calls extending a
+    config: ``defaults: [other, _self_]`` names options of the same group, merged in
+    order, the file's own keys where ``_self_`` stands (last if it is not listed), as
+    Hydra composes them. ``vehicle/moving_force.yaml`` extends ``quarter_car`` this way, so
+    the quarter car's values are written once.
+
+    Parameters
+    ----------
+    read : ``relative path -> plain data`` of one file of the tree
+    group : the group's directory (``vehicle``, ``tmd``, ...)
+    name : the option's file name without ``.yaml``
+
+    Raises
+    ------
+    ValueError
+        For any other defaults-list entry (a group override, a package): compose those
+        with Hydra.
+    """
+    own = dict(read(f"{group}/{name}.yaml") or {})
+    if "defaults" not in own:
+        return own
+    entries = list(own.pop("defaults") or [])
+    if "_self_" not in entries:
+        entries.append("_self_")
+    from omegaconf import OmegaConf
+
+    parts = []
+    for entry in entries:
+        if entry == "_self_":
+            parts.append(own)
+        elif isinstance(entry, str) and "/" not in entry and "@" not in entry:
+            parts.append(extended(read, group, entry))
+        else:
+            raise ValueError(f"{group}/{name}.yaml: defaults entry {entry!r} is not an "
+                             "option of the same group; compose it with Hydra")
+    return OmegaConf.to_container(OmegaConf.merge(*parts), resolve=True)
+
+
 def option(group: str, name: str) -> dict[str, Any]:
-    """One option of a config group, as plain dicts and lists.
+    """One option of a config group, as plain dicts and lists (an option that extends
+    another, see :func:`extended`, with the other's keys merged in).
 
     Parameters
     ----------
     group : the group's directory under ``vbi/conf`` (``tmd``, ``controller``, ...)
     name : the option's file name without ``.yaml`` (``paper``, ``fuzzy``, ...)
     """
-    return copy.deepcopy(_load(f"{group}/{name}.yaml"))
+    return copy.deepcopy(extended(_load, group, name))
 
 
 def options(group: str) -> tuple[str, ...]:

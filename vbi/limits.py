@@ -22,6 +22,7 @@ import numpy as np
 
 from vbi.config import DEFAULTS
 from vbi.engine.assemble import Steps, choose_steps
+from vbi.engine.batch import is_force_train
 from vbi.engine.scenario import Scenario
 from vbi.errors import ConfigError, check_number
 
@@ -82,10 +83,23 @@ def from_steps(scenarios: Sequence[Scenario], st: Steps, histories: bool = False
     return Work(steps, state, memory, seconds)
 
 
+def steps(scenarios: Sequence[Scenario]) -> Steps:
+    """The engine's steps of scenarios sharing one structure, an explicit ``solver.dt``
+    checked against RK4's stability bound (ConfigError) only where the RK4 kernel runs:
+    the exact moving-force solver (:func:`vbi.engine.batch.is_force_train`) is exact at any
+    step, and there the RK4 estimate only bounds the work.
+
+    Parameters
+    ----------
+    scenarios : scenarios sharing one structure (Scenario.structure())
+    """
+    return choose_steps(scenarios, stability=not is_force_train(scenarios[0]))
+
+
 def estimate(scenarios: Sequence[Scenario], histories: bool = False) -> Work:
     """The cost of scenarios sharing one structure (Scenario.structure())."""
     with np.errstate(all="ignore"):  # extreme but finite inputs overflow the bounds
-        st = choose_steps(scenarios)
+        st = steps(scenarios)
     return from_steps(scenarios, st, histories)
 
 

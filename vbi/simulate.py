@@ -11,6 +11,7 @@ from vbi import limits
 from vbi.compile_notice import notify
 from vbi.config import resolve, scenario_from_resolved
 from vbi.engine import run_batch
+from vbi.engine.moving_force import band_label
 from vbi.results import attrs, scenario_dataset
 
 if TYPE_CHECKING:  # xarray loads with the first Dataset built: sweep workers never need it
@@ -40,9 +41,11 @@ def simulate(config: Mapping | None = None) -> xr.Dataset:
     scenario = scenario_from_resolved(resolved)
     limits.check([scenario], resolved["solver"], resolved["output"]["histories"])
     notify("vbi.simulate")
+    band = resolved["output"]["acceleration_band"]
     result = run_batch([scenario], histories=resolved["output"]["histories"],
-                       points=resolved["output"]["points"])
+                       points=resolved["output"]["points"], acceleration_band=band)
     ds = scenario_dataset(scenario, result, 0, resolved)
+    ds.attrs["acceleration_band"] = band_label(band)  # the modes deck_acc_max sums
     history_dt = resolved["output"]["history_dt"]
     if history_dt is not None and "time" in ds.dims:
         # resample onto a uniform axis (the peaks stay those of the integrator)

@@ -361,10 +361,27 @@ def _check(v: Vehicle) -> None:
 
 def _matrices(v: Vehicle) -> VehicleMatrices:
     """The linear form of a checked vehicle, static loads from equilibrium."""
-    n_axles = len(v.axles)
+    mass, body_dofs, point, wheel_dof = _dofs(v)
+    d = len(mass)
+    k_int, c_int, kc, cc, contact, susp = _couplings(v, point, wheel_dof, d)
+    mass_arr = np.array(mass, dtype=float)
+    load = _static_loads(v, mass_arr, body_dofs, wheel_dof, (k_int, kc, contact))
+
+    def as2(rows):
+        return (np.array(rows, dtype=float).reshape(len(rows), d))
+    return VehicleMatrices(
+        mass=mass_arr, stiffness=k_int, damping=c_int, contact_stiffness=kc,
+        contact_damping=cc, contact=contact, load=load,
+        suspension_axle=np.array(susp["axle"], dtype=np.int64), upper=as2(susp["upper"]),
+        lower=as2(susp["lower"]), lower_is_contact=np.array(susp["lower_contact"], dtype=bool),
+        body_dofs=body_dofs)
+
+
+def _dofs(v: Vehicle) -> tuple[list[float], np.ndarray, dict[int, np.ndarray], dict[int, int]]:
+    """The dofs' masses (each body's bounce, its pitch, then the wheels), each body's dofs
+    (-1: no pitch), each axle's vehicle point as a row over the dofs, each wheel's dof."""
     mass: list[float] = []
     body_dofs = np.full((len(v.bodies), 2), -1, dtype=np.int64)
-    point: dict[int, np.ndarray] = {}  # axle -> (dof, coefficient) rows built below
     layout: list[tuple[int, int, float]] = []  # (axle, dof, coefficient)
     for b, body in enumerate(v.bodies):
         body_dofs[b, 0] = len(mass)
@@ -383,28 +400,33 @@ def _matrices(v: Vehicle) -> VehicleMatrices:
         if axle.wheel is not None:
             wheel_dof[i] = len(mass)
             mass.append(float(axle.wheel.mass))
-    d = len(mass)
-    for a in range(n_axles):
-        point[a] = np.zeros(d)
+    point = {a: np.zeros(len(mass)) for a in range(len(v.axles))}
     for a, dof, coef in layout:
         point[a][dof] += coef
+    return mass, body_dofs, point, wheel_dof
+
+
+def _couplings(v: Vehicle, point: dict[int, np.ndarray], wheel_dof: dict[int, int], d: int):
+    """Internal stiffness and damping (suspensions ending on a wheel), each axle's contact
+    element and row, and each suspension's axle, upper and lower ends."""
+    n_axles = len(v.axles)
     k_int = np.zeros((d, d))
     c_int = np.zeros((d, d))
     kc = np.zeros(n_axles)
     cc = np.zeros(n_axles)
     contact = np.zeros((n_axles, d))
-    susp_axle, upper, lower, lower_contact = [], [], [], []
+    susp: dict[str, list] = {"axle": [], "upper": [], "lower": [], "lower_contact": []}
     for i, axle in enumerate(v.axles):
         s = axle.suspension
         if s is None:
             continue
-        susp_axle.append(i)
-        upper.append(point[i])
+        susp["axle"].append(i)
+        susp["upper"].append(point[i])
         if axle.wheel is None:
             kc[i], cc[i] = s.stiffness, s.damping
             contact[i] = point[i]
-            lower.append(np.zeros(d))
-            lower_contact.append(True)
+            susp["lower"].append(np.zeros(d))
+            susp["lower_contact"].append(True)
         else:
             w = np.zeros(d)
             w[wheel_dof[i]] = 1.0
@@ -413,31 +435,31 @@ def _matrices(v: Vehicle) -> VehicleMatrices:
             c_int += s.damping * np.outer(g, g)
             kc[i], cc[i] = axle.wheel.stiffness, axle.wheel.damping
             contact[i] = w
-            lower.append(w)
-            lower_contact.append(False)
+            susp["lower"].append(w)
+            susp["lower_contact"].append(False)
+    return k_int, c_int, kc, cc, contact, susp
+
+
+def _static_loads(v: Vehicle, mass: np.ndarray, body_dofs: np.ndarray,
+                  wheel_dof: dict[int, int], springs: tuple[np.ndarray, ...]) -> np.ndarray:
+    """Each axle's static load [N]: given for a moving force, from the equilibrium on a
+    rigid road (K q = gravity) through the contact element for a suspended one."""
+    k_int, kc, contact = springs
     load = np.array([0.0 if a.load is None else float(a.load) for a in v.axles])
-    mass_arr = np.array(mass, dtype=float)
-    if d:
-        # static equilibrium on a rigid road: K q = weight (gravity on bounce dofs only)
-        gravity = np.zeros(d)
-        for b in range(len(v.bodies)):
-            gravity[body_dofs[b, 0]] = -mass_arr[body_dofs[b, 0]] * GRAVITY
-        for dof in wheel_dof.values():
-            gravity[dof] = -mass_arr[dof] * GRAVITY
-        kk = k_int + np.einsum("a,ai,aj->ij", kc, contact, contact)
-        q = np.linalg.solve(kk, gravity)
-        suspended = kc > 0
-        load[suspended] = -(kc * (contact @ q))[suspended]
-        for i in np.flatnonzero(suspended):
-            if not load[i] > 0:
-                raise ConfigError(f"vehicle.axles[{i}]", float(load[i]), "static equilibrium "
-                                  "puts no load on this axle (a body's centre of mass outside "
-                                  "its axles?)")
-    def as2(rows):
-        return (np.array(rows, dtype=float).reshape(len(rows), d))
-    return VehicleMatrices(
-        mass=mass_arr, stiffness=k_int, damping=c_int, contact_stiffness=kc,
-        contact_damping=cc, contact=contact, load=load,
-        suspension_axle=np.array(susp_axle, dtype=np.int64), upper=as2(upper),
-        lower=as2(lower), lower_is_contact=np.array(lower_contact, dtype=bool),
-        body_dofs=body_dofs)
+    if not mass.size:
+        return load
+    gravity = np.zeros(mass.size)  # gravity on the bounce dofs only
+    for b in range(len(v.bodies)):
+        gravity[body_dofs[b, 0]] = -mass[body_dofs[b, 0]] * GRAVITY
+    for dof in wheel_dof.values():
+        gravity[dof] = -mass[dof] * GRAVITY
+    kk = k_int + np.einsum("a,ai,aj->ij", kc, contact, contact)
+    q = np.linalg.solve(kk, gravity)
+    suspended = kc > 0
+    load[suspended] = -(kc * (contact @ q))[suspended]
+    for i in np.flatnonzero(suspended):
+        if not load[i] > 0:
+            raise ConfigError(f"vehicle.axles[{i}]", float(load[i]), "static equilibrium "
+                              "puts no load on this axle (a body's centre of mass outside "
+                              "its axles?)")
+    return load

@@ -9,7 +9,7 @@ matplotlib). See docs/analysis.md.
 from vbi.analysis.curves import critical_speed_curves, curve_peaks, detect_peaks, parabolic_vertex
 from vbi.analysis.maps import peak_response_map, reduction_map
 from vbi.analysis.stats import band_curve, statistics
-from vbi.analysis.store import StoreError, open_store
+from vbi.analysis.store_reader import StoreError, open_store
 from vbi.analysis.tables import analytic_critical_speeds, critical_speed_table, markdown_table
 
 __all__ = [

@@ -43,7 +43,7 @@ from vbi.analysis.plots import (
     save_figures,
 )
 from vbi.analysis.stats import MONTE_CARLO_DIM, band_curve, plot_band
-from vbi.analysis.store import StoreError
+from vbi.analysis.store_reader import StoreError
 from vbi.analysis.tables import critical_speed_table, markdown_table
 from vbi.analysis.tmd import has_layouts, plot_tmd_envelope
 

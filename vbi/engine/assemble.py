@@ -247,12 +247,22 @@ def _step_count(duration: np.ndarray, dt_max: np.ndarray) -> tuple[np.ndarray, n
     return np.where(steps > 0, duration / np.maximum(steps, 1), 0.0), steps
 
 
-def choose_steps(scenarios: Sequence[Scenario], columns: dict | None = None) -> Steps:
-    """Step sizes: the accuracy target, or the explicit dt checked for stability."""
+def choose_steps(scenarios: Sequence[Scenario], columns: dict | None = None,
+                 stability: bool = True) -> Steps:
+    """Step sizes: the accuracy target, or the explicit dt checked for stability.
+
+    Parameters
+    ----------
+    scenarios : scenarios sharing one structure
+    columns : their assembled columns, if already built
+    stability : refuse (ConfigError) an explicit ``solver.dt`` above RK4's stability
+        bound; False for scenarios the exact moving-force solver runs (exact at any step),
+        whose RK4 step estimate only bounds the work (:mod:`vbi.limits`)
+    """
     c = _columns(scenarios) if columns is None else columns
     explicit = ~np.isnan(c["dt"])
     has_vehicle = c["mass"].shape[1] > 0
-    for phase, on in (("crossing", True), ("free", False)):
+    for phase, on in (("crossing", True), ("free", False)) if stability else ():
         rate = _rates(c, on)
         bad = explicit & (c["dt"] * rate > STABILITY_LIMIT)
         if bad.any():

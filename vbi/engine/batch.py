@@ -10,8 +10,19 @@ import numpy as np
 from vbi.engine import kernel
 from vbi.engine.assemble import assemble, output_points
 from vbi.engine.free import free_propagators
-from vbi.engine.moving_force import run_force_trains
+from vbi.engine.moving_force import (
+    HangingTmds,
+    TrainDeck,
+    Trains,
+    band_edge,
+    band_setting,
+    run_force_trains,
+)
 from vbi.engine.scenario import Scenario
+from vbi.errors import ConfigError
+
+#: the config key of the acceleration band (its errors name it)
+BAND_KEY = "output.acceleration_band"
 
 PEAK_NAMES = (
     "midspan_disp_max",
@@ -75,7 +86,8 @@ class BatchResult:
 
 
 def run_batch(scenarios: Sequence[Scenario], histories: bool = False,
-              points: Sequence[float] = (0.5,)) -> BatchResult:
+              points: Sequence[float] = (0.5,),
+              acceleration_band: float | str | None = None) -> BatchResult:
     """Integrate scenarios sharing one structure (Scenario.structure()) in one call.
 
     Vehicles without degrees of freedom (moving forces, HSLM-A trains, any axle list
@@ -87,10 +99,37 @@ def run_batch(scenarios: Sequence[Scenario], histories: bool = False,
     scenarios : the batch, sharing one structure
     histories : also keep each scenario's time histories
     points : span fractions x / L of the deck output points (``deck_*_max``)
+    acceleration_band : the modes ``deck_acc_max`` sums (``output.acceleration_band``):
+        None every mode, ``"en1990"`` or a band edge [Hz]; the RK4 kernel sums every mode,
+        so for a vehicle with degrees of freedom a band that leaves a mode out is refused
     """
     if scenarios and is_force_train(scenarios[0]):
-        return run_forces(scenarios, histories, points)
+        return run_forces(scenarios, histories, points, acceleration_band)
+    check_kernel_band(scenarios, acceleration_band)
     return run_kernel(scenarios, histories, points)
+
+
+def check_kernel_band(scenarios: Sequence[Scenario], band: float | str | None) -> None:
+    """Refuse (ConfigError) an acceleration band that leaves out a mode of a scenario the
+    RK4 kernel runs: the kernel's ``deck_acc_max`` sums every mode of the model.
+
+    Parameters
+    ----------
+    scenarios : scenarios that go to the RK4 kernel
+    band : the ``output.acceleration_band`` setting (None: every mode)
+    """
+    if band is None or not scenarios:
+        return
+    setting = band_setting(band, BAND_KEY)
+    for s in scenarios:
+        freqs = s.bridge.frequencies
+        edge = float(band_edge(setting, freqs[None, :])[0])
+        if freqs[-1] > edge * (1.0 + 1e-12):
+            raise ConfigError(BAND_KEY, band, (
+                f"leaves out modes above {edge:.4g} Hz (bridge.n_modes={len(freqs)} reaches "
+                f"{freqs[-1]:.4g} Hz), but the RK4 kernel of vehicle {s.vehicle.model!r} sums "
+                "every mode: set bridge.n_modes to the modes in the band, or the band to null "
+                "(bands apply to moving-force trains)"))
 
 
 def run_kernel(scenarios: Sequence[Scenario], histories: bool = False,
@@ -108,19 +147,12 @@ def run_kernel(scenarios: Sequence[Scenario], histories: bool = False,
     """
     asm = assemble(scenarios, points)
     lay, st = asm.layout, asm.steps
-    nb = len(scenarios)
-    n_rows = int((st.n_on + st.n_free).max()) + 1 if histories else 1
-    rows = nb if histories else 1
-    out = kernel.Out(
-        peaks=np.zeros((nb, lay.n_channels)), body_acc_rms=np.zeros((nb, lay.nbody)),
-        final_state=np.zeros((nb, lay.size)), record=bool(histories),
-        hist_t=np.full((rows, n_rows), np.nan), hist=np.full((rows, n_rows, kernel.N_HIST), np.nan),
-        hist_tmd=np.full((rows, n_rows, lay.m), np.nan),
-        hist_vehicle=np.full((rows, n_rows, lay.n_hist_vehicle), np.nan))
+    out = _kernel_outputs(lay, st, len(scenarios), histories)
     fp = free_propagators(asm.arrays, lay.n, lay.m, st.dt_free, st.n_sub)
     free = kernel.Free(fp.index, fp.exact, fp.n_keep, fp.mu, fp.vinv, fp.vw, fp.gain, fp.vehicle)
     kernel.integrate_batch(lay, asm.deck, asm.car, asm.control, asm.convective, asm.mid,
                            st.kernel(), free, out)
+    nb = len(scenarios)
     peaks, final = out.peaks, out.final_state
     rms = out.body_acc_rms[:, 0] if lay.nbody else np.zeros(nb)
     ok = (np.isfinite(peaks).all(axis=1) & np.isfinite(final).all(axis=1)
@@ -130,45 +162,79 @@ def run_kernel(scenarios: Sequence[Scenario], histories: bool = False,
     acc = peaks[:, lay.c_acc:lay.c_acc + lay.p]
     body = peaks[:, lay.c_body:lay.c_body + 4 * lay.nbody].reshape(nb, lay.nbody, 4).copy()
     body[:, asm.car.body_dofs[:, 1] < 0, 2:] = np.nan
-    asked = len(points)
-    res = {
-        "midspan_disp_max": disp[:, asm.mid].copy(),
-        "midspan_acc_max": acc[:, asm.mid].copy(),
+    vehicle = {
         "body_disp_max": body[:, 0, 0].copy() if lay.nbody else np.full(nb, np.nan),
         "body_acc_max": body[:, 0, 1].copy() if lay.nbody else np.full(nb, np.nan),
         "suspension_stroke_max": _max(peaks[:, lay.c_stroke:lay.c_stroke + lay.s], nb, np.nan),
         "actuator_force_max": _max(peaks[:, lay.c_force:lay.c_force + lay.s], nb, 0.0),
         "body_acc_rms": rms.copy() if lay.nbody else np.full(nb, np.nan),
     }
+    body_rms = out.body_acc_rms.copy()
+    result = _summary(scenarios, points, asm.mid, disp, acc, vehicle, ok,
+                      (tmd_peaks, body, body_rms))
+    result.update({"tmd_stroke_max": tmd_peaks, "final_state": final, "body_peaks": body,
+                   "body_bounce_acc_rms": body_rms})
+    if histories:
+        result.update(_kernel_histories(out, lay, st.n_on + st.n_free + 1))
+    return BatchResult(**result)
+
+
+def _kernel_outputs(lay: kernel.Layout, st, nb: int, histories: bool) -> kernel.Out:
+    """The kernel's output arrays for ``nb`` scenarios (histories sized to the longest)."""
+    n_rows = int((st.n_on + st.n_free).max()) + 1 if histories else 1
+    rows = nb if histories else 1
+    return kernel.Out(
+        peaks=np.zeros((nb, lay.n_channels)), body_acc_rms=np.zeros((nb, lay.nbody)),
+        final_state=np.zeros((nb, lay.size)), record=bool(histories),
+        hist_t=np.full((rows, n_rows), np.nan), hist=np.full((rows, n_rows, kernel.N_HIST), np.nan),
+        hist_tmd=np.full((rows, n_rows, lay.m), np.nan),
+        hist_vehicle=np.full((rows, n_rows, lay.n_hist_vehicle), np.nan))
+
+
+def _kernel_histories(out: kernel.Out, lay: kernel.Layout, length: np.ndarray) -> dict:
+    """Each scenario's histories from the kernel's padded arrays (``length`` rows each)."""
+    nb = len(length)
+    columns = dict(zip(VEHICLE_HISTORY_NAMES, (
+        slice(lay.h_bounce, lay.h_bounce_acc), slice(lay.h_bounce_acc, lay.h_contact),
+        slice(lay.h_contact, lay.h_force), slice(lay.h_force, lay.n_hist_vehicle)), strict=True))
+    return {
+        "time": [out.hist_t[b, : length[b]].copy() for b in range(nb)],
+        "histories": {name: [out.hist[b, : length[b], c].copy() for b in range(nb)]
+                      for c, name in enumerate(HISTORY_NAMES)},
+        "tmd_disp": [out.hist_tmd[b, : length[b]].T.copy() for b in range(nb)],
+        "vehicle_histories": {
+            name: [out.hist_vehicle[b, : length[b], cols].copy() for b in range(nb)]
+            for name, cols in columns.items()},
+    }
+
+
+def _summary(scenarios: Sequence[Scenario], points: Sequence[float], mid: int,
+             disp: np.ndarray, acc: np.ndarray, vehicle: dict[str, np.ndarray],
+             ok: np.ndarray, also: tuple[np.ndarray, ...]) -> dict:
+    """The peaks every engine path reports, NaN where ``ok`` is False.
+
+    Parameters
+    ----------
+    scenarios : the batch
+    points : the asked output points (the first ``len(points)`` columns)
+    mid : the column of mid-span
+    disp, acc : (B, P) deck displacement [m] and acceleration [m/s^2] peaks at the points
+    vehicle : the body, suspension and actuator peaks, in PEAK_NAMES order, and body_acc_rms
+    ok : (B,) the runs that stayed finite
+    also : further (B, ...) arrays set to NaN where ``ok`` is False, in place
+    """
+    res = {"midspan_disp_max": disp[:, mid].copy(), "midspan_acc_max": acc[:, mid].copy(),
+           **vehicle}
     static = np.array([s.bridge.static_midspan_deflection(s.vehicle.weight) for s in scenarios])
     res["daf"] = res["midspan_disp_max"] / static
+    asked = len(points)
     res["deck_disp_max_envelope"] = disp[:, :asked].max(axis=1)
     res["deck_acc_max_envelope"] = acc[:, :asked].max(axis=1)
-    deck_disp = disp[:, :asked].copy()
-    deck_acc = acc[:, :asked].copy()
-    for name in res:
-        res[name][~ok] = np.nan
-    body_rms = out.body_acc_rms.copy()
-    for arr in (tmd_peaks, deck_disp, deck_acc, body, body_rms):
+    deck_disp, deck_acc = disp[:, :asked].copy(), acc[:, :asked].copy()
+    for arr in (*res.values(), deck_disp, deck_acc, *also):
         arr[~ok] = np.nan
-    result = {"peaks": res, "tmd_stroke_max": tmd_peaks, "ok": ok, "final_state": final,
-              "deck_disp_max": deck_disp, "deck_acc_max": deck_acc, "body_peaks": body,
-              "points": np.array(points, dtype=float), "body_bounce_acc_rms": body_rms}
-    if histories:
-        length = st.n_on + st.n_free + 1
-        result["time"] = [out.hist_t[b, : length[b]].copy() for b in range(nb)]
-        result["histories"] = {
-            name: [out.hist[b, : length[b], c].copy() for b in range(nb)]
-            for c, name in enumerate(HISTORY_NAMES)
-        }
-        result["tmd_disp"] = [out.hist_tmd[b, : length[b]].T.copy() for b in range(nb)]
-        columns = dict(zip(VEHICLE_HISTORY_NAMES, (
-            slice(lay.h_bounce, lay.h_bounce_acc), slice(lay.h_bounce_acc, lay.h_contact),
-            slice(lay.h_contact, lay.h_force), slice(lay.h_force, lay.n_hist_vehicle)), strict=True))
-        result["vehicle_histories"] = {
-            name: [out.hist_vehicle[b, : length[b], cols].copy() for b in range(nb)]
-            for name, cols in columns.items()}
-    return BatchResult(**result)
+    return {"peaks": res, "ok": ok, "deck_disp_max": deck_disp, "deck_acc_max": deck_acc,
+            "points": np.array(points, dtype=float)}
 
 
 def is_force_train(scenario: Scenario) -> bool:
@@ -182,25 +248,66 @@ def is_force_train(scenario: Scenario) -> bool:
 
 
 def run_forces(scenarios: Sequence[Scenario], histories: bool = False,
-               points: Sequence[float] = (0.5,)) -> BatchResult:
+               points: Sequence[float] = (0.5,),
+               acceleration_band: float | str | None = None) -> BatchResult:
     """Moving-force trains through the exact modal solver, as a :class:`BatchResult`.
 
     The output step follows the solver settings as the kernel's step does: ``solver.dt``
     bounds it, ``solver.steps_per_period`` samples the fastest output rate (the highest
     mode or the fastest forcing); the free vibration is the kernel's (1 / f_1 by default).
-    ``deck_acc_max`` sums every mode, as the kernel does.
+    ``deck_acc_max`` sums every mode, as the kernel does, unless a band is given.
 
     Parameters
     ----------
     scenarios : the batch; every vehicle without degrees of freedom, one structure
     histories : also keep each scenario's time histories
     points : span fractions x / L of the deck output points
+    acceleration_band : None (every mode), ``"en1990"`` or a band edge [Hz] of the modes
+        ``deck_acc_max`` sums (``max_frequency`` of :func:`run_force_trains`)
     """
     first = scenarios[0]
     if any(s.structure() != first.structure() for s in scenarios[1:]):
         raise ValueError("scenarios of one batch must share one structure "
                          "(Scenario.structure())")
     pts, mid = output_points(points)
+    r = run_force_trains(**force_train_arguments(scenarios), points=pts, histories=histories,
+                         max_frequency=band_setting(acceleration_band, BAND_KEY))
+    disp, acc, final = r["deck_disp_max"], r["deck_acc_max"], r["final_state"]
+    tmd_peaks = r["tmd_stroke_max"].copy()
+    ok = r["ok"] & np.isfinite(disp).all(axis=1) & np.isfinite(acc).all(axis=1) & \
+        np.isfinite(tmd_peaks).all(axis=1) & np.isfinite(final).all(axis=1)
+    nb = len(scenarios)
+    none = np.full(nb, np.nan)
+    vehicle = {"body_disp_max": none.copy(), "body_acc_max": none.copy(),
+               "suspension_stroke_max": none.copy(), "actuator_force_max": np.zeros(nb),
+               "body_acc_rms": none.copy()}
+    result = _summary(scenarios, points, mid, disp, acc, vehicle, ok, (tmd_peaks,))
+    result.update({"tmd_stroke_max": tmd_peaks, "final_state": final,
+                   "body_peaks": np.full((nb, 0, 4), np.nan)})
+    if histories:
+        result.update(_force_histories(r, mid))
+    defective = np.flatnonzero(~r["ok"])
+    if defective.size:
+        # a nearly defective deck + TMD matrix has no eigenbasis: those scenarios take
+        # the kernel (RK4 on the span), so a force train fails only where the kernel would
+        sub = [scenarios[i] for i in defective]
+        try:
+            check_kernel_band(sub, acceleration_band)
+        except ConfigError:  # the kernel sums every mode: those stay NaN, ok False
+            return BatchResult(**result)
+        _splice(result, defective, run_kernel(sub, histories, points))
+    return BatchResult(**result)
+
+
+def force_train_arguments(scenarios: Sequence[Scenario]) -> dict[str, object]:
+    """The keyword arguments of :func:`run_force_trains` for a batch of force trains
+    (without ``points``, ``histories`` and ``max_frequency``).
+
+    Parameters
+    ----------
+    scenarios : the batch; every vehicle without degrees of freedom, one structure
+    """
+    first = scenarios[0]
     nb, n, m = len(scenarios), first.bridge.n_modes, len(first.tmds)
     width = max(s.vehicle.n_axles for s in scenarios)
     offset, load = np.zeros((nb, width)), np.zeros((nb, width))
@@ -211,57 +318,33 @@ def run_forces(scenarios: Sequence[Scenario], histories: bool = False,
                           dtype=float).reshape(nb, m)
            for name in ("span_fraction", "mass", "stiffness", "damping")}
     dt = np.array([np.inf if s.solver.dt is None else s.solver.dt for s in scenarios])
-    r = run_force_trains(
+    deck = TrainDeck(
         length=np.array([s.bridge.length for s in scenarios]),
         flexural_rigidity=np.array([s.bridge.flexural_rigidity for s in scenarios]),
         mass_per_length=np.array([s.bridge.mass_per_length for s in scenarios]),
-        damping_ratio=np.array([s.bridge.damping_ratios for s in scenarios]).reshape(nb, n),
-        speed=np.array([s.vehicle.speed for s in scenarios]),
-        axle_offset=offset, axle_load=load, tmd_span_fraction=tmd["span_fraction"],
-        tmd_mass=tmd["mass"], tmd_stiffness=tmd["stiffness"], tmd_damping=tmd["damping"],
-        points=pts, free_vibration=np.array([s.free_vibration_time for s in scenarios]),
-        dt=dt if np.isfinite(dt).any() else None, histories=histories,
+        damping_ratio=np.array([s.bridge.damping_ratios for s in scenarios]).reshape(nb, n))
+    return dict(
+        deck=deck, trains=Trains(np.array([s.vehicle.speed for s in scenarios]), offset, load),
+        tmds=HangingTmds(tmd["span_fraction"], tmd["mass"], tmd["stiffness"], tmd["damping"]),
+        free_vibration=np.array([s.free_vibration_time for s in scenarios]),
+        dt=dt if np.isfinite(dt).any() else None,
         samples_per_period=np.array([s.solver.steps_per_period for s in scenarios]))
-    disp, acc, final = r["deck_disp_max"], r["deck_acc_max"], r["final_state"]
-    tmd_peaks = r["tmd_stroke_max"].copy()
-    ok = r["ok"] & np.isfinite(disp).all(axis=1) & np.isfinite(acc).all(axis=1) & \
-        np.isfinite(tmd_peaks).all(axis=1) & np.isfinite(final).all(axis=1)
-    asked = len(points)
-    none = np.full(nb, np.nan)
-    res = {
-        "midspan_disp_max": disp[:, mid].copy(), "midspan_acc_max": acc[:, mid].copy(),
-        "body_disp_max": none.copy(), "body_acc_max": none.copy(),
-        "suspension_stroke_max": none.copy(), "actuator_force_max": np.zeros(nb),
-        "body_acc_rms": none.copy(),
-    }
-    static = np.array([s.bridge.static_midspan_deflection(s.vehicle.weight) for s in scenarios])
-    res["daf"] = res["midspan_disp_max"] / static
-    res["deck_disp_max_envelope"] = disp[:, :asked].max(axis=1)
-    res["deck_acc_max_envelope"] = acc[:, :asked].max(axis=1)
-    deck_disp, deck_acc = disp[:, :asked].copy(), acc[:, :asked].copy()
-    for arr in (*res.values(), tmd_peaks, deck_disp, deck_acc):
-        arr[~ok] = np.nan
-    result = {"peaks": res, "tmd_stroke_max": tmd_peaks, "ok": ok, "final_state": final,
-              "deck_disp_max": deck_disp, "deck_acc_max": deck_acc,
-              "body_peaks": np.full((nb, 0, 4), np.nan), "points": np.array(points, dtype=float)}
-    if histories:
-        result["time"] = r["time"]
-        zeros = [np.zeros_like(t) for t in r["time"]]
-        result["histories"] = {
+
+
+def _force_histories(r: dict, mid: int) -> dict:
+    """BatchResult's history fields from :func:`run_force_trains`' (no body: zeros)."""
+    zeros = [np.zeros_like(t) for t in r["time"]]
+    return {
+        "time": r["time"],
+        "histories": {
             "midspan_disp": [h[:, mid].copy() for h in r["deck_disp"]],
             "midspan_acc": [h[:, mid].copy() for h in r["deck_acc"]],
             "body_disp": zeros, "body_acc": [z.copy() for z in zeros],
             "contact_disp": r["contact_disp"],
             "actuator_force": [z.copy() for z in zeros],
-        }
-        result["tmd_disp"] = [h.T.copy() for h in r["tmd_disp"]]
-    defective = np.flatnonzero(~r["ok"])
-    if defective.size:
-        # a nearly defective deck + TMD matrix has no eigenbasis: those scenarios take
-        # the kernel (RK4 on the span), so a force train fails only where the kernel would
-        _splice(result, defective, run_kernel([scenarios[i] for i in defective], histories,
-                                              points))
-    return BatchResult(**result)
+        },
+        "tmd_disp": [h.T.copy() for h in r["tmd_disp"]],
+    }
 
 
 def _splice(result: dict, rows: np.ndarray, sub: BatchResult) -> None:

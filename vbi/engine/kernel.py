@@ -1423,6 +1423,36 @@ def _free_rk4(x, t_exit, b, model, st, fr, out, row0, stages, rigid, tr):
                 x[i] = start[i]
 
 
+class CrossWork(NamedTuple):
+    """Scratch of the crossing phase, shared by every scenario of a batch.
+
+    Parameters
+    ----------
+    stages : Stages
+        RK4 stages (``k1`` is the derivative at the sample)
+    work : ndarray
+        the right-hand side's scratch (``Layout.work``)
+    shapes : ndarray
+        (3, 2, a, n) mode shapes under each axle at the RK4 stage times
+    dense : Dense
+        the fuzzy law's dense peak search
+    channels : ndarray
+        the channels that search covers
+    rms : ndarray
+        (2, bodies) rms accumulators
+    ints : ndarray
+        the vehicle's integer structure (``Layout.ints``)
+    """
+
+    stages: Stages
+    work: np.ndarray
+    shapes: np.ndarray
+    dense: Dense
+    channels: np.ndarray
+    rms: np.ndarray
+    ints: np.ndarray
+
+
 @njit(cache=True)
 def integrate_batch(lay, deck, car, ctrl, convective, mid, st, fr, out):
     """Integrate every scenario of a batch; fills ``out`` (peaks, rms, final state,
@@ -1452,7 +1482,6 @@ def integrate_batch(lay, deck, car, ctrl, convective, mid, st, fr, out):
     ints = _pack_ints(lay, car)
     x = np.zeros(ns)
     stages = Stages(np.zeros(ns), np.zeros(ns), np.zeros(ns), np.zeros(ns), np.zeros(ns))
-    k1 = stages.k1
     work = np.zeros(lay.work.size)
     shapes = np.zeros((3, 2, na, n))
     rigid = Rigid(np.zeros(ns), np.zeros(ns), np.zeros(ns), np.zeros(ns), np.zeros(ns),
@@ -1461,7 +1490,6 @@ def integrate_batch(lay, deck, car, ctrl, convective, mid, st, fr, out):
     nch = lay.n_channels
     tr = Trackers(np.zeros(nch), np.zeros((nch, 2)), np.zeros((nch, 2)),
                   np.zeros(nch, dtype=np.int64))
-    n_seg = st.seg_n.shape[1]
     rms = np.zeros((2, lay.nbody))
     # fuzzy runs: the body accelerations and the forces have corners (_dense_peaks)
     fuzzy = ctrl.kind == FUZZY and lay.s > 0
@@ -1470,6 +1498,7 @@ def integrate_batch(lay, deck, car, ctrl, convective, mid, st, fr, out):
     dense = Dense(np.zeros(ns), np.zeros(ns), np.zeros(ns), np.zeros(ns), np.zeros(ns),
                   np.zeros(ns), np.zeros((1, 2, na, n)), np.zeros(lay.work.size),
                   np.zeros(nc, dtype=np.int64), np.zeros(nc), np.zeros(nc))
+    cw = CrossWork(stages, work, shapes, dense, channels, rms, ints)
     for b in range(nb):
         model = Model(lay, rows[b], ints, ctrl.table, ctrl.kind, convective, mid,
                       car.road_values, car.road_slopes)
@@ -1479,39 +1508,7 @@ def integrate_batch(lay, deck, car, ctrl, convective, mid, st, fr, out):
         tr.peak[:] = 0.0
         tr.count[:] = 0
         rms[:, :] = 0.0
-        crossing = 0.0
-        row = 0
-        t = 0.0
-        last = -1
-        for g in range(n_seg):
-            if st.seg_n[b, g] > 0:
-                last = g
-        # the crossing: segments between axle events, each a whole number of steps
-        for g in range(last + 1):
-            steps = st.seg_n[b, g]
-            if steps == 0:
-                continue
-            dt = st.seg_dt[b, g]
-            t0 = st.seg_t0[b, g]
-            on = st.seg_on[b, g]
-            crossing += steps * dt
-            _axle_shapes(t0, on, shapes, 0, lay, model.row)
-            for step in range(steps):
-                t = t0 + step * dt
-                _deriv(t, x, k1, on, shapes, 0, model, work)
-                _track_sample(x, k1, t, True, model, work, tr)
-                _track_vehicle(x, k1, t, model, work, tr, not fuzzy)
-                if fuzzy:
-                    _dense_track(x, k1, t, dt, on, False, channels, dense, model, work, tr)
-                    _dense_shift(x, k1, dense)  # the last two samples, for _dense_peaks
-                _accumulate_rms(k1, dt, step > 0, lay, ints, rms)
-                if out.record:
-                    _record(out, b, row, t, x, k1, model, work)
-                    row += 1
-                _rk4_step(x, t, dt, on, shapes, model, stages, work)
-            t = t0 + steps * dt
-            _left_limit(x, t, dt, on, shapes, channels, dense, model, stages, work, tr)
-            _accumulate_rms(stages.k2, dt, True, lay, ints, rms)
+        t, row, crossing = _crossing(b, x, model, st, fuzzy, cw, tr, out)
         # the free phase: every axle off the span
         if fr.exact[fr.index[b]]:
             _free_exact(b, x, t, row, model, st, fr, out, tr, rigid)
@@ -1528,6 +1525,50 @@ def integrate_batch(lay, deck, car, ctrl, convective, mid, st, fr, out):
         for k in range(lay.nbody):
             out.body_acc_rms[b, k] = np.sqrt(rms[0, k] / crossing)
         out.final_state[b, :] = x
+
+
+@njit(cache=True)
+def _crossing(b, x, model, st, fuzzy, cw, tr, out):
+    """The crossing of scenario b: segments between axle events, each a whole number of
+    RK4 steps; returns (exit time [s], next history row, crossing duration [s])."""
+    stages, work, shapes, dense, channels = cw.stages, cw.work, cw.shapes, cw.dense, cw.channels
+    lay, ints, rms = model.lay, cw.ints, cw.rms
+    k1 = stages.k1
+    n_seg = st.seg_n.shape[1]
+    crossing = 0.0
+    row = 0
+    t = 0.0
+    last = -1
+    for g in range(n_seg):
+        if st.seg_n[b, g] > 0:
+            last = g
+    # the crossing: segments between axle events, each a whole number of steps
+    for g in range(last + 1):
+        steps = st.seg_n[b, g]
+        if steps == 0:
+            continue
+        dt = st.seg_dt[b, g]
+        t0 = st.seg_t0[b, g]
+        on = st.seg_on[b, g]
+        crossing += steps * dt
+        _axle_shapes(t0, on, shapes, 0, lay, model.row)
+        for step in range(steps):
+            t = t0 + step * dt
+            _deriv(t, x, k1, on, shapes, 0, model, work)
+            _track_sample(x, k1, t, True, model, work, tr)
+            _track_vehicle(x, k1, t, model, work, tr, not fuzzy)
+            if fuzzy:
+                _dense_track(x, k1, t, dt, on, False, channels, dense, model, work, tr)
+                _dense_shift(x, k1, dense)  # the last two samples, for _dense_peaks
+            _accumulate_rms(k1, dt, step > 0, lay, ints, rms)
+            if out.record:
+                _record(out, b, row, t, x, k1, model, work)
+                row += 1
+            _rk4_step(x, t, dt, on, shapes, model, stages, work)
+        t = t0 + steps * dt
+        _left_limit(x, t, dt, on, shapes, channels, dense, model, stages, work, tr)
+        _accumulate_rms(stages.k2, dt, True, lay, ints, rms)
+    return t, row, crossing
 
 
 @njit(**_BORROWING)

@@ -32,6 +32,8 @@ push down; peaks are absolute values. Modal mass mu L / 2, omega_j = (j pi / L)^
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit
@@ -44,7 +46,7 @@ from vbi.engine.free import (
     conjugate_halves,
     structure_matrix,
 )
-from vbi.engine.kernel import _track, _track_smooth
+from vbi.engine.kernel import _BORROWING, Trackers, _track, _track_smooth
 from vbi.errors import ConfigError
 
 # EN 1990:2002/A1:2005, A2.4.4.2.1(4)P: deck accelerations are checked for frequencies up
@@ -98,41 +100,143 @@ def _require(name: str, arr: np.ndarray, ok: np.ndarray, reason: str) -> None:
         raise ConfigError(f"{name}{list(idx)}", float(arr[idx]), reason)
 
 
-def _validate(length, flexural_rigidity, mass_per_length, damping_ratio, speed, axle_offset,
-              axle_load, tmd_span_fraction, tmd_mass, tmd_stiffness, tmd_damping, points,
-              free_vibration, dt):
-    length = np.asarray(length, dtype=float)
-    if length.ndim != 1 or length.size == 0:
-        raise ConfigError("length", length.shape, "must be a non-empty 1-D array (B,)")
-    nb = length.shape[0]
-    zeta = np.asarray(damping_ratio, dtype=float)
-    if zeta.ndim != 2 or zeta.shape[0] != nb or zeta.shape[1] == 0:
-        raise ConfigError("damping_ratio", zeta.shape, f"must have shape ({nb}, n), n >= 1")
-    offs = np.asarray(axle_offset, dtype=float)
-    if offs.ndim != 2 or offs.shape[0] != nb or offs.shape[1] == 0:
-        raise ConfigError("axle_offset", offs.shape, f"must have shape ({nb}, A), A >= 1")
-    tfrac = np.asarray(tmd_span_fraction, dtype=float)
-    if tfrac.ndim != 2 or tfrac.shape[0] != nb:
-        raise ConfigError("tmd_span_fraction", tfrac.shape, f"must have shape ({nb}, m)")
-    n, na, m = zeta.shape[1], offs.shape[1], tfrac.shape[1]
-    out = {
-        "length": _array("length", length, (nb,)),
-        "flexural_rigidity": _array("flexural_rigidity", flexural_rigidity, (nb,)),
-        "mass_per_length": _array("mass_per_length", mass_per_length, (nb,)),
-        "damping_ratio": _array("damping_ratio", zeta, (nb, n)),
-        "speed": _array("speed", speed, (nb,)),
-        "axle_offset": _array("axle_offset", offs, (nb, na)),
-        "axle_load": _array("axle_load", axle_load, (nb, na)),
-        "tmd_span_fraction": _array("tmd_span_fraction", tfrac, (nb, m)),
-        "tmd_mass": _array("tmd_mass", tmd_mass, (nb, m)),
-        "tmd_stiffness": _array("tmd_stiffness", tmd_stiffness, (nb, m)),
-        "tmd_damping": _array("tmd_damping", tmd_damping, (nb, m)),
-        "free_vibration": _array("free_vibration", free_vibration, (nb,)),
-    }
+@dataclass(frozen=True)
+class TrainDeck:
+    """B simply supported decks for :func:`run_force_trains` (one row per scenario).
+
+    Parameters
+    ----------
+    length : (B,) span L [m]
+    flexural_rigidity : (B,) EI [N m^2]
+    mass_per_length : (B,) mu [kg/m]
+    damping_ratio : (B, n) modal damping ratios zeta_j, in [0, 1); n is the mode count
+    """
+
+    length: np.ndarray
+    flexural_rigidity: np.ndarray
+    mass_per_length: np.ndarray
+    damping_ratio: np.ndarray
+
+
+@dataclass(frozen=True)
+class Trains:
+    """B trains of moving constant forces (one row per scenario).
+
+    Parameters
+    ----------
+    speed : (B,) [m/s]
+    axle_offset : (B, A) offsets behind the first axle [m], non-decreasing among the loaded
+        axles
+    axle_load : (B, A) downward loads [N]; rows padded with load 0 (padding is ignored)
+    """
+
+    speed: np.ndarray
+    axle_offset: np.ndarray
+    axle_load: np.ndarray
+
+
+@dataclass(frozen=True)
+class HangingTmds:
+    """m TMDs hanging from each of B decks (m may be 0: :meth:`none`).
+
+    Parameters
+    ----------
+    span_fraction : (B, m) positions x / L [1]
+    mass : (B, m) [kg]
+    stiffness : (B, m) [N/m]
+    damping : (B, m) [N s/m]
+    """
+
+    span_fraction: np.ndarray
+    mass: np.ndarray
+    stiffness: np.ndarray
+    damping: np.ndarray
+
+    @classmethod
+    def none(cls, nb: int) -> HangingTmds:
+        """No TMD on any of ``nb`` decks.
+
+        Parameters
+        ----------
+        nb : the number of scenarios B
+        """
+        empty = np.zeros((nb, 0))
+        return cls(empty, empty, empty, empty)
+
+
+#: the flat names of the grouped inputs (the names validation errors give)
+COLUMNS = {"deck": ("length", "flexural_rigidity", "mass_per_length", "damping_ratio"),
+           "trains": ("speed", "axle_offset", "axle_load"),
+           "tmds": ("tmd_span_fraction", "tmd_mass", "tmd_stiffness", "tmd_damping")}
+
+
+def grouped_arguments(columns: dict) -> dict:
+    """:func:`run_force_trains` keywords from flat columns named as its errors name them
+    (``length``, ..., ``axle_load``, ``tmd_span_fraction``, ...; the TMD columns may be
+    left out); any other key (``points``, ``dt``, ...) passes through. For tables of
+    scenarios built column by column (tests, benchmarks).
+
+    Parameters
+    ----------
+    columns : flat name -> array, plus any other keyword of :func:`run_force_trains`
+    """
+    rest = {k: v for k, v in columns.items() if not any(k in c for c in COLUMNS.values())}
+    out = {"deck": TrainDeck(*(columns[k] for k in COLUMNS["deck"])),
+           "trains": Trains(*(columns[k] for k in COLUMNS["trains"]))}
+    if "tmd_mass" in columns:
+        out["tmds"] = HangingTmds(*(columns[k] for k in COLUMNS["tmds"]))
+    return {**out, **rest}
+
+
+def _validate(deck: TrainDeck, trains: Trains, tmds: HangingTmds, points, free_vibration,
+              dt) -> tuple[dict[str, np.ndarray], int, int]:
+    """Every input as a checked float array under its argument name; (arrays, n, m)."""
+    given = {"length": deck.length, "flexural_rigidity": deck.flexural_rigidity,
+             "mass_per_length": deck.mass_per_length, "damping_ratio": deck.damping_ratio,
+             "speed": trains.speed, "axle_offset": trains.axle_offset,
+             "axle_load": trains.axle_load, "tmd_span_fraction": tmds.span_fraction,
+             "tmd_mass": tmds.mass, "tmd_stiffness": tmds.stiffness,
+             "tmd_damping": tmds.damping, "free_vibration": free_vibration}
+    shapes = _shapes(given)
+    out = {key: _array(key, given[key], shape) for key, shape in shapes.items()}
     pts = np.asarray(points, dtype=float)
     if pts.ndim != 1 or pts.size == 0:
         raise ConfigError("points", pts.shape, "must be a non-empty 1-D array of span fractions")
     out["points"] = _array("points", pts, pts.shape)
+    _check_values(out)
+    if dt is not None:
+        dt = np.broadcast_to(np.asarray(dt, dtype=float), (shapes["length"][0],))
+        _require("dt", dt, ~np.isnan(dt) & (dt > 0.0), "must be a number > 0 [s] (inf: no bound)")
+    return out, shapes["damping_ratio"][1], shapes["tmd_mass"][1]
+
+
+def _shapes(given: dict) -> dict[str, tuple[int, ...]]:
+    """The shape each input must have: B from ``length``, n, A and m from the 2-D ones."""
+    length = np.asarray(given["length"], dtype=float)
+    if length.ndim != 1 or length.size == 0:
+        raise ConfigError("length", length.shape, "must be a non-empty 1-D array (B,)")
+    nb = length.shape[0]
+    zeta = np.asarray(given["damping_ratio"], dtype=float)
+    if zeta.ndim != 2 or zeta.shape[0] != nb or zeta.shape[1] == 0:
+        raise ConfigError("damping_ratio", zeta.shape, f"must have shape ({nb}, n), n >= 1")
+    offs = np.asarray(given["axle_offset"], dtype=float)
+    if offs.ndim != 2 or offs.shape[0] != nb or offs.shape[1] == 0:
+        raise ConfigError("axle_offset", offs.shape, f"must have shape ({nb}, A), A >= 1")
+    tfrac = np.asarray(given["tmd_span_fraction"], dtype=float)
+    if tfrac.ndim != 2 or tfrac.shape[0] != nb:
+        raise ConfigError("tmd_span_fraction", tfrac.shape, f"must have shape ({nb}, m)")
+    n, na, m = zeta.shape[1], offs.shape[1], tfrac.shape[1]
+    per = {"length": (nb,), "flexural_rigidity": (nb,), "mass_per_length": (nb,),
+           "damping_ratio": (nb, n), "speed": (nb,), "axle_offset": (nb, na),
+           "axle_load": (nb, na)}
+    per.update({key: (nb, m) for key in ("tmd_span_fraction", "tmd_mass", "tmd_stiffness",
+                                         "tmd_damping")})
+    per["free_vibration"] = (nb,)
+    return per
+
+
+def _check_values(out: dict[str, np.ndarray]) -> None:
+    """The physical ranges of the checked arrays, and the axles' order."""
     for key in ("length", "flexural_rigidity", "mass_per_length", "speed", "tmd_mass",
                 "tmd_stiffness"):
         _require(key, out[key], out[key] > 0.0, "must be > 0")
@@ -150,16 +254,12 @@ def _validate(length, flexural_rigidity, mass_per_length, damping_ratio, speed, 
         raise ConfigError(f"axle_load[{b}]", load[b].tolist(), "needs at least one load > 0")
     offs = out["axle_offset"]
     _require("axle_offset", offs, ~loaded | (offs >= 0.0), "must be >= 0 [m] behind the first axle")
-    for b in range(nb):
+    for b in range(offs.shape[0]):
         o = offs[b, loaded[b]]
         if np.any(np.diff(o) < 0.0):
             a = int(np.flatnonzero(loaded[b])[np.argmax(np.diff(o) < 0.0) + 1])
             raise ConfigError(f"axle_offset[{b}, {a}]", float(offs[b, a]),
                               "axles must be in order: offsets non-decreasing")
-    if dt is not None:
-        dt = np.broadcast_to(np.asarray(dt, dtype=float), (nb,))
-        _require("dt", dt, ~np.isnan(dt) & (dt > 0.0), "must be a number > 0 [s] (inf: no bound)")
-    return out, n, m
 
 
 # ------------------------------------------------------------------------ eigen structure
@@ -314,175 +414,328 @@ def _re(g, r, q, nk):
     return acc
 
 
+class Modes(NamedTuple):
+    """Eigen data of each distinct structure u (a sweep's speeds share one), K kept modes.
+
+    Parameters
+    ----------
+    index : (B,) int, the structure of each scenario
+    n_keep : (U,) int, kept eigenvalues (one of each conjugate pair)
+    lam : (U, K) complex eigenvalues [1/s]
+    gmat : (U, K, n) complex modal-force gains G: q' = lam q + G F
+    cols, ncol : (U, K, n), (U, K) int, the non-zero columns of each row of G
+    """
+
+    index: np.ndarray
+    n_keep: np.ndarray
+    lam: np.ndarray
+    gmat: np.ndarray
+    cols: np.ndarray
+    ncol: np.ndarray
+
+
+class Gains(NamedTuple):
+    """Output channels as rows of complex gains on q, per structure (U, rows, K).
+
+    Parameters
+    ----------
+    disp, rate, acc : (U, P, K) deck displacement [m], velocity [m/s], acceleration
+        [m/s^2] at the points (acc: the in-band modes, without the direct force term)
+    force : (U, P, n) real direct-force term of the acceleration [1/kg]
+    stroke, stroke_rate : (U, m, K) TMD strokes [m] and their rates [m/s]
+    tmd : (U, m, K) TMD displacements [m]
+    state : (U, 2n + 2m, K) the state [eta, eta', z, z']
+    """
+
+    disp: np.ndarray
+    rate: np.ndarray
+    acc: np.ndarray
+    force: np.ndarray
+    stroke: np.ndarray
+    stroke_rate: np.ndarray
+    tmd: np.ndarray
+    state: np.ndarray
+
+
+class Runs(NamedTuple):
+    """Each scenario's train and output grid.
+
+    Parameters
+    ----------
+    length, speed : (B,) span [m], speed [m/s]
+    offset, load : (B, A) the loaded axles first, in order [m], [N]
+    n_axle : (B,) int, loaded axles
+    h : (B,) output step [s]
+    n_steps : (B,) int, output steps
+    """
+
+    length: np.ndarray
+    speed: np.ndarray
+    offset: np.ndarray
+    load: np.ndarray
+    n_axle: np.ndarray
+    h: np.ndarray
+    n_steps: np.ndarray
+
+
+class TrainOut(NamedTuple):
+    """The kernel's outputs, filled in place.
+
+    Parameters
+    ----------
+    peaks : (B, 2P + m) per point |disp| then |acc|, then the TMD strokes
+    final : (B, 2n + 2m) final states
+    record : keep histories
+    row0 : (B,) int, each scenario's first history row
+    time, disp, acc, tmd, contact : (T,), (T, P), (T, P), (T, m), (T,) histories [s], [m],
+        [m/s^2], [m], [m] (the deck under the first axle, 0 off the span)
+    """
+
+    peaks: np.ndarray
+    final: np.ndarray
+    record: bool
+    row0: np.ndarray
+    time: np.ndarray
+    disp: np.ndarray
+    acc: np.ndarray
+    tmd: np.ndarray
+    contact: np.ndarray
+
+
+class Scratch(NamedTuple):
+    """Per-scenario work arrays of the kernel (K kept modes, n deck modes).
+
+    Parameters
+    ----------
+    q, el, el_h : (K,) complex modal state, exp(lam d) of a partial step and of a full one
+    gp, gm : (K, n) complex forcing gains of a full step
+    z, rot, rot_h : (n,) complex Z_j and its rotations over a partial and a full step
+    omega_f : (n,) forcing frequencies j pi v / L [rad/s]
+    axles : (2,) int, the axles lo..hi-1 on the span
+    events : (2,) the next entry and exit times [s]
+    """
+
+    q: np.ndarray
+    el: np.ndarray
+    el_h: np.ndarray
+    gp: np.ndarray
+    gm: np.ndarray
+    z: np.ndarray
+    rot: np.ndarray
+    rot_h: np.ndarray
+    omega_f: np.ndarray
+    axles: np.ndarray
+    events: np.ndarray
+
+
 @njit(cache=True)
-def force_train_kernel(index, n_keep, lam, gmat, cols, ncol, g_disp, g_rate, g_acc, g_force,
-                       g_stroke, g_stroke_rate, g_tmd, g_state, length, speed, offset, load,
-                       n_axle, h, n_steps, peaks, final, record, row0, hist_t, hist_disp,
-                       hist_acc, hist_tmd, hist_contact):
+def force_train_kernel(modes, gains, runs, out):
     """Propagate every scenario exactly over its output grid, tracking the peaks.
 
-    Axles 0..n_axle[b]-1 of ``offset``/``load`` are the loaded ones, in order. ``peaks``
-    (B, 2P + m): per point |disp| then |acc|, then the TMD strokes. With ``record`` the
-    histories also keep the deck displacement under the first axle (0 off the span).
+    Parameters
+    ----------
+    modes : Modes
+    gains : Gains
+    runs : Runs
+        axles 0..n_axle[b]-1 of ``offset``/``load`` are the loaded ones, in order
+    out : TrainOut
+        filled in place; with ``record`` the histories also keep the deck displacement
+        under the first axle (0 off the span)
     """
-    nb = speed.shape[0]
-    n = gmat.shape[2]
-    npt = g_disp.shape[1]
-    m = g_stroke.shape[1]
-    ns = g_state.shape[1]
-    kmax = lam.shape[1]
-    nch = 2 * npt + m
-    q = np.empty(kmax, dtype=np.complex128)
-    el = np.empty(kmax, dtype=np.complex128)
-    el_h = np.empty(kmax, dtype=np.complex128)
-    gp = np.empty((kmax, n), dtype=np.complex128)
-    gm = np.empty((kmax, n), dtype=np.complex128)
-    z = np.empty(n, dtype=np.complex128)
-    rot = np.empty(n, dtype=np.complex128)
-    rot_h = np.empty(n, dtype=np.complex128)
-    omega_f = np.empty(n)
-    peak = np.zeros(nch)
-    prev_s = np.zeros((nch, 2))
-    prev_t = np.zeros((nch, 2))
-    count = np.zeros(nch, dtype=np.int64)
-    for b in range(nb):
-        u = index[b]
-        nk = n_keep[u]
-        v = speed[b]
-        span = length[b]
-        hb = h[b]
-        na = n_axle[b]
-        off = offset[b]
-        ld = load[b]
-        for j in range(n):
-            omega_f[j] = (j + 1) * math.pi * v / span
-            rot_h[j] = complex(math.cos(omega_f[j] * hb), math.sin(omega_f[j] * hb))
+    n = modes.gmat.shape[2]
+    kmax = modes.lam.shape[1]
+    nch = 2 * gains.disp.shape[1] + gains.stroke.shape[1]
+    w = Scratch(np.empty(kmax, dtype=np.complex128), np.empty(kmax, dtype=np.complex128),
+                np.empty(kmax, dtype=np.complex128), np.empty((kmax, n), dtype=np.complex128),
+                np.empty((kmax, n), dtype=np.complex128), np.empty(n, dtype=np.complex128),
+                np.empty(n, dtype=np.complex128), np.empty(n, dtype=np.complex128),
+                np.empty(n), np.zeros(2, dtype=np.int64), np.zeros(2))
+    tr = Trackers(np.zeros(nch), np.zeros((nch, 2)), np.zeros((nch, 2)),
+                  np.zeros(nch, dtype=np.int64))
+    for b in range(runs.speed.shape[0]):
+        u = modes.index[b]
+        unit = (gains.disp[u], gains.rate[u], gains.acc[u], gains.force[u], gains.stroke[u],
+                gains.stroke_rate[u], gains.tmd[u], gains.state[u])
+        _run_train(b, u, modes, unit, runs, out, w, tr)
+
+
+@njit(cache=True)
+def _run_train(b, u, modes, unit, runs, out, w, tr):
+    """One scenario's output steps: a full step where no axle enters or leaves (its
+    propagator computed once), split at the events otherwise; then the final state."""
+    n = modes.gmat.shape[2]
+    nk = modes.n_keep[u]
+    v = runs.speed[b]
+    hb = runs.h[b]
+    _full_step_gains(u, v, runs.length[b], hb, nk, modes, w)
+    for k in range(nk):
+        w.q[k] = 0.0j
+    for j in range(n):
+        w.z[j] = 0.0j
+    nc = modes.ncol[u]
+    cu = modes.cols[u]
+    tr.peak[:] = 0.0
+    tr.count[:] = 0
+    tr.prev_s[:] = 0.0
+    tr.prev_t[:] = 0.0
+    w.axles[0] = 0  # axles lo..hi-1 are on the span
+    w.axles[1] = 0
+    w.events[0] = runs.offset[b, 0] / v  # next entry and next exit
+    w.events[1] = np.inf
+    t1 = 0.0
+    for s in range(runs.n_steps[b] + 1):
+        if s > 0:
+            t0 = (s - 1) * hb
+            t1 = s * hb
+            tc = t0
+            if min(w.events[0], w.events[1]) < t1:
+                tc = _events(t0, t1, b, u, nk, modes, unit, runs, w, tr)
+            on = w.axles[1] > w.axles[0]
+            if tc == t0:
+                _full_step(nk, n, nc, cu, on, w)
+            else:
+                _advance(w.q, w.z, nk, n, modes.lam[u], modes.gmat[u], modes.cols[u],
+                         modes.ncol[u], w.omega_f, t1 - tc, on, w.el, w.rot)
+        _sample(b, s, t1, nk, unit, runs, out, w, tr)
+    for c in range(tr.peak.shape[0]):
+        out.peaks[b, c] = tr.peak[c]
+    g_state = unit[7]
+    for i in range(g_state.shape[0]):
+        out.final[b, i] = _re(g_state, i, w.q, nk)
+
+
+@njit(**_BORROWING)
+def _full_step_gains(u, v, span, hb, nk, modes, w):
+    """Forcing frequencies, and the propagator of a full output step hb with the on-set
+    fixed: el_h = exp(lam hb), Z's rotation rot_h and the forcing gains gp, gm."""
+    lam, gmat, cols, ncol = modes.lam, modes.gmat, modes.cols, modes.ncol
+    for j in range(gmat.shape[2]):
+        w.omega_f[j] = (j + 1) * math.pi * v / span
+        w.rot_h[j] = complex(math.cos(w.omega_f[j] * hb), math.sin(w.omega_f[j] * hb))
+    for k in range(nk):
+        w.el_h[k] = np.exp(lam[u, k] * hb)
+        for c in range(ncol[u, k]):
+            j = cols[u, k, c]
+            wp = 1j * w.omega_f[j]
+            w.gp[k, j] = 0.5j * gmat[u, k, j] * _eint(lam[u, k], wp, w.el_h[k], w.rot_h[j], hb)
+            w.gm[k, j] = 0.5j * gmat[u, k, j] * _eint(lam[u, k], -wp, w.el_h[k],
+                                                        w.rot_h[j].conjugate(), hb)
+
+
+@njit(**_BORROWING)
+def _full_step(nk, n, nc, cu, on, w):
+    """A full output step with no event: q <- el_h q + forcing; Z rotated."""
+    q, z = w.q, w.z
+    if on:
         for k in range(nk):
-            el_h[k] = np.exp(lam[u, k] * hb)
-            for c in range(ncol[u, k]):
-                j = cols[u, k, c]
-                wp = 1j * omega_f[j]
-                gp[k, j] = 0.5j * gmat[u, k, j] * _eint(lam[u, k], wp, el_h[k], rot_h[j], hb)
-                gm[k, j] = 0.5j * gmat[u, k, j] * _eint(lam[u, k], -wp, el_h[k],
-                                                          rot_h[j].conjugate(), hb)
-        for k in range(nk):
-            q[k] = 0.0j
+            acc = 0.0j
+            for c in range(nc[k]):
+                j = cu[k, c]
+                acc += w.gp[k, j] * z[j] - w.gm[k, j] * z[j].conjugate()
+            q[k] = w.el_h[k] * q[k] + acc
         for j in range(n):
-            z[j] = 0.0j
-        gd = g_disp[u]
-        gr = g_rate[u]
-        ga = g_acc[u]
-        gf = g_force[u]
-        gs = g_stroke[u]
-        gsr = g_stroke_rate[u]
-        gt = g_tmd[u]
-        nc = ncol[u]
-        cu = cols[u]
-        peak[:] = 0.0
-        count[:] = 0
-        prev_s[:] = 0.0
-        prev_t[:] = 0.0
-        lo = 0  # axles lo..hi-1 are on the span
-        hi = 0
-        t_in = off[0] / v  # next entry and next exit
-        t_out = np.inf
-        t1 = 0.0
-        for s in range(n_steps[b] + 1):
-            if s > 0:
-                t0 = (s - 1) * hb
-                t1 = s * hb
-                tc = t0
-                while min(t_in, t_out) < t1:
-                    tev = min(t_in, t_out)
-                    if tev > tc:
-                        _advance(q, z, nk, n, lam[u], gmat[u], cols[u], ncol[u], omega_f,
-                                 tev - tc, hi > lo, el, rot)
-                        tc = tev
-                    if t_in <= t_out:
-                        hi += 1
-                    else:
-                        lo += 1
-                    _set_z(z, n, lo, hi, v, tc, off, ld, span)
-                    t_in = off[hi] / v if hi < na else np.inf
-                    t_out = (off[lo] + span) / v if lo < hi else np.inf
-                    if tc > t0:
-                        # the acceleration has a corner here (the modal force's slope
-                        # jumps): sample it and start a new parabola segment, as the
-                        # kernel's trackers do at its events
-                        for p in range(npt):
-                            acc_p = _re(ga, p, q, nk)
-                            if hi > lo:
-                                for j in range(n):
-                                    acc_p -= gf[p, j] * z[j].imag
-                            _track(2 * p + 1, acc_p, tc, peak, prev_s, prev_t, count)
-                            count[2 * p + 1] = 0
-                            _track(2 * p + 1, acc_p, tc, peak, prev_s, prev_t, count)
-                if tc == t0:
-                    if hi > lo:
-                        for k in range(nk):
-                            acc = 0.0j
-                            for c in range(nc[k]):
-                                j = cu[k, c]
-                                acc += gp[k, j] * z[j] - gm[k, j] * z[j].conjugate()
-                            q[k] = el_h[k] * q[k] + acc
-                        for j in range(n):
-                            z[j] *= rot_h[j]
-                    else:
-                        for k in range(nk):
-                            q[k] *= el_h[k]
-                else:
-                    _advance(q, z, nk, n, lam[u], gmat[u], cols[u], ncol[u], omega_f,
-                             t1 - tc, hi > lo, el, rot)
-            for p in range(npt):
-                disp = _re(gd, p, q, nk)
-                acc_p = _re(ga, p, q, nk)
+            z[j] *= w.rot_h[j]
+    else:
+        for k in range(nk):
+            q[k] *= w.el_h[k]
+
+
+@njit(**_BORROWING)
+def _events(t0, t1, b, u, nk, modes, unit, runs, w, tr):
+    """Advance through every axle entry and exit before t1 (exactly, to each event); the
+    accelerations are sampled at each event and their parabolas restart there. Returns
+    the time reached (the last event)."""
+    n = modes.gmat.shape[2]
+    v = runs.speed[b]
+    span = runs.length[b]
+    off = runs.offset[b]
+    na = runs.n_axle[b]
+    ga, gf = unit[2], unit[3]
+    tc = t0
+    while min(w.events[0], w.events[1]) < t1:
+        tev = min(w.events[0], w.events[1])
+        lo, hi = w.axles[0], w.axles[1]
+        if tev > tc:
+            _advance(w.q, w.z, nk, n, modes.lam[u], modes.gmat[u], modes.cols[u],
+                     modes.ncol[u], w.omega_f, tev - tc, hi > lo, w.el, w.rot)
+            tc = tev
+        if w.events[0] <= w.events[1]:
+            hi += 1
+        else:
+            lo += 1
+        w.axles[0] = lo
+        w.axles[1] = hi
+        _set_z(w.z, n, lo, hi, v, tc, off, runs.load[b], span)
+        w.events[0] = off[hi] / v if hi < na else np.inf
+        w.events[1] = (off[lo] + span) / v if lo < hi else np.inf
+        if tc > t0:
+            # the acceleration has a corner here (the modal force's slope jumps): sample
+            # it and start a new parabola segment, as the kernel's trackers do at its events
+            for p in range(ga.shape[0]):
+                acc_p = _re(ga, p, w.q, nk)
                 if hi > lo:
                     for j in range(n):
-                        acc_p -= gf[p, j] * z[j].imag
-                _track_smooth(2 * p, disp, _re(gr, p, q, nk), t1, peak, prev_s, prev_t, count)
-                _track(2 * p + 1, acc_p, t1, peak, prev_s, prev_t, count)
-                if record:
-                    hist_disp[row0[b] + s, p] = disp
-                    hist_acc[row0[b] + s, p] = acc_p
-            for i in range(m):
-                _track_smooth(2 * npt + i, _re(gs, i, q, nk),
-                              _re(gsr, i, q, nk), t1, peak, prev_s, prev_t, count)
-                if record:
-                    hist_tmd[row0[b] + s, i] = _re(gt, i, q, nk)
-            if record:
-                hist_t[row0[b] + s] = t1
-                x1 = v * t1 - off[0]
-                contact = 0.0
-                if 0.0 <= x1 <= span:
-                    for j in range(n):
-                        contact += math.sin((j + 1) * math.pi * x1 / span) * _re(
-                            g_state[u], j, q, nk)
-                hist_contact[row0[b] + s] = contact
-        for c in range(nch):
-            peaks[b, c] = peak[c]
-        for i in range(ns):
-            final[b, i] = _re(g_state[u], i, q, nk)
+                        acc_p -= gf[p, j] * w.z[j].imag
+                _track(2 * p + 1, acc_p, tc, tr.peak, tr.prev_s, tr.prev_t, tr.count)
+                tr.count[2 * p + 1] = 0
+                _track(2 * p + 1, acc_p, tc, tr.peak, tr.prev_s, tr.prev_t, tr.count)
+    return tc
+
+
+@njit(**_BORROWING)
+def _sample(b, s, t1, nk, unit, runs, out, w, tr):
+    """The outputs at sample s (time t1): peaks tracked, histories recorded."""
+    gd, gr, ga, gf, gs, gsr, gt, g_state = unit
+    q, z = w.q, w.z
+    n = z.shape[0]
+    on = w.axles[1] > w.axles[0]
+    row = out.row0[b] + s
+    for p in range(gd.shape[0]):
+        disp = _re(gd, p, q, nk)
+        acc_p = _re(ga, p, q, nk)
+        if on:
+            for j in range(n):
+                acc_p -= gf[p, j] * z[j].imag
+        _track_smooth(2 * p, disp, _re(gr, p, q, nk), t1, tr.peak, tr.prev_s, tr.prev_t,
+                      tr.count)
+        _track(2 * p + 1, acc_p, t1, tr.peak, tr.prev_s, tr.prev_t, tr.count)
+        if out.record:
+            out.disp[row, p] = disp
+            out.acc[row, p] = acc_p
+    npt = gd.shape[0]
+    for i in range(gs.shape[0]):
+        _track_smooth(2 * npt + i, _re(gs, i, q, nk), _re(gsr, i, q, nk), t1, tr.peak,
+                      tr.prev_s, tr.prev_t, tr.count)
+        if out.record:
+            out.tmd[row, i] = _re(gt, i, q, nk)
+    if out.record:
+        out.time[row] = t1
+        span = runs.length[b]
+        x1 = runs.speed[b] * t1 - runs.offset[b, 0]
+        contact = 0.0
+        if 0.0 <= x1 <= span:
+            for j in range(n):
+                contact += math.sin((j + 1) * math.pi * x1 / span) * _re(g_state, j, q, nk)
+        out.contact[row] = contact
 
 
 # ------------------------------------------------------------------------------- interface
 
 
-def run_force_trains(*, length, flexural_rigidity, mass_per_length, damping_ratio, speed,
-                     axle_offset, axle_load, tmd_span_fraction, tmd_mass, tmd_stiffness,
-                     tmd_damping, points, free_vibration, dt=None, histories: bool = False,
+def run_force_trains(deck: TrainDeck, trains: Trains, tmds: HangingTmds | None = None, *,
+                     points, free_vibration, dt=None, histories: bool = False,
                      max_frequency: float | str | None = None,
                      samples_per_period: float | np.ndarray = SAMPLES_PER_PERIOD) -> dict:
     """Exact response of B decks to trains of moving constant forces.
 
     Parameters
     ----------
-    length, flexural_rigidity, mass_per_length : (B,) span [m], EI [N m^2], mu [kg/m].
-    damping_ratio : (B, n) modal damping ratios zeta_j, in [0, 1).
-    speed : (B,) [m/s].
-    axle_offset, axle_load : (B, A) offsets [m] behind the first axle (non-decreasing) and
-        downward loads [N]; rows padded with load 0 (padding is ignored).
-    tmd_span_fraction, tmd_mass, tmd_stiffness, tmd_damping : (B, m) TMDs hanging from the
-        deck: position x/L, [kg], [N/m], [N s/m]; m may be 0.
+    deck : TrainDeck
+        (B,) spans [m], EI [N m^2], mu [kg/m] and (B, n) modal damping ratios in [0, 1)
+    trains : Trains
+        (B,) speeds [m/s], (B, A) axle offsets [m] and loads [N] (padded with load 0)
+    tmds : HangingTmds or None
+        (B, m) TMDs hanging from the deck: x/L, [kg], [N/m], [N s/m]; None = no TMD
     points : (P,) span fractions where the deck outputs are taken.
     free_vibration : (B,) [s] run on after the last axle leaves.
     dt : None, a float or (B,) largest output step [s] (inf: no bound); None =
@@ -503,16 +756,28 @@ def run_force_trains(*, length, flexural_rigidity, mass_per_length, damping_rati
     with ``histories``: "time", "deck_disp" (T, P), "deck_acc" (T, P), "tmd_disp" (T, m),
     lists with one array per scenario.
     """
-    v, n, m = _validate(length, flexural_rigidity, mass_per_length, damping_ratio, speed,
-                        axle_offset, axle_load, tmd_span_fraction, tmd_mass, tmd_stiffness,
-                        tmd_damping, points, free_vibration, dt)
+    if tmds is None:
+        tmds = HangingTmds.none(np.asarray(deck.length).reshape(-1).shape[0])
+    v, n, m = _validate(deck, trains, tmds, points, free_vibration, dt)
     nb = v["length"].shape[0]
     spp = _samples_per_period(samples_per_period, nb)
     a = _deck_modes(v, n)
-    band = _band(max_frequency, a["omega"] / (2.0 * np.pi))
+    band = band_edge(band_setting(max_frequency), a["omega"] / (2.0 * np.pi))
     index, exact, n_keep, lam, gmat, cols, ncol, g, n_band = _structures(
         a, n, m, v["points"], band)
-    # loaded axles first, in order (padding with load 0 dropped)
+    runs = _runs(v, a, band, n_band, spp, dt)
+    out = _outputs(runs.n_steps, v["points"].shape[0], n, m, histories)
+    force_train_kernel(Modes(index, n_keep, lam, gmat, cols, ncol),
+                       Gains(g["disp"], g["rate"], g["acc"], g["force_acc"], g["stroke"],
+                             g["stroke_rate"], g["tmd"], g["state"]), runs, out)
+    return _results(out, exact[index], runs, histories)
+
+
+def _runs(v: dict[str, np.ndarray], a: dict[str, np.ndarray], band: np.ndarray,
+          n_band: np.ndarray, spp: np.ndarray, dt) -> Runs:
+    """The loaded axles first, in order (padding with load 0 dropped), and each
+    scenario's output grid: the whole run in equal steps no longer than the output step."""
+    nb = v["length"].shape[0]
     loaded = v["axle_load"] > 0.0
     order = np.argsort(~loaded, axis=1, kind="stable")
     offs = np.ascontiguousarray(np.take_along_axis(v["axle_offset"], order, axis=1))
@@ -526,38 +791,38 @@ def run_force_trains(*, length, flexural_rigidity, mass_per_length, damping_rati
     if dt is not None:
         step = np.minimum(step, np.broadcast_to(np.asarray(dt, dtype=float), (nb,)))
     n_steps = np.maximum(np.ceil(t_end / step - 1e-9), 1).astype(np.int64)
-    h = t_end / n_steps
+    return Runs(v["length"], v["speed"], offs, loads, n_axle, t_end / n_steps, n_steps)
+
+
+def _outputs(n_steps: np.ndarray, npt: int, n: int, m: int, histories: bool) -> TrainOut:
+    """The kernel's output arrays (histories: one row per sample of every scenario)."""
+    nb = n_steps.shape[0]
     rows = n_steps + 1 if histories else np.zeros(nb, dtype=np.int64)
     row0 = np.concatenate([[0], np.cumsum(rows)[:-1]]).astype(np.int64)
     total = int(rows.sum())
-    npt = v["points"].shape[0]
-    hist_t = np.zeros(total)
-    hist_disp = np.zeros((total, npt))
-    hist_acc = np.zeros((total, npt))
-    hist_tmd = np.zeros((total, m))
-    hist_contact = np.zeros(total)
-    peaks = np.zeros((nb, 2 * npt + m))
-    final = np.zeros((nb, 2 * n + 2 * m))
-    force_train_kernel(index, n_keep, lam, gmat, cols, ncol, g["disp"], g["rate"], g["acc"],
-                       g["force_acc"], g["stroke"], g["stroke_rate"], g["tmd"], g["state"],
-                       v["length"], v["speed"], offs, loads, n_axle, h, n_steps, peaks, final,
-                       bool(histories), row0, hist_t, hist_disp, hist_acc, hist_tmd,
-                       hist_contact)
-    ok = exact[index]
+    return TrainOut(np.zeros((nb, 2 * npt + m)), np.zeros((nb, 2 * n + 2 * m)),
+                    bool(histories), row0, np.zeros(total), np.zeros((total, npt)),
+                    np.zeros((total, npt)), np.zeros((total, m)), np.zeros(total))
+
+
+def _results(out: TrainOut, ok: np.ndarray, runs: Runs, histories: bool) -> dict:
+    """run_force_trains' dict from the filled outputs (NaN where not ``ok``)."""
+    peaks, final = out.peaks, out.final
+    npt = out.disp.shape[1]
     peaks[~ok] = np.nan
     final[~ok] = np.nan
-    out = {
+    result = {
         "deck_disp_max": peaks[:, 0:2 * npt:2], "deck_acc_max": peaks[:, 1:2 * npt:2],
-        "tmd_stroke_max": peaks[:, 2 * npt:], "final_state": final, "ok": ok, "dt": h,
+        "tmd_stroke_max": peaks[:, 2 * npt:], "final_state": final, "ok": ok, "dt": runs.h,
     }
     if histories:
-        cut = [slice(r, r + k) for r, k in zip(row0, rows, strict=True)]
-        out["time"] = [hist_t[c] for c in cut]
-        out["deck_disp"] = [hist_disp[c] for c in cut]
-        out["deck_acc"] = [hist_acc[c] for c in cut]
-        out["tmd_disp"] = [hist_tmd[c] for c in cut]
-        out["contact_disp"] = [hist_contact[c] for c in cut]
-    return out
+        cut = [slice(r, r + k + 1) for r, k in zip(out.row0, runs.n_steps, strict=True)]
+        result["time"] = [out.time[c] for c in cut]
+        result["deck_disp"] = [out.disp[c] for c in cut]
+        result["deck_acc"] = [out.acc[c] for c in cut]
+        result["tmd_disp"] = [out.tmd[c] for c in cut]
+        result["contact_disp"] = [out.contact[c] for c in cut]
+    return result
 
 
 def _samples_per_period(value, nb: int) -> np.ndarray:
@@ -573,17 +838,60 @@ def _samples_per_period(value, nb: int) -> np.ndarray:
     return spp
 
 
-def _band(max_frequency, frequencies: np.ndarray) -> np.ndarray:
-    """Band edge [Hz] (B,) of the deck accelerations from ``max_frequency`` (see
-    :func:`run_force_trains`), given the natural frequencies (B, n) [Hz]."""
-    if max_frequency is None:
+#: the named acceleration band (``output.acceleration_band`` / ``max_frequency``)
+EN1990 = "en1990"
+
+
+def band_setting(value: float | str | None, key: str = "max_frequency") -> float | str | None:
+    """A validated band edge of the deck accelerations: None (every mode), ``"en1990"``
+    (max(30 Hz, 1.5 f_1, f_3), EN 1990 A2.4.4.2.1(4)P) or a finite number > 0 [Hz].
+
+    Parameters
+    ----------
+    value : the given setting
+    key : the name the error gives (``output.acceleration_band`` from a config)
+
+    Raises
+    ------
+    ConfigError
+        Naming ``key`` and the value, for anything else.
+    """
+    if value is None or value == EN1990:
+        return value
+    reason = f"must be null (every mode), '{EN1990}' or a number > 0 [Hz]"
+    if isinstance(value, str | bool):
+        raise ConfigError(key, value, reason)
+    try:
+        number = float(value)
+    except (TypeError, ValueError):
+        raise ConfigError(key, value, reason) from None
+    if not (math.isfinite(number) and number > 0.0):
+        raise ConfigError(key, value, reason)
+    return number
+
+
+def band_label(setting: float | str | None) -> str | float:
+    """The band as a store or Dataset records it (attrs take no null): ``"every mode"``,
+    ``"en1990"`` or the edge [Hz].
+
+    Parameters
+    ----------
+    setting : a validated :func:`band_setting`
+    """
+    return "every mode" if setting is None else setting
+
+
+def band_edge(setting: float | str | None, frequencies: np.ndarray) -> np.ndarray:
+    """Band edge [Hz] (B,) of the deck accelerations for a validated
+    :func:`band_setting`, given the natural frequencies (B, n) [Hz].
+
+    Parameters
+    ----------
+    setting : None (every mode: the highest frequency), ``"en1990"`` or a number [Hz]
+    frequencies : (B, n) natural frequencies of each scenario's deck [Hz]
+    """
+    if setting is None:
         return frequencies[:, -1].copy()
-    if isinstance(max_frequency, str):
-        if max_frequency != "en1990":
-            raise ConfigError("max_frequency", max_frequency,
-                              "must be null, 'en1990' or a number > 0 [Hz]")
+    if setting == EN1990:
         return default_band(frequencies[:, 0])
-    if isinstance(max_frequency, bool) or not float(max_frequency) > 0:
-        raise ConfigError("max_frequency", max_frequency,
-                          "must be null, 'en1990' or a number > 0 [Hz]")
-    return np.full(frequencies.shape[0], float(max_frequency))
+    return np.full(frequencies.shape[0], float(setting))

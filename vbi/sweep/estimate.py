@@ -158,13 +158,15 @@ def time_sample(grid: Grid, n: int = SAMPLE) -> tuple[float, float]:
     groups: dict[tuple, list[Any]] = {}
     for s in scenarios:
         groups.setdefault(s.structure(), []).append(s)
+    band = grid.base["output"].get("acceleration_band")  # it sets a force train's step
     start = time.perf_counter()
     for group in groups.values():  # loads (or compiles) each structure's kernel
-        run_batch(group[:1], histories=grid.histories, points=grid.points)
+        run_batch(group[:1], histories=grid.histories, points=grid.points,
+                  acceleration_band=band)
     warmup = time.perf_counter() - start
     start = time.perf_counter()
     for group in groups.values():
-        run_batch(group, histories=grid.histories, points=grid.points)
+        run_batch(group, histories=grid.histories, points=grid.points, acceleration_band=band)
     return (time.perf_counter() - start) / len(scenarios), warmup
 
 

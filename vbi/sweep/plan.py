@@ -37,7 +37,7 @@ import numpy as np
 from vbi import limits
 from vbi.config import resolve, to_plain
 from vbi.engine import Scenario
-from vbi.engine.assemble import choose_steps
+from vbi.engine.batch import check_kernel_band, is_force_train
 from vbi.errors import ConfigError, check_keys, check_number
 from vbi.results import per_body
 from vbi.sweep.axes import AxisValues, value_count
@@ -300,7 +300,7 @@ def _steps(scenarios: Sequence[Scenario], limit: tuple[float, float, bool] | Non
     out = {}
     for group in groups.values():
         with np.errstate(all="ignore"):  # extreme but finite inputs may overflow the bound
-            st = choose_steps(group)
+            st = limits.steps(group)
         _check_work(group, st, limit)
         for j, s in enumerate(group):
             dts = [st.dt_on[j]] + ([st.dt_free[j]] if st.n_free[j] > 0 else [])
@@ -344,11 +344,9 @@ def build_plan(config: Mapping[str, Any], load_option: OptionLoader) -> Plan:
                 histories=bool(resolved["output"]["histories"]))
     limit = (*limits.limits_of(resolved["solver"]), grid.histories)
     seen: dict[tuple[int, ...], Scenario] = {}
-    structural = []
     extent = [math.inf, 0.0]  # smallest step, longest run over the axis lines
-    for k in range(len(grid.axes)):
-        if len(_check_line(grid, k, extent, limit)) > 1:
-            structural.append(k)
+    structural = [k for k in range(len(grid.axes))
+                  if len(_check_line(grid, k, extent, limit)) > 1]
     _check_points(grid, [tuple(0 for _ in axes)], "value", seen)
     grid = replace(grid, axes=tuple(replace(a, structural=k in structural)
                                     for k, a in enumerate(grid.axes)))
@@ -356,46 +354,72 @@ def build_plan(config: Mapping[str, Any], load_option: OptionLoader) -> Plan:
               for c in itertools.product(*(range(axes[k].size) for k in structural))]
     _check_points(grid, combos, "combination", seen)
     _check_points(grid, _corner_points(grid, structural), "corner", seen)
+    _check_band(grid, seen)
+    steps = _checked_steps(grid, seen, limit)
+    cost: dict[tuple[int, ...], float] = {}
+    for index, s in seen.items():
+        key = tuple(index[k] for k in structural)
+        cost[key] = max(cost.get(key, 0.0), steps[id(s)][2] * _state_size(s))
+    grid = _shaped(grid, list(seen.values()), steps, extent, history_dt, settings["chunk_size"])
+    plan = Plan(grid, settings, store, cost, checked=len(seen), history_dt=history_dt)
+    if grid.explicit_dt:
+        check_every_step(grid, limit)
+    return plan
+
+
+def _checked_steps(grid: Grid, seen: Mapping[tuple[int, ...], Scenario],
+                   limit: tuple[float, float, bool]) -> dict[int, tuple[float, float, float]]:
+    """:func:`_steps` of the checked scenarios; an error names the grid point."""
     try:
-        steps = _steps(list(seen.values()), limit)
+        return _steps(list(seen.values()), limit)
     except _OverLimit as over:
         index = next(i for i, sc in seen.items() if sc is over.scenario)
         raise over.at(grid, index) from None
     except ConfigError:
         for index, s in seen.items():
             try:
-                choose_steps([s])
+                limits.steps([s])
             except ConfigError as exc:
                 raise ConfigError(exc.key, exc.value,
                                   f"{exc.reason} (at {grid.describe_point(index)})") from None
         raise
-    cost: dict[tuple[int, ...], float] = {}
+
+
+def _check_band(grid: Grid, seen: Mapping[tuple[int, ...], Scenario]) -> None:
+    """``output.acceleration_band`` against every checked scenario the RK4 kernel runs
+    (whose ``deck_acc_max`` sums every mode); the corners bound the band edge and the
+    highest mode (both monotone in the numeric axes)."""
+    band = grid.base["output"]["acceleration_band"]
     for index, s in seen.items():
-        key = tuple(index[k] for k in structural)
-        work = steps[id(s)][2] * _state_size(s)
-        cost[key] = max(cost.get(key, 0.0), work)
-    scenarios = list(seen.values())
+        if band is None or is_force_train(s):
+            continue
+        try:
+            check_kernel_band([s], band)
+        except ConfigError as exc:
+            raise ConfigError(exc.key, exc.value,
+                              f"{exc.reason} (at {grid.describe_point(index)})") from None
+
+
+def _shaped(grid: Grid, scenarios: Sequence[Scenario], steps: Mapping[int, tuple],
+            extent: Sequence[float], history_dt: float | None, chunk_size: int) -> Grid:
+    """The grid with its chunks and the dataset's common shapes (TMDs, modes, bodies, the
+    history time axis) from the checked scenarios."""
     n_tmd = max(len(s.tmds) for s in scenarios)
     n_modes = max(s.bridge.n_modes for s in scenarios)
     explicit_dt = any(s.solver.dt is not None for s in scenarios)
     n_body = max((len(s.vehicle.bodies) for s in scenarios if per_body(s)), default=0)
     time_step, n_time = 0.0, 0
+    target = chunk_size
     if grid.histories:
         time_step = history_dt or min(extent[0], *(v[0] for v in steps.values()))
         longest = max(extent[1], *(v[1] for v in steps.values()))
         n_time = math.ceil(longest / time_step - 1e-9) + 1
-    target = settings["chunk_size"]
-    if grid.histories:
         per_scenario = 8 * n_time * (7 + n_tmd)
         target = max(1, min(target, HISTORY_TASK_BYTES // per_scenario))
     chunks = plan_chunks(grid.shape, [a.structural for a in grid.axes], target)
-    grid = replace(grid, chunks=chunks, time_step=float(time_step), n_time=n_time,
+    return replace(grid, chunks=chunks, time_step=float(time_step), n_time=n_time,
                    n_tmd=n_tmd, n_modes=n_modes, explicit_dt=explicit_dt,
-                   points=tuple(resolved["output"]["points"]), n_body=n_body)
-    plan = Plan(grid, settings, store, cost, checked=len(seen), history_dt=history_dt)
-    if explicit_dt:
-        check_every_step(grid, limit)
-    return plan
+                   points=tuple(grid.base["output"]["points"]), n_body=n_body)
 
 
 def check_grid_size(axes_cfg: Any, max_scenarios: int) -> int:
@@ -465,7 +489,7 @@ def check_every_step(grid: Grid, limit: tuple[float, float, bool] | None = None)
         region = grid.chunk_region(chunk)
         scenarios = grid.scenarios(region)
         try:
-            st = choose_steps(scenarios)
+            st = limits.steps(scenarios)
             _check_work(scenarios, st, limit)
         except _OverLimit as over:
             bad = next(i for i, s in enumerate(scenarios) if s is over.scenario)
@@ -483,7 +507,7 @@ def check_every_step(grid: Grid, limit: tuple[float, float, bool] | None = None)
 def _first_unstable(scenarios: Sequence[Scenario]) -> int:
     for i, s in enumerate(scenarios):
         try:
-            choose_steps([s])
+            limits.steps([s])
         except ConfigError:
             return i
     return 0  # pragma: no cover - the batch failed, so one of them does
@@ -504,14 +528,19 @@ def resolved_config(config: Mapping[str, Any]) -> dict[str, Any]:
 def file_option_loader(conf_dir: str | None = None) -> OptionLoader:
     """``(group, option) -> section`` reading ``<conf_dir>/<group>/<option>.yaml`` directly.
 
-    For use without Hydra (notebooks, tests); ``conf_dir`` defaults to the source tree's
-    ``conf/``. Option files must not use defaults lists.
+    For use without Hydra (notebooks, tests); ``conf_dir`` defaults to the package's
+    ``vbi/conf``. An option may extend another of its group (``defaults: [other, _self_]``,
+    :func:`vbi.defaults.read_option`); no other defaults lists.
+
+    Parameters
+    ----------
+    conf_dir : the config tree's folder (laid out like ``vbi/conf``); None: the package's
     """
     from pathlib import Path
 
-    from omegaconf import OmegaConf
+    from vbi.defaults import CONF_DIR, read_option
 
-    root = Path(conf_dir) if conf_dir else Path(__file__).resolve().parents[1] / "conf"
+    root = Path(conf_dir) if conf_dir else CONF_DIR
 
     def load(group: str, option: str) -> dict[str, Any]:
         folder = root / group
@@ -524,6 +553,9 @@ def file_option_loader(conf_dir: str | None = None) -> OptionLoader:
             options = sorted(p.stem for p in folder.glob("*.yaml"))
             raise ConfigError(f"sweep.axes.{group}", option, f"no option {option!r} in "
                               f"conf/{group} (available: {', '.join(options)})")
-        return OmegaConf.to_container(OmegaConf.load(path), resolve=True) or {}
+        try:
+            return read_option(root, group, option)
+        except ValueError as exc:
+            raise ConfigError(f"sweep.axes.{group}", option, str(exc)) from None
 
     return load

@@ -59,6 +59,7 @@ from zarr.buffer import default_buffer_prototype
 from zarr.buffer.cpu import Buffer
 
 from vbi.config import SOLVER_LIMITS, resolve
+from vbi.engine.moving_force import band_label
 from vbi.errors import ConfigError
 from vbi.model import Bridge
 from vbi.results import (
@@ -106,6 +107,10 @@ def sweep_spec(grid: Grid, history_dt: float | None = None) -> dict[str, Any]:
     """
     physics = resolve(grid.base)
     physics["output"]["history_dt"] = history_dt
+    if physics["output"].get("acceleration_band") is None:
+        # every mode, the definition before the key existed: older stores keep their
+        # fingerprint
+        physics["output"].pop("acceleration_band", None)
     for key in SOLVER_LIMITS:  # they bound the work, not the results
         physics["solver"].pop(key, None)
     axes = {}
@@ -321,6 +326,8 @@ def root_attributes(config: Mapping[str, Any], spec: Mapping[str, Any]) -> dict[
         "vbi_version": __version__,
         "created": _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds"),
         "integrity": INTEGRITY,
+        # the modes deck_acc_max sums (output.acceleration_band)
+        "acceleration_band": band_label((config.get("output") or {}).get("acceleration_band")),
     }
     rev = git_revision()
     if rev:

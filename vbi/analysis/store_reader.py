@@ -1,4 +1,5 @@
-"""Open a sweep store for analysis, with one-line errors for anything that is not one.
+"""Open and read a finished sweep store for analysis, with one-line errors for anything
+that is not one (the sweep layer's :mod:`vbi.sweep.store` writes it).
 
 A store is a local directory or an fsspec URL (``file://``, ``memory://``, ``s3://``,
 ``gs://``); where it is, its layout and its records are the sweep layer's
