@@ -18,7 +18,7 @@ drawn from the engine's grid. Engine and baseline take turns, best of N for both
 DIR, in one run: each measurement is a fresh process importing vbi from its tree
 (``--measure ROOT``), the two trees alternate for ``--rounds`` rounds, each reports its best
 of 3 batches, and the ratio of the best rates is quoted (contention on a shared machine
-hits both). Two cases: the paper case (RK4 kernel, 2 modes, the paper's TMDs, 2,000
+hits both); rates in CPU time (one thread, what contention changes least) and wall time. Two cases: the paper case (RK4 kernel, 2 modes, the paper's TMDs, 2,000
 speeds over 10-200 m/s) and HSLM-A1 on the 20 m railway deck of docs/railway.md (the exact
 moving-force solver, 3 modes, 400 speeds over 40-116.7 m/s), both through ``run_batch``.
 
@@ -153,19 +153,26 @@ def case_scenarios(case: str, count: int):
             for v in np.linspace(40.0, 116.7, count)]
 
 
-def measure(case: str, count: int, repeat: int = 3) -> float:
-    """Best-of-``repeat`` scenarios/s of one case through run_batch (after a warm-up)."""
+def measure(case: str, count: int, repeat: int = 3) -> dict[str, float]:
+    """Best-of-``repeat`` scenarios/s of one case through run_batch (after a warm-up), in
+    wall time and in the process's CPU time (one thread: what contention changes least)."""
     scenarios = case_scenarios(case, count)
     run_batch(scenarios[:4])  # compile (or load the cache)
-    return count / min(elapsed(lambda: run_batch(scenarios)) for _ in range(repeat))
+    best = {"wall": np.inf, "cpu": np.inf}
+    for _ in range(repeat):
+        w0, c0 = time.perf_counter(), time.process_time()
+        run_batch(scenarios)
+        best["wall"] = min(best["wall"], time.perf_counter() - w0)
+        best["cpu"] = min(best["cpu"], time.process_time() - c0)
+    return {k: count / v for k, v in best.items()}
 
 
-def _child(root: str, case: str, count: int) -> float:
+def _child(root: str, case: str, count: int) -> dict[str, float]:
     env = {**os.environ, "NUMBA_NUM_THREADS": "1", "OMP_NUM_THREADS": "1"}
     out = subprocess.run([sys.executable, __file__, "--measure", root, "--case", case,
                           "--count", str(count)], capture_output=True, text=True,
                          check=True, env=env, cwd=root)
-    return float(json.loads(out.stdout.strip().splitlines()[-1])["rate"])
+    return json.loads(out.stdout.strip().splitlines()[-1])
 
 
 def compare(baseline: str, rounds: int) -> None:
@@ -176,18 +183,21 @@ def compare(baseline: str, rounds: int) -> None:
             _child(root, case, 4)
     print(f"load average before: {os.getloadavg()[0]:.1f}")
     for case, count in cases.items():
-        rates: dict[str, list[float]] = {"baseline": [], "this tree": []}
+        rates: dict[str, list[dict[str, float]]] = {"baseline": [], "this tree": []}
         for _ in range(rounds):
             rates["baseline"].append(_child(baseline, case, count))
             rates["this tree"].append(_child(str(HERE), case, count))
-        best = {k: max(v) for k, v in rates.items()}
         print(f"\n## {case}: {count} scenarios per batch, best of 3 batches per process, "
-              f"{rounds} rounds")
-        print("| tree | best scenarios/s | all rounds |")
-        print("|---|---|---|")
+              f"{rounds} rounds (scenarios/s)")
+        print("| tree | best, CPU time | best, wall | all rounds, CPU time |")
+        print("|---|---|---|---|")
+        best = {}
         for k, v in rates.items():
-            print(f"| {k} | {best[k]:.0f} | {', '.join(f'{r:.0f}' for r in v)} |")
-        print(f"this tree / baseline: {best['this tree'] / best['baseline']:.3f}")
+            best[k] = {c: max(r[c] for r in v) for c in ("cpu", "wall")}
+            print(f"| {k} | {best[k]['cpu']:.0f} | {best[k]['wall']:.0f} | "
+                  f"{', '.join(str(round(r['cpu'])) for r in v)} |")
+        print(f"this tree / baseline: {best['this tree']['cpu'] / best['baseline']['cpu']:.3f} "
+              f"(CPU time), {best['this tree']['wall'] / best['baseline']['wall']:.3f} (wall)")
     print(f"load average after: {os.getloadavg()[0]:.1f}")
 
 
@@ -202,7 +212,7 @@ def main() -> None:
     parser.add_argument("--count", type=int, default=2000, help=argparse.SUPPRESS)
     args = parser.parse_args()
     if args.measure:
-        print(json.dumps({"rate": measure(args.case, args.count)}))
+        print(json.dumps(measure(args.case, args.count)))
         return
     if args.baseline:
         compare(args.baseline, args.rounds)

@@ -559,7 +559,7 @@ def force_train_kernel(modes, gains, runs, out):
         _run_train(b, u, modes, unit, runs, out, w, tr)
 
 
-@njit(cache=True)
+@njit(**_BORROWING)
 def _run_train(b, u, modes, unit, runs, out, w, tr):
     """One scenario's output steps: a full step where no axle enters or leaves (its
     propagator computed once), split at the events otherwise; then the final state."""
@@ -622,7 +622,7 @@ def _full_step_gains(u, v, span, hb, nk, modes, w):
                                                         w.rot_h[j].conjugate(), hb)
 
 
-@njit(**_BORROWING)
+@njit(cache=True, inline="always")
 def _full_step(nk, n, nc, cu, on, w):
     """A full output step with no event: q <- el_h q + forcing; Z rotated."""
     q, z = w.q, w.z
@@ -682,7 +682,7 @@ def _events(t0, t1, b, u, nk, modes, unit, runs, w, tr):
     return tc
 
 
-@njit(**_BORROWING)
+@njit(cache=True, inline="always")
 def _sample(b, s, t1, nk, unit, runs, out, w, tr):
     """The outputs at sample s (time t1): peaks tracked, histories recorded."""
     gd, gr, ga, gf, gs, gsr, gt, g_state = unit
