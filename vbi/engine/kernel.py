@@ -1527,7 +1527,7 @@ def integrate_batch(lay, deck, car, ctrl, convective, mid, st, fr, out):
         out.final_state[b, :] = x
 
 
-@njit(cache=True)
+@njit(**_BORROWING)
 def _crossing(b, x, model, st, fuzzy, cw, tr, out):
     """The crossing of scenario b: segments between axle events, each a whole number of
     RK4 steps; returns (exit time [s], next history row, crossing duration [s])."""
