@@ -21,34 +21,27 @@ PHYSICAL = {"mass", "stiffness", "damping", "speed", "length", "dt", "time_const
             "free_vibration", "offset", "load", "pitch_inertia", "position", "history_dt"}
 MAX_LINES = 80
 MAX_PARAMETERS = 12
-#: numba kernels of vbi/engine, whose arguments are arrays grouped by the kernel's own
-#: named tuples (each is checked to be a kernel: decorated with njit)
-NUMBA_KERNELS = {"force_train_kernel", "_advance"}
+#: numba kernels of vbi/engine exempt from the parameter limit (each is checked to be a
+#: kernel: decorated with njit); the others group their arrays in named tuples.
+#: ``_advance`` (13) keeps its signature for the time-varying-force kernel of issue 10
+NUMBA_KERNELS = {"_advance"}
 #: Known failures in files other engineers own this session (named in the hand-over).
 #: Length or parameter count: (file, function) -> owner; a fixed one fails
 #: test_pending_failures_still_fail, so the list only shrinks.
-PENDING: dict[tuple[str, str], str] = {
-    ("vbi/engine/kernel.py", "integrate_batch"): "k (kernel)",
-    ("vbi/engine/moving_force.py", "force_train_kernel"): "d (moving-force trains)",
-    ("vbi/engine/moving_force.py", "run_force_trains"): "d (moving-force trains)",
-    ("vbi/engine/moving_force.py", "_validate"): "d (moving-force trains)",
-    ("vbi/engine/batch.py", "run_forces"): "d (moving-force trains)",
-    ("vbi/vehicle.py", "_matrices"): "k (vehicle layout)",
-    ("vbi/sweep/plan.py", "build_plan"): "p1 (sweep plan)",
-}
+PENDING: dict[tuple[str, str], str] = {}
 #: Undocumented parameters per file of another engineer: at most this many (a ratchet;
 #: every other file has none).
 UNDOCUMENTED: dict[str, int] = {
-    "vbi/analysis/store.py": 1,
+    "vbi/analysis/store_reader.py": 1,
     "vbi/analysis/tmd.py": 5,
     "vbi/cli/tune.py": 2,
     "vbi/design/envelope.py": 5,
     "vbi/design/layout.py": 4,
     "vbi/design/optimise.py": 7,
-    "vbi/engine/assemble.py": 24,
+    "vbi/engine/assemble.py": 22,
     "vbi/engine/batch.py": 1,
     "vbi/engine/free.py": 25,
-    "vbi/engine/moving_force.py": 40,
+    "vbi/engine/moving_force.py": 10,
     "vbi/engine/phase_rhs.py": 14,
     "vbi/engine/reference.py": 19,
     "vbi/limits.py": 22,
@@ -58,7 +51,7 @@ UNDOCUMENTED: dict[str, int] = {
     "vbi/sweep/grid.py": 16,
     "vbi/sweep/location.py": 21,
     "vbi/sweep/lock.py": 12,
-    "vbi/sweep/plan.py": 13,
+    "vbi/sweep/plan.py": 12,
     "vbi/sweep/preload.py": 1,
     "vbi/sweep/runner.py": 38,
     "vbi/sweep/store.py": 34,
