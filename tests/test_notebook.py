@@ -5,8 +5,6 @@ plots one scenario's history; it finds the store through VBI_STORE or the reposi
 root (vbi.analysis.locate); the report writes its figures and tables."""
 
 import os
-import subprocess
-import sys
 from pathlib import Path
 
 import nbformat
@@ -16,21 +14,19 @@ from nbclient import NotebookClient
 
 from vbi.analysis.locate import default_store
 from vbi.cli.report import main as report_main
+from vbi.cli.sweep import main as sweep_main
 
 ROOT = Path(__file__).resolve().parents[1]
-SWEEP = Path(sys.executable).with_name("vbi-sweep")
 
 
 @pytest.fixture(scope="module")
 def smoke_store(tmp_path_factory):
+    """A small real store with histories, written by vbi-sweep's own code (in this process:
+    the test is about the store and what reads it, not about the process boundary)."""
     tmp = tmp_path_factory.mktemp("smoke")
     store = tmp / "smoke.zarr"
-    run = subprocess.run(
-        [str(SWEEP), "sweep=smoke", "output.histories=true", f"store.path={store}",
-         "sweep.progress=false", "sweep.axes.controller=[passive,fuzzy]"],
-        cwd=tmp, capture_output=True, text=True, timeout=600,
-    )
-    assert run.returncode == 0, run.stderr
+    assert sweep_main(["sweep=smoke", "output.histories=true", f"store.path={store}",
+                       "sweep.progress=false", "sweep.axes.controller=[passive,fuzzy]"]) == 0
     return store
 
 

@@ -33,19 +33,21 @@ def workdir(tmp_path, monkeypatch):
     return tmp_path
 
 
-def test_default_sweep_runs_to_completion(tmp_path):
-    """`vbi-sweep` with no arguments, as the README says, in an empty directory."""
-    out = subprocess.run([str(SWEEP)], cwd=tmp_path, capture_output=True, text=True, timeout=600)
-    assert out.returncode == 0, out.stderr
-    lines = out.stdout.splitlines()
+def test_default_sweep_runs_to_completion(workdir, capsys):
+    """`vbi-sweep` with no arguments, as the README says, in an empty directory (its main()
+    in this process: the console script itself is run in test_bad_config_in_a_real_process
+    and tests/test_install.py)."""
+    assert main([]) == 0
+    out = capsys.readouterr()
+    lines = out.out.splitlines()
     assert lines[0] == "vbi-sweep: 1536 scenarios: 1536 done, 0 failed, 0 pending"
     assert "scenarios/s" in lines[1] and lines[2] == "vbi-sweep: store results/sweep.zarr"
-    assert "Traceback" not in out.stderr
-    ds = xr.open_zarr(tmp_path / "results" / "sweep.zarr", consolidated=True)
+    assert "Traceback" not in out.err
+    ds = xr.open_zarr(workdir / "results" / "sweep.zarr", consolidated=True)
     assert ds["daf"].dims == ("speed", "n_modes", "tmd", "controller")
     assert (ds["status"].values == 1).all()
     assert np.isfinite(ds["daf"].values).all()
-    assert not (tmp_path / "outputs").exists()
+    assert not (workdir / "outputs").exists()
 
 
 @pytest.mark.parametrize(("args", "start"), [

@@ -1,10 +1,16 @@
-"""One writer per store (vbi.sweep.lock): two sweeps started within 0.2 s on one new store
-(different physics, the issue's race) end, 20 times out of 20, with a store equal array
-for array to one sweep's clean run and the other refused in one line naming the owner;
-a lock whose owner is dead on this host, or silent for too long on another host, or that
+"""One writer per store (vbi.sweep.lock): two sweeps that reach the lock of one new store
+within 0.2 s (different physics, the issue's race) end, 20 times out of 20, with a store
+equal array for array to one sweep's clean run and the other refused in one line naming the
+owner; a lock whose owner is dead on this host, or silent for too long on another host, or that
 was never completely written, is taken over; a live owner's is not; a kill during the
 template write leaves nothing behind once the next sweep holds the lock, and an overwrite
-killed between its two renames gets its old store back."""
+killed between its two renames gets its old store back.
+
+The race is real: each sweep process starts its client and plans first, then both are let go
+0-0.2 s apart (the issue started whole commands within 0.2 s; aligning the moment they reach
+the lock makes the window exact), and the test asserts that in most trials the loser was
+refused by the lock itself (the winner still held it), not by the finished store's
+fingerprint."""
 
 from __future__ import annotations
 
@@ -26,16 +32,25 @@ import xarray as xr
 from vbi.sweep import lock
 from vbi.sweep.lock import StoreLock, StoreLocked, read_owner
 
-AXES = {"vehicle": {"speed": "linspace(10,200,300)"}}
+#: 2 chunks (a sweep without a lock could interleave them with the other sweep's), small
+#: enough that a sweep holds its lock for a few tenths of a second
+AXES = {"vehicle": {"speed": "linspace(10,200,40)"}}
+CHUNK = 20
+#: the ways the loser is refused: by the lock (naming the owner, or, when the owner has
+#: created the lock file but not yet written it, "a sweep that is starting"), or, when the
+#: winner had already finished, by the store's fingerprint
+BY_LOCK = ("is locked by another sweep (host ", "is locked by another sweep (a sweep that is starting)")
+BY_FINGERPRINT = "holds a different sweep"
 
 
 def config(path, **physics):
-    return {**physics, "sweep": {"axes": AXES, "chunk_size": 150, "progress": False},
+    return {**physics, "sweep": {"axes": AXES, "chunk_size": CHUNK, "progress": False},
             "store": {"path": str(path)}}
 
 
-def _sweep(path, physics, out):
-    """A whole sweep in a child process: plan, lock, template, tasks (threaded client)."""
+def _sweep(path, physics, out, go):
+    """A whole sweep in a child process: plan and client first, then (once ``go`` is set)
+    lock, template, tasks (threaded client)."""
     from distributed import Client
 
     from vbi.errors import ConfigError
@@ -47,6 +62,9 @@ def _sweep(path, physics, out):
         plan = build_plan(cfg, file_option_loader())
         with Client(processes=False, n_workers=1, threads_per_worker=1, dashboard_address=None,
                     scheduler_kwargs={"dashboard_address": "127.0.0.1:0"}) as client:
+            out.send(("ready", None))
+            if not go.wait(600):
+                raise TimeoutError("never let go")
             summary = run(plan, client, resolved_config(cfg))
         out.send(("done", summary.done))
     except ConfigError as exc:
@@ -59,23 +77,35 @@ def _context():
     """Processes forked from a clean server with vbi and the kernel loaded: quick to start,
     and free of this process's threads (zarr's event loop, earlier tests' clusters)."""
     ctx = multiprocessing.get_context("forkserver")
-    ctx.set_forkserver_preload(["vbi.sweep.preload", "distributed", "test_sweep_lock"])
+    ctx.set_forkserver_preload(["vbi.sweep.preload", "distributed", "test_sweep_lock",
+                                "_warm_kernel"])
     return ctx
 
 
-def start(path, physics):
-    ctx = _context()
-    here, there = ctx.Pipe(duplex=False)
-    proc = ctx.Process(target=_sweep, args=(path, physics, there))
-    proc.start()
-    return proc, here
+class Sweep:
+    """A sweep in a child process, ready (client up, plan built) when the constructor
+    returns; :meth:`go` lets it lock and run, :meth:`finish` waits for its result."""
 
+    def __init__(self, path, physics):
+        ctx = _context()
+        self.pipe, there = ctx.Pipe(duplex=False)
+        self._go = ctx.Event()
+        self.proc = ctx.Process(target=_sweep, args=(path, physics, there, self._go))
+        self.proc.start()
+        there.close()
 
-def finish(proc, pipe):
-    # generous: after a kernel change each process compiles it first (a minute or more)
-    result = pipe.recv() if pipe.poll(600) else ("error", "no answer in 600 s")
-    proc.join(30)
-    return result
+    def ready(self):
+        # generous: after a kernel change the forkserver compiles it first (a minute or more)
+        answer = self.pipe.recv() if self.pipe.poll(600) else ("error", "not ready in 600 s")
+        assert answer[0] == "ready", answer
+
+    def go(self):
+        self._go.set()
+
+    def finish(self):
+        result = self.pipe.recv() if self.pipe.poll(600) else ("error", "no answer in 600 s")
+        self.proc.join(30)
+        return result
 
 
 def load(path):
@@ -88,8 +118,10 @@ def references(tmp_path_factory):
     root = tmp_path_factory.mktemp("reference")
     out = {}
     for name, physics in (("a", {}), ("b", {"bridge": {"damping": 2000.0}})):
-        proc, pipe = start(root / f"{name}.zarr", physics)
-        result = finish(proc, pipe)
+        sweep = Sweep(root / f"{name}.zarr", physics)
+        sweep.ready()
+        sweep.go()
+        result = sweep.finish()
         assert result[0] == "done", result
         out[name] = load(root / f"{name}.zarr")
     assert not np.array_equal(out["a"]["daf"].values, out["b"]["daf"].values)
@@ -99,24 +131,24 @@ def references(tmp_path_factory):
 def test_concurrent_sweeps_never_mix(references, tmp_path):
     rng = random.Random(15)
     winners = {"a": 0, "b": 0}
+    by_lock = 0
     for trial in range(20):
         path = tmp_path / f"race{trial}.zarr"
         order = [("a", {}), ("b", {"bridge": {"damping": 2000.0}})]
         rng.shuffle(order)
-        first = start(path, order[0][1])
+        first, second = (Sweep(path, physics) for _, physics in order)
+        first.ready()
+        second.ready()
+        first.go()
         time.sleep(rng.uniform(0.0, 0.2))
-        second = start(path, order[1][1])
-        results = {order[0][0]: finish(*first), order[1][0]: finish(*second)}
+        second.go()
+        results = {order[0][0]: first.finish(), order[1][0]: second.finish()}
         kinds = sorted(r[0] for r in results.values())
         assert kinds == ["done", "refused"], results
         winner = next(k for k, r in results.items() if r[0] == "done")
         loser = results["b" if winner == "a" else "a"][1]
-        # refused by the lock (naming the owner, or, when the owner has created the lock
-        # file but not yet written it, as "a sweep that is starting") or, if the winner
-        # had already finished, by the store's fingerprint
-        assert ("is locked by another sweep (host " in loser
-                or "is locked by another sweep (a sweep that is starting)" in loser
-                or "holds a different sweep" in loser), loser
+        assert any(m in loser for m in BY_LOCK) or BY_FINGERPRINT in loser, loser
+        by_lock += any(m in loser for m in BY_LOCK)
         store, reference = load(path), references[winner]
         for name in reference.variables:
             np.testing.assert_array_equal(store[name].values, reference[name].values,
@@ -125,6 +157,9 @@ def test_concurrent_sweeps_never_mix(references, tmp_path):
         assert not lock.lock_path(path).exists()
         winners[winner] += 1
     assert sum(winners.values()) == 20
+    # a race, not two sweeps one after the other: mostly the loser met the winner's lock
+    print(f"{by_lock} of 20 losers met the lock")
+    assert by_lock >= 15, f"only {by_lock} of 20 losers met the lock"
 
 
 def test_a_live_lock_is_refused_naming_its_owner(tmp_path):

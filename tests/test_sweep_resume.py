@@ -21,6 +21,7 @@ import xarray as xr
 import zarr
 from distributed import Client, LocalCluster
 
+from vbi.cli.sweep import main as sweep_main
 from vbi.errors import ConfigError
 from vbi.sweep import build_plan, resolved_config, run
 from vbi.sweep.plan import file_option_loader
@@ -141,7 +142,7 @@ def _status(path):
         return None
 
 
-def test_kill_9_mid_run_then_resume_equals_uninterrupted(client, tmp_path):
+def test_kill_9_mid_run_then_resume_equals_uninterrupted(client, tmp_path, capsys):
     axes = "sweep.axes.vehicle.speed='linspace(10,200,24)'"
     args = [str(SWEEP), "sweep=smoke", axes, "sweep.axes.bridge.n_modes=[1,8]",
             "sweep.axes.tmd=[none]", "sweep.chunk_size=1", "sweep.progress=false"]
@@ -166,10 +167,11 @@ def test_kill_9_mid_run_then_resume_equals_uninterrupted(client, tmp_path):
     status = _status(killed)
     assert 0 < np.count_nonzero(status) < status.size, "not killed mid-run"
 
-    again = subprocess.run([*args, f"store.path={killed}"], capture_output=True, text=True,
-                           timeout=300)
-    assert again.returncode == 0, again.stderr
-    assert "already done" in again.stdout and "0 pending" in again.stdout
+    # the rerun: the same command, through vbi-sweep's main() in this process (the kill is
+    # what needs a real process; the resume is the same code either way)
+    assert sweep_main([*args[1:], f"store.path={killed}"]) == 0
+    out = capsys.readouterr().out
+    assert "already done" in out and "0 pending" in out
     assert (_status(killed) == 1).all()
 
     fresh = tmp_path / "fresh.zarr"

@@ -345,7 +345,10 @@ def assemble(scenarios: Sequence[Scenario], points: Sequence[float] = (0.5,)) ->
     j = np.arange(1, n + 1)
     nm = c["modal_mass"]
     def f(v):
-        return (np.ascontiguousarray(v, dtype=float))
+        # always writable: a broadcast view that is already contiguous (one mode, or one
+        # scenario) would otherwise reach the kernel read-only, and numba compiles one
+        # specialisation per array type (four compiles of the kernel instead of one)
+        return np.require(v, dtype=float, requirements=["C", "W"])
     deck = kernel.Deck(
         inv_n=f(np.broadcast_to((1.0 / nm)[:, None], (nb, n))),
         cm=f(c["modal_damping"]),
