@@ -133,7 +133,7 @@ def test_a_valid_value_an_axis_replaces_draws_a_warning(workdir, capsys):
     assert listing(workdir) == []
 
 
-def test_a_mismatching_store_is_refused_untouched(workdir, capsys):
+def test_a_mismatching_store_is_refused_untouched(workdir, capsys, in_process_cluster):
     assert main(["sweep=smoke", "sweep.axes.vehicle.speed=[60,90]", "sweep.axes.tmd=[none]",
                  "sweep.axes.bridge.n_modes=[1]", "sweep.progress=false"]) == 0
     capsys.readouterr()
@@ -149,7 +149,8 @@ def test_a_mismatching_store_is_refused_untouched(workdir, capsys):
     assert {p: p.stat().st_mtime_ns for p in store.rglob("*")} == before
 
 
-def test_overwrite_with_an_unreachable_cluster_keeps_the_store(workdir, capsys):
+def test_overwrite_with_an_unreachable_cluster_keeps_the_store(workdir, capsys,
+                                                              in_process_cluster):
     # a new store's template is written while the cluster starts; an existing store is
     # replaced only once the cluster is up
     small = ["sweep=smoke", "sweep.axes.vehicle.speed=[60,90]", "sweep.axes.tmd=[none]",
@@ -255,7 +256,7 @@ def test_a_users_option_on_the_command_line_and_as_an_axis_value(my_conf, capsys
     assert not (my_conf.parent / "results").exists()
 
 
-def test_a_users_sweep_yaml_in_their_own_folder_runs(my_conf, capsys):
+def test_a_users_sweep_yaml_in_their_own_folder_runs(my_conf, capsys, in_process_cluster):
     """The README's example: a sweep file in the user's folder, the package untouched."""
     assert main(["-cd", "my_conf", "sweep=my_sweep", "store.path=my.zarr"]) == 0
     assert capsys.readouterr().out.splitlines()[0] == \

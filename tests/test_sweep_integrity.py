@@ -175,7 +175,8 @@ def test_vbi_report_refuses_then_reports(client, clean, store, tmp_path, capsys)
         (clean_out / "critical_speeds.csv").read_text()
 
 
-def test_the_command_line_reports_what_it_repaired(clean, tmp_path, capsys, monkeypatch):
+def test_the_command_line_reports_what_it_repaired(clean, tmp_path, capsys, monkeypatch,
+                                                    in_process_cluster):
     monkeypatch.chdir(tmp_path)
     store = tmp_path / "s.zarr"
     shutil.copytree(clean, store)

@@ -141,7 +141,8 @@ def test_resolved_constants_in_the_dataset():
         f2 / 1.01, rel=1e-12)
 
 
-def test_the_sweep_store_says_what_was_simulated(tmp_path, monkeypatch, capsys):
+def test_the_sweep_store_says_what_was_simulated(tmp_path, monkeypatch, capsys,
+                                                  in_process_cluster):
     import xarray as xr
 
     monkeypatch.chdir(tmp_path)
@@ -161,7 +162,8 @@ def test_the_sweep_store_says_what_was_simulated(tmp_path, monkeypatch, capsys):
 
 
 @pytest.mark.filterwarnings("ignore:Consolidated metadata")
-def test_an_unfinished_store_of_an_older_vbi_is_refused(tmp_path, monkeypatch, capsys):
+def test_an_unfinished_store_of_an_older_vbi_is_refused(tmp_path, monkeypatch, capsys,
+                                                        in_process_cluster):
     """A store without the TMD constants (an older vbi) and with pending scenarios."""
     import zarr
 
