@@ -145,11 +145,15 @@ def _run(store: str, **kwargs) -> subprocess.Popen:
                             stderr=subprocess.PIPE, text=True, **kwargs)
 
 
-def test_kill_9_midway_into_s3_then_rerun_equals_a_local_run(s3, tmp_path):
+def test_kill_9_midway_into_s3_then_rerun_equals_a_local_run(s3, tmp_path, monkeypatch, capsys,
+                                                           in_process_cluster):
+    # the clean run and the rerun through vbi-sweep's main() in this process (tasks in an
+    # in-process client, tests/conftest.py): only the killed run needs to be a process
+    from vbi.cli.sweep import main
+
+    monkeypatch.chdir(tmp_path)
     local = tmp_path / "local.zarr"
-    clean = _run(str(local))
-    out, err = clean.communicate(timeout=600)
-    assert clean.returncode == 0, err
+    assert main([*ARGS, f"store.path={local}"]) == 0
 
     url, prefix = f"s3://{BUCKET}/runs/s.zarr", f"{BUCKET}/runs/s.zarr"
     killed = _run(url, cwd=tmp_path)
@@ -170,9 +174,9 @@ def test_kill_9_midway_into_s3_then_rerun_equals_a_local_run(s3, tmp_path):
     assert 2 <= left < N_CHUNKS, left  # killed midway: some chunks done, not all
     assert s3.exists(f"{BUCKET}/runs/.s.zarr.lock")  # a kill leaves its lock
 
-    rerun = _run(url, cwd=tmp_path)
-    out, err = rerun.communicate(timeout=600)
-    assert rerun.returncode == 0, err
+    capsys.readouterr()
+    assert main([*ARGS, f"store.path={url}"]) == 0
+    out, err = capsys.readouterr()
     assert "took over a stale lock" in err and "Traceback" not in err
     assert f"{N_CHUNKS - left} chunks ({left} already done)" in out
     s3.invalidate_cache()
