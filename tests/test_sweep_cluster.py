@@ -320,15 +320,16 @@ def test_no_port_8787_warning_without_a_dashboard(caplog):
         holder.close()
 
 
-def test_the_dashboard_url_is_printed_when_one_is_on(tmp_path):
-    out = subprocess.run([str(BIN / "vbi-sweep"), "sweep=smoke", "sweep.axes.vehicle.speed=[60]",
-                          "sweep.axes.bridge.n_modes=[1]", "sweep.axes.tmd=[none]",
-                          "sweep.progress=false", "cluster.n_workers=1",
-                          "cluster.dashboard_address=127.0.0.1:0",
-                          f"store.path={tmp_path / 'd.zarr'}"],
-                         capture_output=True, text=True, timeout=300)
-    assert out.returncode == 0, out.stderr
-    line = next(x for x in out.stderr.splitlines() if x.startswith("vbi-sweep: dashboard "))
+def test_the_dashboard_url_is_printed_when_one_is_on(tmp_path, capsys):
+    from vbi.cli.sweep import main
+
+    # vbi-sweep's main() in this process, its local cluster real (one worker process)
+    assert main(["sweep=smoke", "sweep.axes.vehicle.speed=[60]", "sweep.axes.bridge.n_modes=[1]",
+                 "sweep.axes.tmd=[none]", "sweep.progress=false", "cluster.n_workers=1",
+                 "cluster.dashboard_address=127.0.0.1:0",
+                 f"store.path={tmp_path / 'd.zarr'}"]) == 0
+    err = capsys.readouterr().err
+    line = next(x for x in err.splitlines() if x.startswith("vbi-sweep: dashboard "))
     assert line.startswith("vbi-sweep: dashboard http://127.0.0.1:") and line.endswith(
         "/status"), line
 
