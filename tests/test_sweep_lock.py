@@ -77,8 +77,7 @@ def _context():
     """Processes forked from a clean server with vbi and the kernel loaded: quick to start,
     and free of this process's threads (zarr's event loop, earlier tests' clusters)."""
     ctx = multiprocessing.get_context("forkserver")
-    ctx.set_forkserver_preload(["vbi.sweep.preload", "distributed", "test_sweep_lock",
-                                "_warm_kernel"])
+    ctx.set_forkserver_preload(["vbi.sweep.preload", "distributed", "test_sweep_lock"])
     return ctx
 
 
