@@ -1,0 +1,728 @@
+"""A rough road at smooth-road cost: a passive vehicle's run as smooth run + road response.
+
+A passive vehicle (every vehicle with a body, controller ``passive``) on the deck is linear,
+so the coupled run on a road r is exactly the smooth-road run plus the coupled system's
+response to the road. That response is split in two exact, cheap parts and one neglected
+term (docs/roughness.md measures it against the DOP853 reference path):
+
+1. the smooth-road coupled run, as today (the RK4 kernel at its coarse step; it records
+   its states and their derivatives at its steps, ``kernel.Out.hist_state``);
+2. the vehicle alone on the rigid road (:mod:`vbi.engine.ride`, the exact propagator with
+   a cubic Hermite road hold, one step per road table cell), from its stationary state at
+   the entry (``stationary_state``) through the crossing and the free phase;
+3. the deck (+ TMDs) driven by that ride's contact force under each axle on the span: the
+   moving-force path's eigenbasis with the force held linearly over a fine step
+   (:func:`vbi.engine.moving_force.linear_hold`), exact for that hold;
+4. the outputs on the fine grid: the smooth part by cubic Hermite interpolation of the
+   kernel's states between its steps (values and derivatives; accelerations as the
+   derivative of the interpolated rates) plus the road part. After the last exit the
+   smooth run's exit state joins the road part, which then carries the whole state (the
+   deck free, the vehicle riding the road), so the free phase needs no kernel steps.
+
+The deck's feedback on the road-driven vehicle (the deck motion of part 3 under the axles,
+which the vehicle of part 2 does not see) is taken to first order on the same grid: the
+vehicle alone riding that motion (the same exact propagator, the motion as its input) and
+the deck driven by that ride. What is left out is second order in the deck's compliance
+(the first order alone was 4e-3 of the body peaks on the paper's bridge: docs/roughness.md). Peaks are tracked on the fine grid by the
+kernel's trackers (cubic Hermite with the rate for displacements and TMD strokes, a
+three-point parabola for accelerations and suspension strokes; the grid has at least 8
+samples per shortest road wavelength, vbi.road). Active controllers are not linear: they keep the kernel with the road in the
+RK4 step (``vbi.engine.batch.run_kernel``).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import replace
+from typing import NamedTuple
+
+import numpy as np
+from numba import njit
+
+from vbi.engine import kernel
+from vbi.engine.assemble import assemble
+from vbi.engine.free import free_propagators
+from vbi.engine.kernel import _track, _track_smooth
+from vbi.engine.moving_force import held_force_structures, linear_hold
+from vbi.engine.ride import (
+    hermite_flat,
+    ride_propagator,
+    ride_system,
+    road_tables,
+    stationary_state,
+)
+from vbi.engine.scenario import Scenario
+from vbi.road import Smooth
+
+#: ride propagators by (vehicle matrices, step): a speed x seed sweep shares them
+_PROPAGATORS: dict[tuple, tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]] = {}
+_PROPAGATOR_CACHE = 4096
+
+
+def superposable(scenario: Scenario) -> bool:
+    """True when the scenario's rough-road run can be superposed (:func:`run_rough`): a
+    rough road, a vehicle with a body and the passive controller (a linear system).
+
+    Parameters
+    ----------
+    scenario : the scenario
+    """
+    return (scenario.road.kind != "smooth" and scenario.vehicle.has_body
+            and not scenario.controller.active)
+
+
+def run_rough(scenarios: Sequence[Scenario], points: Sequence[float] = (0.5,)):
+    """Peaks of passive vehicles on rough roads by superposition (module docstring).
+
+    Returns the :class:`vbi.engine.batch.BatchResult` of :func:`vbi.engine.batch.run_kernel`
+    (same names and shapes, no histories), or None when a deck of the batch has no
+    well-conditioned eigenbasis (the caller then runs the kernel with the road).
+
+    Parameters
+    ----------
+    scenarios : the batch, sharing one structure, every one :func:`superposable`
+    points : span fractions x / L of the deck output points
+    """
+    from vbi.engine.batch import kernel_result  # batch dispatches here
+
+    smooth = [replace(s, road=Smooth()) for s in scenarios]
+    asm = assemble(smooth, points)
+    lay, st = asm.layout, asm.steps
+    structures = held_force_structures(asm.deck, asm.points)
+    index, exact, n_keep, lam, gmat, gains, state_inverse = structures
+    if not exact.all():
+        return None
+    nb = len(scenarios)
+    n_rows = int(st.n_on.max()) + 1
+    out = kernel.Out(
+        peaks=np.zeros((nb, lay.n_channels)), body_acc_rms=np.zeros((nb, lay.nbody)),
+        final_state=np.zeros((nb, lay.size)), record=True,
+        hist_t=np.full((nb, n_rows), np.nan), hist=np.full((nb, n_rows, kernel.N_HIST), np.nan),
+        hist_tmd=np.full((nb, n_rows, lay.m), np.nan),
+        hist_vehicle=np.full((nb, n_rows, lay.n_hist_vehicle), np.nan),
+        hist_state=np.full((nb, n_rows, 3 * lay.size), np.nan))
+    # the smooth run's crossing only: the free phase is the fine grid's (step 4)
+    no_free = np.zeros_like(st.n_free)
+    fp = free_propagators(asm.arrays, lay.n, lay.m, st.dt_free, st.n_sub)
+    free = kernel.Free(fp.index, fp.exact, fp.n_keep, fp.mu, fp.vinv, fp.vw, fp.gain, fp.vehicle)
+    kernel.integrate_batch(lay, asm.deck, asm.car, asm.control, asm.convective, asm.mid,
+                           st.kernel()._replace(n_free=no_free), free, out)
+    roads, values, slopes = road_tables([s.road for s in scenarios])
+    grid = fine_grid(st, roads[:, 2], asm.car.speed)
+    ride_arrays = _ride_arrays(scenarios, grid[0])
+    # the smooth exit state in the deck's eigenbasis, joined to the road part at the exit
+    n_on = st.n_on.astype(np.int64)
+    exit_state = out.hist_state[np.arange(nb), n_on, :lay.size]
+    deck_part = np.concatenate([exit_state[:, :lay.q], exit_state[:, lay.z:lay.ua]], axis=1)
+    k = lam.shape[1]
+    re_im = np.einsum("bij,bj->bi", state_inverse[index], deck_part)
+    q_exit = np.ascontiguousarray(re_im[:, :k] + 1j * re_im[:, k:])
+    modes = Modes(index, n_keep, lam, gmat, *(gains[k] for k in Modes._fields[4:11]), q_exit)
+    superpose(lay, asm.deck, asm.car, asm.convective, Coarse(out.hist_t, out.hist_state, n_on),
+              Fine(*grid, st.dt_free), Ride(*ride_arrays), Roads(roads, values, slopes), modes,
+              Outputs(out.peaks, out.body_acc_rms, out.final_state), scratch(lay, k))
+    return kernel_result(scenarios, asm, out, points, False)
+
+
+def fine_grid(steps, dx: np.ndarray, speed: np.ndarray) -> tuple[np.ndarray, ...]:
+    """The fine grid of each scenario: one step per road table cell (dx / v), never longer
+    than the smooth run's steps, a whole number of steps to the last exit, the same step in
+    the free phase (which then lasts up to one step longer than asked).
+
+    Parameters
+    ----------
+    steps : the batch's vbi.engine.assemble.Steps
+    dx : (B,) road table spacing [m]
+    speed : (B,) [m/s]
+
+    Returns
+    -------
+    (h [s], exit steps, total steps), each (B,)
+    """
+    h0 = np.minimum(dx / speed, steps.dt_on)
+    crossing = steps.crossing_time
+    to_exit = np.maximum(1, np.ceil(crossing / h0 - 1e-9)).astype(np.int64)
+    h = crossing / to_exit
+    free = steps.n_free * steps.dt_free
+    n_free = np.ceil(free / h - 1e-9).astype(np.int64)
+    return h, to_exit, to_exit + np.maximum(n_free, 0)
+
+
+def _ride_arrays(scenarios: Sequence[Scenario], h: np.ndarray) -> tuple[np.ndarray, ...]:
+    """Per scenario: the ride's exact step over h (transition, hold), its system (A, B0, B1)
+    and the stationary state at the entry (vbi.engine.ride)."""
+    arrays = [_propagator(s.vehicle.matrices, float(hb)) for s, hb in zip(scenarios, h,
+                                                                           strict=True)]
+    start = np.array([stationary_state(s.vehicle.matrices, s.vehicle.offsets, s.road,
+                                       s.vehicle.speed, 0.0) for s in scenarios])
+    stacked = [np.ascontiguousarray(np.array([a[i] for a in arrays])) for i in range(5)]
+    return (*stacked, np.ascontiguousarray(start))
+
+
+def _propagator(matrices, h: float) -> tuple[np.ndarray, ...]:
+    """(transition, hold, A, B0, B1) of the vehicle alone on the road over h [s], cached."""
+    system = ride_system(matrices)
+    key = (system.a.tobytes(), system.b_disp.tobytes(), system.b_rate.tobytes(), h)
+    hit = _PROPAGATORS.get(key)
+    if hit is None:
+        prop = ride_propagator(system, h)
+        hit = (prop.transition, prop.hold, system.a, system.b_disp, system.b_rate)
+        if len(_PROPAGATORS) >= _PROPAGATOR_CACHE:
+            _PROPAGATORS.clear()
+        _PROPAGATORS[key] = hit
+    return hit
+
+
+class Coarse(NamedTuple):
+    """The smooth run at its steps (kernel.Out.hist_state).
+
+    Parameters
+    ----------
+    t : (B, H) step times [s]
+    state : (B, H, 3 size) states, derivatives, left limits of the derivatives
+    n_on : (B,) the exit's row
+    """
+
+    t: np.ndarray
+    state: np.ndarray
+    n_on: np.ndarray
+
+
+class Fine(NamedTuple):
+    """The fine grid (:func:`fine_grid`) and the kernel's free step.
+
+    Parameters
+    ----------
+    h : (B,) step [s]
+    to_exit, n_total : (B,) steps to the last exit, in all
+    dt_free : (B,) the kernel's free step [s]: the deck's outputs after the exit
+    """
+
+    h: np.ndarray
+    to_exit: np.ndarray
+    n_total: np.ndarray
+    dt_free: np.ndarray
+
+
+class Ride(NamedTuple):
+    """The vehicle alone on the road per scenario (vbi.engine.ride).
+
+    Parameters
+    ----------
+    transition, hold : (B, 2D, 2D), (B, 4, 2D, A) the exact step over h
+    a, b_disp, b_rate : (B, 2D, 2D), (B, 2D, A), (B, 2D, A) its system
+    start : (B, 2D) the stationary state at the entry [m, m/s]
+    """
+
+    transition: np.ndarray
+    hold: np.ndarray
+    a: np.ndarray
+    b_disp: np.ndarray
+    b_rate: np.ndarray
+    start: np.ndarray
+
+
+class Roads(NamedTuple):
+    """Road rows and tables (vbi.engine.ride.road_tables).
+
+    Parameters
+    ----------
+    rows : (B, ROAD_FIELDS)
+    values, slopes : the tables end to end [m], [1]
+    """
+
+    rows: np.ndarray
+    values: np.ndarray
+    slopes: np.ndarray
+
+
+class Modes(NamedTuple):
+    """The decks' eigen data and output gains (moving_force.held_force_structures).
+
+    Parameters
+    ----------
+    index, n_keep, lam, gmat : structure per scenario, kept eigenvalues, eigenvalues
+        [1/s], modal force weights
+    disp, rate, acc, force_acc, stroke, stroke_rate, state : output gains
+    q_exit : (B, K) the smooth run's exit state of the deck in that eigenbasis
+    """
+
+    index: np.ndarray
+    n_keep: np.ndarray
+    lam: np.ndarray
+    gmat: np.ndarray
+    disp: np.ndarray
+    rate: np.ndarray
+    acc: np.ndarray
+    force_acc: np.ndarray
+    stroke: np.ndarray
+    stroke_rate: np.ndarray
+    state: np.ndarray
+    q_exit: np.ndarray
+
+
+class Outputs(NamedTuple):
+    """What :func:`superpose` fills.
+
+    Parameters
+    ----------
+    peaks : (B, channels) in the kernel's channel order
+    rms : (B, bodies) rms bounce acceleration over the crossing [m/s^2]
+    final : (B, size) the final state
+    """
+
+    peaks: np.ndarray
+    rms: np.ndarray
+    final: np.ndarray
+
+
+class Scratch(NamedTuple):
+    """Scratch arrays of :func:`superpose` (allocated outside it: it runs without numba's
+    reference counting, which cost most of a fine step when arrays came out of tuples).
+
+    Parameters
+    ----------
+    qr, qc, q, el, w0, w1, gr0, gr1, gc0, gc1 : (K,) complex: the deck driven by the ride,
+        by the feedback ride, their sum; the linear hold's weights; G F at a step's ends
+    xr, xc, tmp, xdot, xcdot, vehicle : (2D,) the ride, the feedback ride, scratch, their
+        rates, the whole vehicle state
+    vehicle_acc : (D,) its accelerations
+    r0, v0, r1, v1, e0, ev0, e1, ev1 : (A,) road and deck motion under the axles [m, m/s]
+    force_r, force_c, eta_r, eta_rd, eta : (n,) modal forces, deck modes and rates
+    shape, slope : (A, n) mode shapes and slopes under the axles
+    on : (A,) bool, the axle on the span
+    sm, smd : (size,) the smooth state and its rate at a fine time
+    peak, prev_s, prev_t, count : the trackers (kernel.Trackers)
+    rms : (2, bodies) the rms integrals and the previous squares
+    """
+
+    qr: np.ndarray
+    qc: np.ndarray
+    q: np.ndarray
+    el: np.ndarray
+    w0: np.ndarray
+    w1: np.ndarray
+    gr0: np.ndarray
+    gr1: np.ndarray
+    gc0: np.ndarray
+    gc1: np.ndarray
+    xr: np.ndarray
+    xc: np.ndarray
+    tmp: np.ndarray
+    xdot: np.ndarray
+    xcdot: np.ndarray
+    vehicle: np.ndarray
+    vehicle_acc: np.ndarray
+    r0: np.ndarray
+    v0: np.ndarray
+    r1: np.ndarray
+    v1: np.ndarray
+    e0: np.ndarray
+    ev0: np.ndarray
+    e1: np.ndarray
+    ev1: np.ndarray
+    force_r: np.ndarray
+    force_c: np.ndarray
+    eta_r: np.ndarray
+    eta_rd: np.ndarray
+    eta: np.ndarray
+    shape: np.ndarray
+    slope: np.ndarray
+    on: np.ndarray
+    sm: np.ndarray
+    smd: np.ndarray
+    peak: np.ndarray
+    prev_s: np.ndarray
+    prev_t: np.ndarray
+    count: np.ndarray
+    rms: np.ndarray
+
+
+def scratch(lay, kmax: int) -> Scratch:
+    """The :class:`Scratch` of a batch.
+
+    Parameters
+    ----------
+    lay : the batch's kernel.Layout
+    kmax : eigen-coordinates per deck
+    """
+    n, d2, na, nch = lay.n, 2 * lay.d, lay.a, lay.n_channels
+
+    def zeros(k, count, dtype=float):
+        return tuple(np.zeros(k, dtype=dtype) for _ in range(count))
+
+    return Scratch(*zeros(kmax, 10, complex), *zeros(d2, 6), np.zeros(lay.d), *zeros(na, 8),
+                   *zeros(n, 5), *zeros((na, n), 2), np.zeros(na, dtype=np.bool_),
+                   *zeros(lay.size, 2), np.zeros(nch), *zeros((nch, 2), 2),
+                   np.zeros(nch, dtype=np.int64), np.zeros((2, lay.nbody)))
+
+
+@njit(cache=True, inline="always")
+def _hermite(y0, m0, y1, m1, dt, u):
+    """Cubic Hermite value and time derivative at u in [0, 1] of a step of dt [s]."""
+    u2 = u * u
+    u3 = u2 * u
+    value = ((2.0 * u3 - 3.0 * u2 + 1.0) * y0 + (u3 - 2.0 * u2 + u) * dt * m0
+             + (-2.0 * u3 + 3.0 * u2) * y1 + (u3 - u2) * dt * m1)
+    rate = ((6.0 * u2 - 6.0 * u) * y0 + (3.0 * u2 - 4.0 * u + 1.0) * dt * m0
+            + (-6.0 * u2 + 6.0 * u) * y1 + (3.0 * u2 - 2.0 * u) * dt * m1) / dt
+    return value, rate
+
+
+@njit(cache=True, inline="always")
+def _re_dot(g, r, q, nk):
+    """Re(sum_k g[r, k] q_k)."""
+    acc = 0.0
+    for k in range(nk):
+        acc += g[r, k].real * q[k].real - g[r, k].imag * q[k].imag
+    return acc
+
+
+@njit(cache=True, inline="always")
+def _ride_step(transition, hold, x, tmp, u0, du0, u1, du1):
+    """x <- one exact ride step (vbi.engine.ride) with inputs u [m], du [m/s] under each axle
+    at the step's ends; ``tmp`` (2D,) is overwritten."""
+    d2 = x.shape[0]
+    na = u0.shape[0]
+    for i in range(d2):
+        acc = 0.0
+        for j in range(d2):
+            acc += transition[i, j] * x[j]
+        for a in range(na):
+            acc += hold[0, i, a] * u0[a] + hold[1, i, a] * du0[a] + hold[2, i, a] * u1[a] \
+                + hold[3, i, a] * du1[a]
+        tmp[i] = acc
+    for i in range(d2):
+        x[i] = tmp[i]
+
+
+@njit(cache=True, inline="always")
+def _deck_forces(kc, cc, contact, x, u, du, on, shape, force):
+    """Modal forces [N] (n,) on the deck of the vehicle state x riding inputs u [m], du [m/s]
+    under each axle (the contact forces, upward, on the axles on the span; contact
+    stiffness kc, damping cc and points (A, D))."""
+    d = contact.shape[1]
+    n = force.shape[0]
+    for j in range(n):
+        force[j] = 0.0
+    for a in range(on.shape[0]):
+        if on[a] and kc[a] != 0.0:
+            p = 0.0
+            pd = 0.0
+            for i in range(d):
+                p += contact[a, i] * x[i]
+                pd += contact[a, i] * x[d + i]
+            fa = kc[a] * (p - u[a]) + cc[a] * (pd - du[a])
+            for j in range(n):
+                force[j] += shape[a, j] * fa
+
+
+@njit(cache=True, inline="always")
+def _deck_step(q, el, w0, w1, g0, g1, gmat_u, force, nk, step):
+    """The deck's eigen-coordinates q one exact step on (force held linearly, g0 = G F at the
+    step's start, g1 = G F at its end, filled here); then g0 <- g1."""
+    n = force.shape[0]
+    for k in range(nk):
+        acc = 0.0j
+        for j in range(n):
+            acc += gmat_u[k, j] * force[j]
+        g1[k] = acc
+    if step > 0:
+        for k in range(nk):
+            q[k] = el[k] * q[k] + w0[k] * g0[k] + w1[k] * g1[k]
+    for k in range(nk):
+        g0[k] = g1[k]
+
+
+@njit(cache=True, inline="always")
+def _rate(a_ride, b_disp, b_rate, x, u, du, out):
+    """out = dx/dt of the vehicle alone riding inputs u [m], du [m/s] (vbi.engine.ride)."""
+    d2 = x.shape[0]
+    for i in range(d2):
+        acc = 0.0
+        for j in range(d2):
+            acc += a_ride[i, j] * x[j]
+        for a in range(u.shape[0]):
+            acc += b_disp[i, a] * u[a] + b_rate[i, a] * du[a]
+        out[i] = acc
+
+
+@njit(cache=True, inline="always")
+def _track_bodies(lay, body_dofs, w, t):
+    """Each body's bounce and pitch peaks (displacement with its rate, acceleration) at t."""
+    d = w.vehicle_acc.shape[0]
+    for kb in range(lay.nbody):
+        for side in range(2):
+            dof = body_dofs[kb, side]
+            if dof >= 0:
+                ch = lay.c_body + 4 * kb + 2 * side
+                _track_smooth(ch, w.vehicle[dof], w.vehicle[d + dof], t, w.peak, w.prev_s,
+                              w.prev_t, w.count)
+                _track(ch + 1, w.vehicle_acc[dof], t, w.peak, w.prev_s, w.prev_t, w.count)
+
+
+@njit(cache=True, inline="always")
+def _road_inputs(b, t, kx, step, deck, car, roads, w):
+    """The road under each axle at t (w.r1, w.v1), which axles are on the span and their
+    mode shapes and slopes."""
+    v = car.speed[b]
+    beta = deck.beta[b]
+    span = math.pi / beta
+    row = roads.rows[b]
+    for a in range(w.on.shape[0]):
+        xa = v * t - car.offset[b, a]
+        w.r1[a], w.v1[a] = hermite_flat(row, 1, roads.values, roads.slopes, xa)
+        w.v1[a] *= v
+        w.on[a] = step <= kx and 0.0 <= xa <= span
+        if w.on[a]:  # sin(j theta), cos(j theta) by the Chebyshev recurrence (kernel)
+            s1 = math.sin(beta * xa)
+            c1 = math.cos(beta * xa)
+            s_prev, c_prev, s_j, c_j = 0.0, 1.0, s1, c1
+            for j in range(w.shape.shape[1]):
+                w.shape[a, j] = s_j
+                w.slope[a, j] = (j + 1) * beta * c_j
+                s_prev, s_j = s_j, 2.0 * c1 * s_j - s_prev
+                c_prev, c_j = c_j, 2.0 * c1 * c_j - c_prev
+
+
+@njit(cache=True, inline="always")
+def _road_part(b, u, step, convective, car, ride, modes, w):
+    """One fine step of the road part: the ride (w.xr) and the deck it drives (w.qr), then
+    the first feedback term: the ride of that deck's motion under the axles (w.xc) and the
+    deck it drives (w.qc)."""
+    nk = modes.n_keep[u]
+    n = w.force_r.shape[0]
+    v = car.speed[b]
+    tr, hd = ride.transition[b], ride.hold[b]
+    kc, cc, contact = car.kc[b], car.cc[b], car.contact[b]
+    if step > 0:
+        _ride_step(tr, hd, w.xr, w.tmp, w.r0, w.v0, w.r1, w.v1)
+    _deck_forces(kc, cc, contact, w.xr, w.r1, w.v1, w.on, w.shape, w.force_r)
+    _deck_step(w.qr, w.el, w.w0, w.w1, w.gr0, w.gr1, modes.gmat[u], w.force_r, nk, step)
+    gs = modes.state[u]
+    for j in range(n):
+        w.eta_r[j] = _re_dot(gs, j, w.qr, nk)
+        w.eta_rd[j] = _re_dot(gs, n + j, w.qr, nk)
+    for a in range(w.on.shape[0]):
+        w.e1[a] = 0.0
+        w.ev1[a] = 0.0
+        if w.on[a]:
+            for j in range(n):
+                w.e1[a] += w.shape[a, j] * w.eta_r[j]
+                w.ev1[a] += w.shape[a, j] * w.eta_rd[j]
+                if convective:
+                    w.ev1[a] += v * w.slope[a, j] * w.eta_r[j]
+    if step > 0:
+        _ride_step(tr, hd, w.xc, w.tmp, w.e0, w.ev0, w.e1, w.ev1)
+    _deck_forces(kc, cc, contact, w.xc, w.e1, w.ev1, w.on, w.shape, w.force_c)
+    _deck_step(w.qc, w.el, w.w0, w.w1, w.gc0, w.gc1, modes.gmat[u], w.force_c, nk, step)
+    for a in range(w.on.shape[0]):
+        w.r0[a] = w.r1[a]
+        w.v0[a] = w.v1[a]
+        w.e0[a] = w.e1[a]
+        w.ev0[a] = w.ev1[a]
+
+
+@njit(cache=True, inline="always")
+def _smooth_at(b, t, i, coarse, w):
+    """The smooth state and its rate at t (w.sm, w.smd) by cubic Hermite between the
+    kernel's steps i and i + 1 (the left limit of the derivative at i + 1); returns the
+    interval, searched on from i."""
+    ht = coarse.t[b]
+    hs = coarse.state[b]
+    size = w.sm.shape[0]
+    last = coarse.n_on[b]
+    while i + 1 < last and ht[i + 1] <= t:
+        i += 1
+    t0 = ht[i]
+    dt = ht[i + 1] - t0
+    uu = (t - t0) / dt
+    for k in range(size):
+        m1 = hs[i + 1, 2 * size + k]
+        if math.isnan(m1):
+            m1 = hs[i + 1, size + k]
+        w.sm[k], w.smd[k] = _hermite(hs[i, k], hs[i, size + k], hs[i + 1, k], m1, dt, uu)
+    return i
+
+
+@njit(cache=True, inline="always")
+def _deck_outputs(b, u, t, lay, deck, modes, w, forced):
+    """Deck point and TMD stroke peaks at t: the road part (w.q, with the forces' direct
+    term when ``forced``) plus the smooth part (w.sm, w.smd)."""
+    nk = modes.n_keep[u]
+    n = lay.n
+    phi, phi_t = deck.phi_pts[b], deck.phi_t[b]
+    gd, gr, ga, gf = modes.disp[u], modes.rate[u], modes.acc[u], modes.force_acc[u]
+    for pt in range(lay.p):
+        disp = _re_dot(gd, pt, w.q, nk)
+        rate = _re_dot(gr, pt, w.q, nk)
+        acc = _re_dot(ga, pt, w.q, nk)
+        for j in range(n):
+            if forced:
+                acc += gf[pt, j] * (w.force_r[j] + w.force_c[j])
+            disp += phi[pt, j] * w.sm[j]
+            rate += phi[pt, j] * w.sm[n + j]
+            acc += phi[pt, j] * w.smd[n + j]
+        _track_smooth(lay.c_disp + pt, disp, rate, t, w.peak, w.prev_s, w.prev_t, w.count)
+        _track(lay.c_acc + pt, acc, t, w.peak, w.prev_s, w.prev_t, w.count)
+    for i in range(lay.m):
+        stroke = _re_dot(modes.stroke[u], i, w.q, nk) + w.sm[lay.z + i]
+        rate = _re_dot(modes.stroke_rate[u], i, w.q, nk) + w.sm[lay.zd + i]
+        for j in range(n):
+            stroke -= phi_t[i, j] * w.sm[j]
+            rate -= phi_t[i, j] * w.sm[n + j]
+        _track_smooth(lay.c_tmd + i, stroke, rate, t, w.peak, w.prev_s, w.prev_t, w.count)
+
+
+@njit(cache=True, inline="always")
+def _vehicle_outputs(b, u, t, lay, car, ride, modes, w):
+    """Body peaks and (on the crossing) suspension stroke peaks at t: both rides plus the
+    smooth part; the strokes ending on the contact see road + deck under their axle."""
+    d = lay.d
+    n = lay.n
+    _rate(ride.a[b], ride.b_disp[b], ride.b_rate[b], w.xr, w.r1, w.v1, w.xdot)
+    _rate(ride.a[b], ride.b_disp[b], ride.b_rate[b], w.xc, w.e1, w.ev1, w.xcdot)
+    for i in range(d):
+        w.vehicle[i] = w.xr[i] + w.xc[i] + w.sm[lay.q + i]
+        w.vehicle[d + i] = w.xr[d + i] + w.xc[d + i] + w.sm[lay.qd + i]
+        w.vehicle_acc[i] = w.xdot[d + i] + w.xcdot[d + i] + w.smd[lay.qd + i]
+    _track_bodies(lay, car.body_dofs, w, t)
+    nk = modes.n_keep[u]
+    for j in range(n):
+        w.eta[j] = w.sm[j] + _re_dot(modes.state[u], j, w.q, nk)
+    for s in range(lay.s):
+        y = 0.0
+        lo = 0.0
+        for i in range(d):
+            y += car.upper[b, s, i] * w.vehicle[i]
+            lo += car.lower[b, s, i] * w.vehicle[i]
+        if car.lower_is_contact[s]:
+            a = car.susp_axle[s]
+            lo = w.r1[a]
+            if w.on[a]:
+                for j in range(n):
+                    lo += w.shape[a, j] * w.eta[j]
+        _track(lay.c_stroke + s, y - lo, t, w.peak, w.prev_s, w.prev_t, w.count)
+
+
+@njit(cache=True, inline="always")
+def _crossing(b, lay, deck, car, convective, coarse, fine, ride, roads, modes, w):
+    """The fine grid from the entry to the last exit; at the exit the smooth run's state
+    joins the road part. Fills the trackers and the rms integrals."""
+    u = modes.index[b]
+    nk = modes.n_keep[u]
+    hb = fine.h[b]
+    kx = fine.to_exit[b]
+    last = coarse.n_on[b]
+    i_coarse = 0
+    for step in range(kx + 1):
+        t = step * hb
+        _road_inputs(b, t, kx, step, deck, car, roads, w)
+        _road_part(b, u, step, convective, car, ride, modes, w)
+        if step < kx:
+            i_coarse = _smooth_at(b, t, i_coarse, coarse, w)
+        else:  # the exit: the smooth run's state joins the road part, which carries on
+            for k in range(nk):
+                w.qc[k] += modes.q_exit[b, k]
+            for i in range(2 * lay.d):
+                w.xr[i] += coarse.state[b, last, lay.q + i]
+            w.sm[:] = 0.0
+            w.smd[:] = 0.0
+        for k in range(nk):
+            w.q[k] = w.qr[k] + w.qc[k]
+        _deck_outputs(b, u, t, lay, deck, modes, w, True)
+        _vehicle_outputs(b, u, t, lay, car, ride, modes, w)
+        for kb in range(lay.nbody):
+            sq = w.vehicle_acc[car.body_dofs[kb, 0]] ** 2
+            if step > 0:
+                w.rms[0, kb] += 0.5 * (w.rms[1, kb] + sq) * hb
+            w.rms[1, kb] = sq
+
+
+@njit(cache=True, inline="always")
+def _free_phase(b, lay, deck, car, fine, ride, roads, modes, w):
+    """After the last exit: the vehicle (both rides now one) rides the road on the fine
+    grid; the deck is free, its outputs at the kernel's free step, as a smooth run's."""
+    u = modes.index[b]
+    nk = modes.n_keep[u]
+    hb = fine.h[b]
+    v = car.speed[b]
+    d = lay.d
+    row = roads.rows[b]
+    tr, hd = ride.transition[b], ride.hold[b]
+    for i in range(2 * d):
+        w.xr[i] += w.xc[i]
+    stride = max(1, int(fine.dt_free[b] / hb))
+    since = 0
+    for step in range(fine.to_exit[b] + 1, fine.n_total[b] + 1):
+        t = step * hb
+        for a in range(w.on.shape[0]):
+            w.r1[a], w.v1[a] = hermite_flat(row, 1, roads.values, roads.slopes,
+                                            v * t - car.offset[b, a])
+            w.v1[a] *= v
+        _ride_step(tr, hd, w.xr, w.tmp, w.r0, w.v0, w.r1, w.v1)
+        for a in range(w.on.shape[0]):
+            w.r0[a] = w.r1[a]
+            w.v0[a] = w.v1[a]
+        _rate(ride.a[b], ride.b_disp[b], ride.b_rate[b], w.xr, w.r1, w.v1, w.xdot)
+        for i in range(d):
+            w.vehicle[i] = w.xr[i]
+            w.vehicle[d + i] = w.xr[d + i]
+            w.vehicle_acc[i] = w.xdot[d + i]
+        _track_bodies(lay, car.body_dofs, w, t)
+        since += 1
+        if since == stride or step == fine.n_total[b]:
+            for k in range(nk):
+                w.q[k] *= np.exp(modes.lam[u, k] * (since * hb))
+            since = 0
+            _deck_outputs(b, u, t, lay, deck, modes, w, False)
+
+
+@njit(cache=True, _nrt=False)
+def superpose(lay, deck, car, convective, coarse, fine, ride, roads, modes, out, w):
+    """Steps 2-4 of the module docstring for every scenario of a batch (numba).
+
+    The road part is the vehicle alone on the road (w.xr) with the deck it drives (w.qr),
+    plus the first feedback term: the vehicle alone riding w.qr's deck motion under its
+    axles (w.xc) with the deck that drives (w.qc); what is left out is w.qc's motion under
+    the axles, second order in the deck's compliance.
+
+    Parameters
+    ----------
+    lay, deck, car : the batch's kernel.Layout, kernel.Deck, kernel.Car
+    convective : the contact's convective term (v phi'(x) eta in the deck's rate)
+    coarse, fine, ride, roads, modes : :class:`Coarse`, :class:`Fine`, :class:`Ride`,
+        :class:`Roads`, :class:`Modes`
+    out : :class:`Outputs`, filled in place
+    w : :class:`Scratch`
+    """
+    for b in range(fine.h.shape[0]):
+        u = modes.index[b]
+        nk = modes.n_keep[u]
+        for k in range(nk):
+            w.el[k], w.w0[k], w.w1[k] = linear_hold(modes.lam[u, k], fine.h[b])
+            w.qr[k] = 0.0j
+            w.qc[k] = 0.0j
+        for i in range(2 * lay.d):
+            w.xr[i] = ride.start[b, i]
+            w.xc[i] = 0.0
+        w.e0[:] = 0.0
+        w.ev0[:] = 0.0
+        w.sm[:] = 0.0
+        w.peak[:] = 0.0
+        w.count[:] = 0
+        w.rms[:, :] = 0.0
+        _crossing(b, lay, deck, car, convective, coarse, fine, ride, roads, modes, w)
+        _free_phase(b, lay, deck, car, fine, ride, roads, modes, w)
+        for c in range(lay.n_channels):
+            out.peaks[b, c] = w.peak[c]
+        for kb in range(lay.nbody):
+            out.rms[b, kb] = math.sqrt(w.rms[0, kb] / (fine.to_exit[b] * fine.h[b]))
+        for i in range(2 * lay.n + 2 * lay.m):
+            at = i if i < 2 * lay.n else i + 2 * lay.d
+            out.final[b, at] = _re_dot(modes.state[u], i, w.q, nk)
+        for i in range(2 * lay.d):
+            out.final[b, lay.q + i] = w.xr[i]
+        for i in range(lay.s):
+            out.final[b, lay.ua + i] = 0.0
