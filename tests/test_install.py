@@ -119,7 +119,9 @@ def test_sweep_and_report_from_a_fresh_venv(installed, tmp_path):
     import xarray as xr
 
     bin_dir, env, _ = installed
-    out = _run([bin_dir / "vbi-sweep", "sweep=smoke", "sweep.progress=false"], tmp_path, env)
+    # one worker process: the install is the subject, not the parallel run
+    out = _run([bin_dir / "vbi-sweep", "sweep=smoke", "sweep.progress=false",
+                "cluster.n_workers=1"], tmp_path, env)
     assert out.returncode == 0, out.stderr
     assert out.stdout.splitlines()[0] == "vbi-sweep: 40 scenarios: 40 done, 0 failed, 0 pending"
     store = tmp_path / "results" / "sweep.zarr"
