@@ -18,6 +18,7 @@ import pytest
 
 @pytest.fixture(scope="session")
 def _threaded_client():
+    """One in-process Dask client (a scheduler and a worker of two threads) for the session."""
     from distributed import Client
 
     with Client(processes=False, n_workers=1, threads_per_worker=2, dashboard_address=None,
@@ -27,7 +28,13 @@ def _threaded_client():
 
 @pytest.fixture
 def in_process_cluster(_threaded_client, monkeypatch):
-    """Make ``cluster=local`` use the session's in-process client (not closed after use)."""
+    """Make ``cluster=local`` use the session's in-process client (not closed after use).
+
+    Parameters
+    ----------
+    _threaded_client : the session's ``distributed.Client``
+    monkeypatch : pytest's, to replace :func:`vbi.sweep.cluster.client_for` for one test
+    """
     from vbi.sweep import cluster
 
     real = cluster.client_for
