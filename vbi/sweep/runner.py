@@ -430,8 +430,14 @@ def run_with_cluster(plan: Plan, found: Mapping[str, Any] | None, config: Mappin
     cluster_cfg : the checked ``cluster`` section (:func:`vbi.sweep.cluster.check`)
     check : what :func:`check_store` found in a resumed store (None for a new one)
     """
+    import distributed  # noqa: F401  (see below)
+
     from vbi.sweep import cluster as clusters
 
+    # distributed is imported above, in this thread, before the template thread imports
+    # xarray: two threads importing dask at once can be handed a half-initialised module
+    # ("cannot import name 'import_required' from partially initialized module
+    # 'dask.utils'"), seen once in a vbi-sweep run of the test suite
     where = locate(plan.store["path"])
     path = Path(where.root).absolute()
     new_store = found is None and not where.exists()
