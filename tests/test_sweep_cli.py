@@ -33,19 +33,21 @@ def workdir(tmp_path, monkeypatch):
     return tmp_path
 
 
-def test_default_sweep_runs_to_completion(tmp_path):
-    """`vbi-sweep` with no arguments, as the README says, in an empty directory."""
-    out = subprocess.run([str(SWEEP)], cwd=tmp_path, capture_output=True, text=True, timeout=600)
-    assert out.returncode == 0, out.stderr
-    lines = out.stdout.splitlines()
+def test_default_sweep_runs_to_completion(workdir, capsys):
+    """`vbi-sweep` with no arguments, as the README says, in an empty directory (its main()
+    in this process: the console script itself is run in test_bad_config_in_a_real_process
+    and tests/test_install.py)."""
+    assert main([]) == 0
+    out = capsys.readouterr()
+    lines = out.out.splitlines()
     assert lines[0] == "vbi-sweep: 1536 scenarios: 1536 done, 0 failed, 0 pending"
     assert "scenarios/s" in lines[1] and lines[2] == "vbi-sweep: store results/sweep.zarr"
-    assert "Traceback" not in out.stderr
-    ds = xr.open_zarr(tmp_path / "results" / "sweep.zarr", consolidated=True)
+    assert "Traceback" not in out.err
+    ds = xr.open_zarr(workdir / "results" / "sweep.zarr", consolidated=True)
     assert ds["daf"].dims == ("speed", "n_modes", "tmd", "controller")
     assert (ds["status"].values == 1).all()
     assert np.isfinite(ds["daf"].values).all()
-    assert not (tmp_path / "outputs").exists()
+    assert not (workdir / "outputs").exists()
 
 
 @pytest.mark.parametrize(("args", "start"), [
@@ -131,7 +133,7 @@ def test_a_valid_value_an_axis_replaces_draws_a_warning(workdir, capsys):
     assert listing(workdir) == []
 
 
-def test_a_mismatching_store_is_refused_untouched(workdir, capsys):
+def test_a_mismatching_store_is_refused_untouched(workdir, capsys, in_process_cluster):
     assert main(["sweep=smoke", "sweep.axes.vehicle.speed=[60,90]", "sweep.axes.tmd=[none]",
                  "sweep.axes.bridge.n_modes=[1]", "sweep.progress=false"]) == 0
     capsys.readouterr()
@@ -147,7 +149,8 @@ def test_a_mismatching_store_is_refused_untouched(workdir, capsys):
     assert {p: p.stat().st_mtime_ns for p in store.rglob("*")} == before
 
 
-def test_overwrite_with_an_unreachable_cluster_keeps_the_store(workdir, capsys):
+def test_overwrite_with_an_unreachable_cluster_keeps_the_store(workdir, capsys,
+                                                              in_process_cluster):
     # a new store's template is written while the cluster starts; an existing store is
     # replaced only once the cluster is up
     small = ["sweep=smoke", "sweep.axes.vehicle.speed=[60,90]", "sweep.axes.tmd=[none]",
@@ -253,7 +256,7 @@ def test_a_users_option_on_the_command_line_and_as_an_axis_value(my_conf, capsys
     assert not (my_conf.parent / "results").exists()
 
 
-def test_a_users_sweep_yaml_in_their_own_folder_runs(my_conf, capsys):
+def test_a_users_sweep_yaml_in_their_own_folder_runs(my_conf, capsys, in_process_cluster):
     """The README's example: a sweep file in the user's folder, the package untouched."""
     assert main(["-cd", "my_conf", "sweep=my_sweep", "store.path=my.zarr"]) == 0
     assert capsys.readouterr().out.splitlines()[0] == \
