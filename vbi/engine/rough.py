@@ -44,6 +44,7 @@ from vbi.engine import kernel
 from vbi.engine.assemble import assemble
 from vbi.engine.free import free_propagators
 from vbi.engine.kernel import _track, _track_smooth
+from vbi.engine.moving_force import _re as _re_dot
 from vbi.engine.moving_force import held_force_structures, linear_hold
 from vbi.engine.ride import (
     hermite_flat,
@@ -368,15 +369,6 @@ def _hermite(y0, m0, y1, m1, dt, u):
     rate = ((6.0 * u2 - 6.0 * u) * y0 + (3.0 * u2 - 4.0 * u + 1.0) * dt * m0
             + (-6.0 * u2 + 6.0 * u) * y1 + (3.0 * u2 - 2.0 * u) * dt * m1) / dt
     return value, rate
-
-
-@njit(cache=True, inline="always")
-def _re_dot(g, r, q, nk):
-    """Re(sum_k g[r, k] q_k)."""
-    acc = 0.0
-    for k in range(nk):
-        acc += g[r, k].real * q[k].real - g[r, k].imag * q[k].imag
-    return acc
 
 
 @njit(cache=True, inline="always")
