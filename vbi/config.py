@@ -301,12 +301,12 @@ def _build_vehicle(section: Mapping[str, Any]) -> Vehicle:
             None if wheel is None else Wheel(wheel["mass"], wheel["stiffness"],
                                              wheel["damping"], where=f"{key}.wheel")))
     bodies = tuple(Body(b["mass"], tuple(b["axles"]), b["position"], b["pitch_inertia"],
-                        tuple(b.get("bodies") or ()), _secondary(b.get("suspension"), i))
+                        tuple(b.get("bodies") or ()), _secondary_suspension(b.get("suspension"), i))
                    for i, b in enumerate(section["bodies"]))
     return Vehicle(model, section["speed"], tuple(axles), bodies)
 
 
-def _secondary(given: Mapping[str, Any] | None, b: int) -> Suspension | None:
+def _secondary_suspension(given: Mapping[str, Any] | None, b: int) -> Suspension | None:
     """The secondary Suspension of body b (None for a body on axles)."""
     if given is None:
         return None

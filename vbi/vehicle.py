@@ -129,6 +129,11 @@ class Body:
     def has_pitch(self) -> bool:
         return self.pitch_inertia is not None
 
+    @property
+    def on_bodies(self) -> bool:
+        """Whether it is given as a body on bodies (supports or a secondary suspension)."""
+        return bool(self.bodies) or self.suspension is not None
+
 
 #: the paper's quarter car (vbi/conf/vehicle/quarter_car.yaml): the defaults below read it
 _PAPER_CAR = option("vehicle", "quarter_car")
@@ -333,7 +338,7 @@ def _check(v: Vehicle) -> None:
     for b, body in enumerate(v.bodies):
         key = f"vehicle.bodies[{b}]"
         check_number(f"{key}.mass", body.mass, unit=" [kg]")
-        if body.bodies or body.suspension is not None:
+        if body.on_bodies:
             continue  # checked below, once every body on axles is
         if not body.axles:
             raise ConfigError(f"{key}.axles", list(body.axles), "a body needs at least one axle")
@@ -351,7 +356,7 @@ def _check(v: Vehicle) -> None:
             held[a] = b
         _check_pitch(key, body, {float(v.axles[a].offset) for a in body.axles}, "axles")
     for b, body in enumerate(v.bodies):
-        if body.bodies or body.suspension is not None:
+        if body.on_bodies:
             _check_on_bodies(v, b)
     for i, axle in enumerate(v.axles):
         if axle.suspension is not None and i not in held:
@@ -423,9 +428,15 @@ def _secondary(v: Vehicle, body_dofs: np.ndarray, d: int) -> tuple[np.ndarray, n
             if body_dofs[b, 1] >= 0:
                 g[body_dofs[b, 1]] = _centre(v, s) - _centre(v, b)
             g[body_dofs[s, 0]] -= 1.0
-            k_int += body.suspension.stiffness * np.outer(g, g)
-            c_int += body.suspension.damping * np.outer(g, g)
+            _add_element(k_int, c_int, g, body.suspension)
     return k_int, c_int
+
+
+def _add_element(k_int: np.ndarray, c_int: np.ndarray, g: np.ndarray,
+                 element: Suspension) -> None:
+    """Add a spring-damper acting on the relative displacement g . q to K and C."""
+    k_int += element.stiffness * np.outer(g, g)
+    c_int += element.damping * np.outer(g, g)
 
 
 def _matrices(v: Vehicle) -> VehicleMatrices:
@@ -499,9 +510,7 @@ def _couplings(v: Vehicle, point: dict[int, np.ndarray], wheel_dof: dict[int, in
         else:
             w = np.zeros(d)
             w[wheel_dof[i]] = 1.0
-            g = point[i] - w
-            k_int += s.stiffness * np.outer(g, g)
-            c_int += s.damping * np.outer(g, g)
+            _add_element(k_int, c_int, point[i] - w, s)
             kc[i], cc[i] = axle.wheel.stiffness, axle.wheel.damping
             contact[i] = w
             susp["lower"].append(w)
