@@ -133,12 +133,26 @@ def hermite_in(x0: float, dx: float, period: float, first: int, n: int, values: 
     j1 = j + 1 if j + 1 < n else 0
     p0, p1 = values[first + j], values[first + j1]
     m0, m1 = slopes[first + j] * dx, slopes[first + j1] * dx
+    r, dr = hermite_unit(p0, m0, p1, m1, t)
+    return r, dr / dx
+
+
+@numba.njit(cache=True, inline="always")
+def hermite_unit(y0: float, m0: float, y1: float, m1: float, t: float) -> tuple[float, float]:
+    """Cubic Hermite on one interval at t in [0, 1] (numba): value and derivative by t.
+
+    Parameters
+    ----------
+    y0, y1 : the end values
+    m0, m1 : the end derivatives by t (the interval's length times the slopes)
+    t : position in the interval [1]
+    """
     t2 = t * t
     t3 = t2 * t
-    r = (2 * t3 - 3 * t2 + 1) * p0 + (t3 - 2 * t2 + t) * m0 + (-2 * t3 + 3 * t2) * p1 \
+    r = (2 * t3 - 3 * t2 + 1) * y0 + (t3 - 2 * t2 + t) * m0 + (-2 * t3 + 3 * t2) * y1 \
         + (t3 - t2) * m1
-    dr = ((6 * t2 - 6 * t) * p0 + (3 * t2 - 4 * t + 1) * m0 + (-6 * t2 + 6 * t) * p1
-          + (3 * t2 - 2 * t) * m1) / dx
+    dr = ((6 * t2 - 6 * t) * y0 + (3 * t2 - 4 * t + 1) * m0 + (-6 * t2 + 6 * t) * y1
+          + (3 * t2 - 2 * t) * m1)
     return r, dr
 
 

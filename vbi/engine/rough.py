@@ -54,7 +54,7 @@ from vbi.engine.ride import (
     stationary_state,
 )
 from vbi.engine.scenario import Scenario
-from vbi.road import Smooth
+from vbi.road import Smooth, hermite_unit
 
 #: ride propagators by (vehicle matrices, step): a speed x seed sweep shares them
 _PROPAGATORS: dict[tuple, tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]] = {}
@@ -360,18 +360,6 @@ def scratch(lay, kmax: int) -> Scratch:
 
 
 @njit(cache=True, inline="always")
-def _hermite(y0, m0, y1, m1, dt, u):
-    """Cubic Hermite value and time derivative at u in [0, 1] of a step of dt [s]."""
-    u2 = u * u
-    u3 = u2 * u
-    value = ((2.0 * u3 - 3.0 * u2 + 1.0) * y0 + (u3 - 2.0 * u2 + u) * dt * m0
-             + (-2.0 * u3 + 3.0 * u2) * y1 + (u3 - u2) * dt * m1)
-    rate = ((6.0 * u2 - 6.0 * u) * y0 + (3.0 * u2 - 4.0 * u + 1.0) * dt * m0
-            + (-6.0 * u2 + 6.0 * u) * y1 + (3.0 * u2 - 2.0 * u) * dt * m1) / dt
-    return value, rate
-
-
-@njit(cache=True, inline="always")
 def _ride_step(transition, hold, x, tmp, u0, du0, u1, du1):
     """x <- one exact ride step (vbi.engine.ride) with inputs u [m], du [m/s] under each axle
     at the step's ends; ``tmp`` (2D,) is overwritten."""
@@ -534,7 +522,8 @@ def _smooth_at(b, t, i, coarse, w):
         m1 = hs[i + 1, 2 * size + k]
         if math.isnan(m1):
             m1 = hs[i + 1, size + k]
-        w.sm[k], w.smd[k] = _hermite(hs[i, k], hs[i, size + k], hs[i + 1, k], m1, dt, uu)
+        value, rate = hermite_unit(hs[i, k], dt * hs[i, size + k], hs[i + 1, k], dt * m1, uu)
+        w.sm[k], w.smd[k] = value, rate / dt
     return i
 
 
