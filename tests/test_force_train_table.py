@@ -1,7 +1,9 @@
 """The exact moving-force solver gives bit-identical results across the refactoring of
 issue 14 (grouped kernel arguments, shorter functions): every output of a fixed set of
 force-train scenarios equals, exactly (``==`` on the float64 values), the table written by
-the solver of main at 24874fb before the change (tests/data/force_train_table.json).
+the solver of main at 24874fb before the change (tests/data/force_train_table.json); the
+cases with TMDs, whose eigenbasis comes from LAPACK, to 1e-12 (its last bits depend on the
+CPU: ``EIGEN_CASE``).
 
 The set: HSLM-A1 and HSLM-A3 on the 20 m railway deck of docs/railway.md (3 modes,
 zeta 1 %), three speeds (one at the A1 resonance f_1 D), without TMDs and with two TMDs
@@ -91,10 +93,26 @@ def test_stored_table_covers_every_case():
     assert "deck_disp" in stored["hslm_a1/two/n3/None"]
 
 
+#: cases whose deck + TMDs take LAPACK's non-symmetric eigen-solver (numpy.linalg.eig):
+#: its last bits follow the CPU's code path (1.8e-13 of an output's largest value between
+#: two machines of this workplace, the table's and an AMD EPYC's), so they are held to
+#: 1e-12 of it; the cases without TMDs stay exact
+EIGEN_CASE = "/two/"
+EIGEN_RTOL = 1e-12
+
+
+def _differs(name: str, now: list[str], stored: list[str]) -> bool:
+    if EIGEN_CASE not in name:
+        return now != stored
+    a, b = np.array(now, dtype=float), np.array(stored, dtype=float)
+    scale = np.abs(b).max() if b.size else 0.0
+    return a.shape != b.shape or bool(np.any(np.abs(a - b) > EIGEN_RTOL * scale))
+
+
 def test_outputs_are_bit_identical_to_the_stored_table(table_now):
     stored = json.loads(TABLE.read_text())
     bad = [f"{name} {key}" for name, row in stored.items() for key, values in row.items()
-           if table_now[name][key] != values]
+           if _differs(name, table_now[name][key], values)]
     assert not bad, "differ from the stored table: " + ", ".join(bad[:20])
 
 

@@ -33,6 +33,7 @@ import pytest
 from scipy.integrate import solve_ivp
 
 from vbi.config import scenario_from_config
+from vbi.engine import ride as ride_module
 from vbi.engine.reference import reference_solve
 from vbi.engine.ride import (
     ride,
@@ -200,6 +201,57 @@ def test_compiled_ride_equals_the_numpy_one():
     got = ride_table(prop.transition, prop.hold, start, rows[0], values, slopes,
                      vehicle.speed, vehicle.offsets, -50.0, prop.step, 400)
     np.testing.assert_allclose(got, want, rtol=1e-12, atol=1e-12 * np.abs(want).max())
+
+
+@pytest.mark.parametrize("x_first", [0.0, -37.3])
+def test_stationary_state_equals_the_direct_solve(x_first):
+    """The eigenbasis sum (phase factors by recurrence) against one linear solve per
+    component, x = Re sum_k (i w_k - A)^-1 (B0 + i w_k B1) u_k, for a two-axle car."""
+    vehicle = scenario_from_config({"vehicle": HALF_CAR}).vehicle
+    road = ISO8608("C", seed=4)
+    system = ride_system(vehicle.matrices)
+    n, amplitude, phase = road.harmonics()
+    omega = 2.0 * math.pi * n * vehicle.speed
+    x_axles = x_first - np.asarray(vehicle.offsets)
+    u = amplitude[:, None] * np.exp(1j * (2.0 * math.pi * n[:, None] * x_axles + phase[:, None]))
+    forcing = np.einsum("ia,ka->ki", system.b_disp, u) \
+        + 1j * omega[:, None] * np.einsum("ia,ka->ki", system.b_rate, u)
+    size = system.a.shape[0]
+    lhs = 1j * omega[:, None, None] * np.eye(size) - system.a
+    want = np.linalg.solve(lhs, forcing[:, :, None])[:, :, 0].sum(axis=0).real
+    got = stationary_state(vehicle.matrices, vehicle.offsets, road, vehicle.speed, x_first)
+    np.testing.assert_allclose(got, want, rtol=0.0, atol=1e-10 * np.abs(want).max())
+
+
+def test_the_table_pool_keeps_each_batchs_tables_intact():
+    """Road tables copied once into the process's pool: a batch reads each of its tables at
+    its row, also after the pool has grown and after it has dropped other batches' tables."""
+    pool = ride_module._TablePool(limit=3 * 65_536)
+    roads = [ISO8608("C", seed=s) for s in range(5)]
+    for batch in ([0, 1], [1, 2], [3, 4, 0], [2]):
+        tables = {id(roads[i].periodic_table()): roads[i].periodic_table() for i in batch}
+        start = pool.place(tables)
+        for key, table in tables.items():
+            size = table.values.size
+            np.testing.assert_array_equal(pool.values[start[key]:start[key] + size],
+                                          table.values)
+            np.testing.assert_array_equal(pool.slopes[start[key]:start[key] + size],
+                                          table.slopes)
+    assert pool.used <= pool.values.size
+    assert len(pool.where) <= 3  # over its limit the pool kept only what a batch asked for
+
+
+def test_road_tables_rows_point_into_the_pool():
+    roads = [ISO8608("B", seed=9), Smooth(), Harmonic(0.01, 7.0), ISO8608("B", seed=9)]
+    rows, values, slopes = road_tables(roads)
+    assert not rows[1].any()
+    np.testing.assert_array_equal(rows[0], rows[3])  # one road, one table
+    for b in (0, 2):
+        table = roads[b].periodic_table()
+        start, size = int(rows[b, 4]), int(rows[b, 5])
+        assert size == table.values.size and rows[b, 2] == table.dx
+        np.testing.assert_array_equal(values[start:start + size], table.values)
+        np.testing.assert_array_equal(slopes[start:start + size], table.slopes)
 
 
 @SLOW

@@ -9,7 +9,8 @@ the smooth-road run + the vehicle alone on the road + the deck driven by that ri
   (solver.dt 2e-4 s) with TMDs on the deck: every peak channel (deck points, bodies,
   strokes), the rms and the DAF within 1e-4 (measured 1.1e-5), the TMD strokes within
   1e-3 (measured 2.4e-4: after the exit the superposition samples the deck at the
-  kernel's free step);
+  kernel's free step); the final states, both at the end of the free phase, within 1e-4 of
+  each state's largest value;
 - run_batch sends a passive vehicle on a rough road to the superposition and an active
   controller to the kernel (which rides the road in its step).
 """
@@ -69,9 +70,12 @@ def test_superposition_against_the_road_in_the_rk4_step():
         "bridge": {"n_modes": 2}, "vehicle": {"speed": v}, "tmd": {"devices": PAPER_TMD_DEVICES},
         "road": {"kind": "iso8608", "class": "C", "seed": 5, "band": [0.011, 1.0],
                  "approach": 10.0},
-        "solver": {"dt": 2e-4, "free_vibration": 0.3}}) for v in (30.0, 80.0)]
+        "solver": {"dt": 2e-4, "free_vibration": 0.30013}}) for v in (30.0, 80.0)]
     points = (0.25, 0.5)
     new, old = run_rough(scenarios, points), run_kernel(scenarios, points=points)
+    # both end when the free phase does (0.30013 s is no whole number of fine steps)
+    gap = np.abs(new.final_state - old.final_state)
+    assert (gap <= 1e-4 * np.abs(old.final_state).max(axis=0)).all(), gap
     for name, value in old.peaks.items():
         assert new.peaks[name] == pytest.approx(value, rel=1e-4, abs=1e-12), name
     for name in ("deck_disp_max", "deck_acc_max"):

@@ -24,14 +24,16 @@ road is generated from (:func:`stationary_state`).
 
 from __future__ import annotations
 
+import functools
 import math
+import threading
 from dataclasses import dataclass
 
 import numba
 import numpy as np
 from scipy.linalg import expm
 
-from vbi.road import hermite_in
+from vbi.road import TABLE_CACHE, hermite_in
 from vbi.vehicle import VehicleMatrices
 
 #: Columns of a scenario's road row in the kernel: on (0/1), x0 [m], dx [m], period [m],
@@ -249,36 +251,118 @@ def hermite_flat(row: np.ndarray, at: int, values: np.ndarray, slopes: np.ndarra
                       values, slopes, x)
 
 
+class _TablePool:
+    """The distinct road tables a process rides, end to end in two arrays it keeps.
+
+    A batch's kernel reads its tables from one pair of arrays; concatenating every table
+    of every batch anew (1 MB per default-band road) cost more than the stationary starts.
+    Each table is copied in once, the first time a batch rides it; when the pool would
+    outgrow ``limit`` points it keeps only the tables of the batch asking. Arrays already
+    handed out are never written where they hold a table, so a kernel running in another
+    thread keeps reading valid data.
+    """
+
+    def __init__(self, limit: int) -> None:
+        self.limit = limit
+        self.values = np.zeros(0)
+        self.slopes = np.zeros(0)
+        self.where: dict[int, tuple[int, object]] = {}  # id(table) -> (start, table)
+        self.used = 0
+        self.lock = threading.Lock()
+
+    def place(self, tables: dict[int, object]) -> dict[int, int]:
+        """Start index of each table (keyed by id) in :attr:`values` / :attr:`slopes`."""
+        with self.lock:
+            missing = [key for key in tables if key not in self.where]
+            need = sum(tables[key].values.size for key in missing)
+            if self.used + need > self.values.size:
+                self._compact(tables, need)
+            for key in missing:
+                table = tables[key]
+                size = table.values.size
+                self.values[self.used:self.used + size] = table.values
+                self.slopes[self.used:self.used + size] = table.slopes
+                self.where[key] = (self.used, table)  # the reference keeps the id unique
+                self.used += size
+            return {key: self.where[key][0] for key in tables}
+
+    def _compact(self, tables: dict[int, object], need: int) -> None:
+        """New arrays with room for ``need`` more points (doubling up to the limit): every
+        table kept while they fit in the limit, else only those of ``tables``."""
+        keep = {k: v for k, v in self.where.items()
+                if k in tables or self.used + need <= self.limit}
+        live = sum(table.values.size for _, table in keep.values())
+        capacity = max(live + need, min(self.limit, 2 * (live + need)))
+        values, slopes = np.zeros(capacity), np.zeros(capacity)
+        self.where, self.used = {}, 0
+        for key, (start, table) in keep.items():
+            size = table.values.size
+            values[self.used:self.used + size] = self.values[start:start + size]
+            slopes[self.used:self.used + size] = self.slopes[start:start + size]
+            self.where[key] = (self.used, table)
+            self.used += size
+        self.values, self.slopes = values, slopes
+
+
+#: the tables of this process (64 default-band roads before it keeps only a batch's)
+_TABLES = _TablePool(limit=64 * 65_536)
+
+
 def road_tables(roads: list) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Kernel inputs of a batch's roads: rows (B, ROAD_FIELDS) and the distinct tables end to
-    end (values [m], slopes [1]); a smooth road's row is all zeros.
+    """Kernel inputs of a batch's roads: rows (B, ROAD_FIELDS) and the tables end to end
+    (values [m], slopes [1], the process's pool of tables); a smooth road's row is all
+    zeros.
 
     Parameters
     ----------
     roads : each scenario's profile (vbi.road)
     """
     rows = np.zeros((len(roads), ROAD_FIELDS))
-    values: list[np.ndarray] = []
-    slopes: list[np.ndarray] = []
-    where: dict[int, tuple[int, int]] = {}
-    first = 0
-    tables = {}
-    for b, road in enumerate(roads):
-        if road.kind == "smooth":
-            continue
-        table = road.periodic_table()
-        key = id(table)
-        tables[key] = table  # keep it alive while its id is a key
-        if key not in where:
-            where[key] = (first, table.values.size)
-            values.append(table.values)
-            slopes.append(table.slopes)
-            first += table.values.size
-        start, size = where[key]
-        rows[b] = (1.0, table.x0, table.dx, table.period, start, size)
-    if not values:
+    ridden = {b: road.periodic_table() for b, road in enumerate(roads) if road.kind != "smooth"}
+    if not ridden:
         return rows, np.zeros(2), np.zeros(2)
-    return rows, np.concatenate(values), np.concatenate(slopes)
+    start = _TABLES.place({id(table): table for table in ridden.values()})
+    for b, table in ridden.items():
+        rows[b] = (1.0, table.x0, table.dx, table.period, start[id(table)], table.values.size)
+    return rows, _TABLES.values, _TABLES.slopes
+
+
+#: the vehicle's ride system and its eigenbasis by its matrices: a sweep shares a vehicle
+_EIGEN: dict[bytes, tuple] = {}
+_EIGEN_CACHE = 1024
+
+
+def ride_eigen(matrices: VehicleMatrices) -> tuple[RideSystem, np.ndarray, np.ndarray,
+                                                    np.ndarray, np.ndarray]:
+    """(system, eigenvalues, eigenvectors, B0 and B1 in the eigenbasis) of the vehicle alone
+    on the road (:func:`ride_system`), cached per process by the matrices' values.
+
+    Parameters
+    ----------
+    matrices : the vehicle's linear form (vbi.vehicle.VehicleMatrices)
+    """
+    parts = (matrices.mass, matrices.stiffness, matrices.damping, matrices.contact_stiffness,
+             matrices.contact_damping, matrices.contact)
+    key = repr([a.shape for a in parts]).encode() + b"".join(
+        np.ascontiguousarray(a, dtype=float).tobytes() for a in parts)
+    hit = _EIGEN.get(key)
+    if hit is None:
+        system = ride_system(matrices)
+        lam, vec = np.linalg.eig(system.a)
+        hit = (system, lam, vec, np.linalg.solve(vec, system.b_disp),
+               np.linalg.solve(vec, system.b_rate))
+        if len(_EIGEN) >= _EIGEN_CACHE:
+            _EIGEN.clear()
+        _EIGEN[key] = hit
+    return hit
+
+
+@functools.lru_cache(maxsize=TABLE_CACHE)
+def _complex_components(road) -> tuple[np.ndarray, np.ndarray, bool]:
+    """(n [cycle/m], A e^{i phase} [m], whether n is evenly spaced) of a road's harmonics."""
+    n, amplitude, phase = road.harmonics()
+    even = n.size > 2 and bool(np.allclose(np.diff(n), n[1] - n[0], rtol=1e-12, atol=0.0))
+    return np.ascontiguousarray(n), amplitude * np.exp(1j * phase), even
 
 
 def stationary_state(matrices: VehicleMatrices, offsets: np.ndarray, road, speed: float,
@@ -296,44 +380,65 @@ def stationary_state(matrices: VehicleMatrices, offsets: np.ndarray, road, speed
     x_first : position of the first axle [m]
     """
     d = matrices.n_dofs
-    n, amplitude, phase = road.harmonics()
+    n, components, even = _complex_components(road)
     if d == 0 or n.size == 0:
         return np.zeros(2 * d)
-    system = ride_system(matrices)
     # x = Re sum_k (i w_k - A)^-1 (B0 + i w_k B1) u_k, in A's eigenbasis: one division per
     # component and state instead of one solve per component (a damped A is diagonalisable)
-    lam, vec = np.linalg.eig(system.a)
-    w_disp = np.linalg.solve(vec, system.b_disp)
-    w_rate = np.linalg.solve(vec, system.b_rate)
+    _, lam, vec, w_disp, w_rate = ride_eigen(matrices)
     x_axles = x_first - np.asarray(offsets, dtype=float)
-    modal = _stationary_sum(n, amplitude, phase, speed, x_axles, w_disp, w_rate, lam)
+    modal = _stationary_sum(n, components, even, speed, x_axles, w_disp, w_rate, lam)
     return (vec @ modal).real
 
 
+#: components between exact re-anchorings of the phase recurrence of _stationary_sum
+_ANCHOR = 64
+
+
 @numba.njit(cache=True)
-def _stationary_sum(n: np.ndarray, amplitude: np.ndarray, phase: np.ndarray, speed: float,
+def _stationary_sum(n: np.ndarray, components: np.ndarray, even: bool, speed: float,
                     x_axles: np.ndarray, w_disp: np.ndarray, w_rate: np.ndarray,
                     lam: np.ndarray) -> np.ndarray:
     """sum_k (i w_k - lam)^-1 (W0 + i w_k W1) u_k in the eigenbasis (numba: K components).
 
     Parameters
     ----------
-    n, amplitude, phase : the road's components (K,) [cycle/m], [m], [rad]
+    n, components : the road's components (K,) [cycle/m] and A e^{i phase} [m]
+    even : n evenly spaced: the phase factors e^{2 pi i n_k x} by recurrence (re-anchored
+        every _ANCHOR components) instead of a cosine and a sine each
     speed : vehicle speed v [m/s]
     x_axles : the axles' positions (A,) [m]
     w_disp, w_rate : B0 and B1 in the eigenbasis (2D, A)
     lam : eigenvalues of A (2D,) [1/s]
     """
     out = np.zeros(lam.size, dtype=np.complex128)
-    u = np.empty(x_axles.size, dtype=np.complex128)
+    na = x_axles.size
+    u = np.empty(na, dtype=np.complex128)
+    factor = np.ones(na, dtype=np.complex128)
+    rotate = np.ones(na, dtype=np.complex128)
+    dn = n[1] - n[0] if even else 0.0
+    for a in range(na):
+        theta = 2.0 * math.pi * dn * x_axles[a]
+        rotate[a] = complex(math.cos(theta), math.sin(theta))
     for k in range(n.size):
         omega = 2.0 * math.pi * n[k] * speed
-        for a in range(x_axles.size):
-            theta = 2.0 * math.pi * n[k] * x_axles[a] + phase[k]
-            u[a] = amplitude[k] * complex(math.cos(theta), math.sin(theta))
+        for a in range(na):
+            if x_axles[a] == 0.0:
+                u[a] = components[k]
+                continue
+            if not even or k % _ANCHOR == 0:
+                theta = 2.0 * math.pi * n[k] * x_axles[a]
+                factor[a] = complex(math.cos(theta), math.sin(theta))
+            else:
+                factor[a] *= rotate[a]
+            u[a] = components[k] * factor[a]
         for j in range(lam.size):
             acc = 0j
-            for a in range(x_axles.size):
+            for a in range(na):
                 acc += (w_disp[j, a] + 1j * omega * w_rate[j, a]) * u[a]
-            out[j] += acc / (1j * omega - lam[j])
+            # acc / (i omega - lam), the division by its conjugate over |.|^2
+            re = -lam[j].real
+            im = omega - lam[j].imag
+            scale = 1.0 / (re * re + im * im)
+            out[j] += acc * complex(re * scale, -im * scale)
     return out

@@ -48,8 +48,8 @@ from vbi.engine.moving_force import _re as _re_dot
 from vbi.engine.moving_force import held_force_structures, linear_hold
 from vbi.engine.ride import (
     hermite_flat,
+    ride_eigen,
     ride_propagator,
-    ride_system,
     road_tables,
     stationary_state,
 )
@@ -111,7 +111,7 @@ def run_rough(scenarios: Sequence[Scenario], points: Sequence[float] = (0.5,)):
                            st.kernel()._replace(n_free=no_free), free, out)
     roads, values, slopes = road_tables([s.road for s in scenarios])
     grid = fine_grid(st, roads[:, 2], asm.car.speed)
-    ride_arrays = _ride_arrays(scenarios, grid[0])
+    ride_arrays = _ride_arrays(scenarios, grid[0], grid[3])
     # the smooth exit state in the deck's eigenbasis, joined to the road part at the exit
     n_on = st.n_on.astype(np.int64)
     exit_state = out.hist_state[np.arange(nb), n_on, :lay.size]
@@ -128,8 +128,8 @@ def run_rough(scenarios: Sequence[Scenario], points: Sequence[float] = (0.5,)):
 
 def fine_grid(steps, dx: np.ndarray, speed: np.ndarray) -> tuple[np.ndarray, ...]:
     """The fine grid of each scenario: one step per road table cell (dx / v), never longer
-    than the smooth run's steps, a whole number of steps to the last exit, the same step in
-    the free phase (which then lasts up to one step longer than asked).
+    than the smooth run's steps, a whole number of steps to the last exit; in the free
+    phase a whole number of steps no longer than that, ending with the kernel's free phase.
 
     Parameters
     ----------
@@ -139,34 +139,38 @@ def fine_grid(steps, dx: np.ndarray, speed: np.ndarray) -> tuple[np.ndarray, ...
 
     Returns
     -------
-    (h [s], exit steps, total steps), each (B,)
+    (h [s], exit steps, total steps, free-phase step [s]), each (B,)
     """
     h0 = np.minimum(dx / speed, steps.dt_on)
     crossing = steps.crossing_time
     to_exit = np.maximum(1, np.ceil(crossing / h0 - 1e-9)).astype(np.int64)
     h = crossing / to_exit
     free = steps.n_free * steps.dt_free
-    n_free = np.ceil(free / h - 1e-9).astype(np.int64)
-    return h, to_exit, to_exit + np.maximum(n_free, 0)
+    n_free = np.maximum(np.ceil(free / h - 1e-9).astype(np.int64), 0)
+    h_free = np.where(n_free > 0, free / np.maximum(n_free, 1), h)
+    return h, to_exit, to_exit + n_free, h_free
 
 
-def _ride_arrays(scenarios: Sequence[Scenario], h: np.ndarray) -> tuple[np.ndarray, ...]:
-    """Per scenario: the ride's exact step over h (transition, hold), its system (A, B0, B1)
-    and the stationary state at the entry (vbi.engine.ride)."""
-    arrays = [_propagator(s.vehicle.matrices, float(hb)) for s, hb in zip(scenarios, h,
-                                                                           strict=True)]
+def _ride_arrays(scenarios: Sequence[Scenario], h: np.ndarray,
+                 h_free: np.ndarray) -> tuple[np.ndarray, ...]:
+    """Per scenario: the ride's exact step over h (transition, hold), its system (A, B0, B1),
+    the stationary state at the entry (vbi.engine.ride) and the exact step over h_free."""
+    def stack(step, parts):
+        arrays = [_propagator(s.vehicle.matrices, float(hb)) for s, hb in zip(scenarios, step,
+                                                                               strict=True)]
+        return [np.ascontiguousarray(np.array([a[i] for a in arrays])) for i in parts]
+
     start = np.array([stationary_state(s.vehicle.matrices, s.vehicle.offsets, s.road,
                                        s.vehicle.speed, 0.0) for s in scenarios])
-    stacked = [np.ascontiguousarray(np.array([a[i] for a in arrays])) for i in range(5)]
-    return (*stacked, np.ascontiguousarray(start))
+    return (*stack(h, range(5)), np.ascontiguousarray(start), *stack(h_free, range(2)))
 
 
 def _propagator(matrices, h: float) -> tuple[np.ndarray, ...]:
     """(transition, hold, A, B0, B1) of the vehicle alone on the road over h [s], cached."""
-    system = ride_system(matrices)
-    key = (system.a.tobytes(), system.b_disp.tobytes(), system.b_rate.tobytes(), h)
+    system = ride_eigen(matrices)[0]
+    key = (id(system), h)
     hit = _PROPAGATORS.get(key)
-    if hit is None:
+    if hit is None or hit[2] is not system.a:
         prop = ride_propagator(system, h)
         hit = (prop.transition, prop.hold, system.a, system.b_disp, system.b_rate)
         if len(_PROPAGATORS) >= _PROPAGATOR_CACHE:
@@ -195,14 +199,16 @@ class Fine(NamedTuple):
 
     Parameters
     ----------
-    h : (B,) step [s]
+    h : (B,) step to the last exit [s]
     to_exit, n_total : (B,) steps to the last exit, in all
+    h_free : (B,) step after the last exit [s] (<= h)
     dt_free : (B,) the kernel's free step [s]: the deck's outputs after the exit
     """
 
     h: np.ndarray
     to_exit: np.ndarray
     n_total: np.ndarray
+    h_free: np.ndarray
     dt_free: np.ndarray
 
 
@@ -214,6 +220,7 @@ class Ride(NamedTuple):
     transition, hold : (B, 2D, 2D), (B, 4, 2D, A) the exact step over h
     a, b_disp, b_rate : (B, 2D, 2D), (B, 2D, A), (B, 2D, A) its system
     start : (B, 2D) the stationary state at the entry [m, m/s]
+    transition_free, hold_free : the exact step over the free phase's step h_free
     """
 
     transition: np.ndarray
@@ -222,6 +229,8 @@ class Ride(NamedTuple):
     b_disp: np.ndarray
     b_rate: np.ndarray
     start: np.ndarray
+    transition_free: np.ndarray
+    hold_free: np.ndarray
 
 
 class Roads(NamedTuple):
@@ -627,18 +636,19 @@ def _free_phase(b, lay, deck, car, fine, ride, roads, modes, w):
     grid; the deck is free, its outputs at the kernel's free step, as a smooth run's."""
     u = modes.index[b]
     nk = modes.n_keep[u]
-    hb = fine.h[b]
+    hb = fine.h_free[b]
+    t_exit = fine.to_exit[b] * fine.h[b]
     v = car.speed[b]
     d = lay.d
     row = roads.rows[b]
-    tr, hd = ride.transition[b], ride.hold[b]
+    tr, hd = ride.transition_free[b], ride.hold_free[b]
     am, bd, br, off = ride.a[b], ride.b_disp[b], ride.b_rate[b], car.offset[b]
     for i in range(2 * d):
         w.xr[i] += w.xc[i]
     stride = max(1, int(fine.dt_free[b] / hb))
     since = 0
     for step in range(fine.to_exit[b] + 1, fine.n_total[b] + 1):
-        t = step * hb
+        t = t_exit + (step - fine.to_exit[b]) * hb
         for a in range(w.on.shape[0]):
             w.r1[a], w.v1[a] = hermite_flat(row, 1, roads.values, roads.slopes, v * t - off[a])
             w.v1[a] *= v
