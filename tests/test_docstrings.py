@@ -38,7 +38,7 @@ UNDOCUMENTED: dict[str, int] = {
     "vbi/design/envelope.py": 5,
     "vbi/design/layout.py": 4,
     "vbi/design/optimise.py": 7,
-    "vbi/engine/assemble.py": 22,
+    "vbi/engine/assemble.py": 14,
     "vbi/engine/batch.py": 1,
     "vbi/engine/free.py": 25,
     "vbi/engine/moving_force.py": 10,

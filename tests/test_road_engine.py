@@ -9,6 +9,10 @@ forms and the DOP853 reference path (vbi.engine.reference), and determinism.
   within 1e-2;
 - same seed, same result: the peaks of every scenario are bit-identical whether it runs
   alone, in a batch with other seeds and speeds, or in another order;
+- an active controller (skyhook) rides ``road.approach`` before the entry, as the reference
+  path does: the peaks of the RK4 kernel equal the reference's with a 15 m approach within
+  1e-3 (measured 1.4e-5), while the same run started at the entry differs by more than 5 %
+  (the controller settling on the span, not before it);
 - a rough road is not refused any more (``require_smooth`` is gone);
 - ``vbi.simulate`` with histories on a rough road also returns ``road_disp``, the profile
   under the first axle, on the history times (a harmonic road: its closed form, 1e-12 m).
@@ -21,6 +25,7 @@ import pytest
 from test_road_ride import stiff_short_bridge
 
 from vbi import simulate
+from vbi.config import scenario_from_config
 from vbi.engine import run_batch
 from vbi.engine.reference import reference_solve
 from vbi.engine.scenario import Scenario, Solver
@@ -82,3 +87,25 @@ def test_simulate_records_the_road_under_the_first_axle():
     np.testing.assert_allclose(ds["road_disp"].values, want, rtol=0, atol=1e-12)
     assert ds["road_disp"].attrs["units"] == "m"
     assert np.ptp(ds["road_disp"].values) > amplitude
+
+
+def test_an_active_controller_rides_the_approach():
+    def scenario(approach):
+        return scenario_from_config({
+            "bridge": {"length": 25.0, "n_modes": 2}, "vehicle": {"speed": 30.0},
+            "road": {"kind": "iso8608", "class": "C", "seed": 3, "band": [0.011, 0.5],
+                     "approach": approach},
+            "controller": {"kind": "skyhook"}, "solver": {"free_vibration": 0.1}})
+
+    names = ("midspan_acc_max", "body_disp_max", "body_acc_max", "suspension_stroke_max",
+             "actuator_force_max")
+    ref = reference_solve(scenario(15.0), samples_per_second=4000.0, rtol=1e-9,
+                          atol=1e-13).peaks
+    ridden = run_batch([scenario(15.0)]).peaks
+    at_entry = run_batch([scenario(0.0)]).peaks
+    for name in names:
+        want = float(np.ravel(ref[name])[0])
+        assert float(np.ravel(ridden[name])[0]) == pytest.approx(want, rel=1e-3), name
+    worst = max(abs(float(np.ravel(at_entry[n])[0]) / float(np.ravel(ref[n])[0]) - 1.0)
+                for n in names)
+    assert worst > 0.05  # the approach matters here: the test can tell

@@ -27,7 +27,18 @@ EVENT_TOLERANCE = 1e-12
 @dataclass(frozen=True)
 class Steps:
     """Per-scenario segments of the crossing (between the sorted axle entry and exit
-    times, each a whole number of steps) and the free phase's step; see kernel.Steps."""
+    times, each a whole number of steps) and the free phase's step; see kernel.Steps.
+
+    Parameters
+    ----------
+    seg_t0, seg_dt : (B, G) start and step of each segment [s]
+    seg_n : (B, G) int steps, 0 = an empty segment
+    seg_on : (B, G, a) bool: the axle is on the span during the segment
+    dt_free : (B,) free step [s]
+    n_free, n_sub : (B,) int free steps, vehicle sub-steps per free step
+    dt_approach, n_approach : (B,) the vehicle's RK4 sub-step on the road's approach [s]
+        and their count (0: the run starts at the entry)
+    """
 
     seg_t0: np.ndarray
     seg_dt: np.ndarray
@@ -36,6 +47,8 @@ class Steps:
     dt_free: np.ndarray
     n_free: np.ndarray
     n_sub: np.ndarray  # vehicle sub-steps per free step (the vehicle alone off the span)
+    dt_approach: np.ndarray  # the vehicle's RK4 sub-step on the road's approach [s]
+    n_approach: np.ndarray  # their count (0: the run starts at the entry)
 
     @property
     def n_on(self) -> np.ndarray:
@@ -58,8 +71,9 @@ class Steps:
         return self.crossing_time + self.n_free * self.dt_free
 
     def kernel(self) -> kernel.Steps:
+        """The same steps as the kernel's named tuple."""
         return kernel.Steps(self.seg_t0, self.seg_dt, self.seg_n, self.seg_on, self.dt_free,
-                            self.n_free, self.n_sub)
+                            self.n_free, self.n_sub, self.dt_approach, self.n_approach)
 
 
 def fastest_rate(scenarios: Sequence[Scenario], on_span: bool) -> np.ndarray:
@@ -289,10 +303,37 @@ def choose_steps(scenarios: Sequence[Scenario], columns: dict | None = None,
             _rates(c, False, True, "body"), road_rate))
         n_sub = np.maximum(1, np.ceil(dt_free / dt_body - 1e-9)).astype(np.int64)
         n_sub = np.where(explicit, 1, n_sub)
+        dt_approach, n_approach = _approach_steps(scenarios, dt_body)
     else:
         n_sub = np.ones(len(dt_free), dtype=np.int64)
+        dt_approach, n_approach = np.zeros(len(dt_free)), np.zeros(len(dt_free), np.int64)
     return Steps(np.ascontiguousarray(t0), seg_dt, seg_n, np.ascontiguousarray(on), dt_free,
-                 n_free, n_sub)
+                 n_free, n_sub, dt_approach, n_approach)
+
+
+def approach_ridden(scenario: Scenario) -> float:
+    """Road the RK4 kernel rides before the entry [m]: ``road.approach`` for an active
+    controller on a rough road, else 0 (see :func:`_approach_steps`).
+
+    Parameters
+    ----------
+    scenario : the scenario
+    """
+    if scenario.road.kind == "smooth" or not scenario.controller.active:
+        return 0.0
+    return float(scenario.road.approach)
+
+
+def _approach_steps(scenarios: Sequence[Scenario],
+                    dt_body: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The vehicle's RK4 sub-steps over ``road.approach`` (step [s], count) for an active
+    controller on a rough road, at most ``dt_body`` [s]; none otherwise. A passive vehicle
+    starts at the entry from its exact stationary state (vbi.engine.ride), which is where
+    riding any approach from it leads; an active one starts there too, but only the
+    approach lets it settle into its own response before the span (docs/roughness.md)."""
+    ride = np.array([approach_ridden(s) / s.vehicle.speed for s in scenarios])
+    count = np.where(ride > 0.0, np.ceil(ride / dt_body - 1e-9), 0).astype(np.int64)
+    return np.where(count > 0, ride / np.maximum(count, 1), 0.0), count
 
 
 @dataclass(frozen=True)
@@ -392,15 +433,16 @@ def assemble(scenarios: Sequence[Scenario], points: Sequence[float] = (0.5,)) ->
 
 def _road_inputs(scenarios: Sequence[Scenario]) -> dict[str, np.ndarray]:
     """The road fields of kernel.Car: each scenario's table row, the batch's tables, and
-    the vehicle's initial state, its stationary state on the road with the first axle at
-    the entry (vbi.engine.ride; zero on a smooth road)."""
+    the vehicle's initial state, its passive stationary state on the road with the first
+    axle at the entry, or at the start of the approach an active vehicle rides
+    (vbi.engine.ride; zero on a smooth road)."""
     rows, values, slopes = road_tables([s.road for s in scenarios])
     d = scenarios[0].vehicle.matrices.n_dofs
     start = np.zeros((len(scenarios), 2 * d))
     for b, s in enumerate(scenarios):
-        if s.road.kind != "smooth":
+        if s.road.kind != "smooth":  # where the kernel's run starts: the approach's start
             start[b] = stationary_state(s.vehicle.matrices, s.vehicle.offsets, s.road,
-                                        s.vehicle.speed, 0.0)
+                                        s.vehicle.speed, -approach_ridden(s))
     return {"road": rows, "start": start, "road_values": values, "road_slopes": slopes}
 
 

@@ -14,7 +14,9 @@ times of the axles into segments of a whole number of steps each, so every disco
 of the forcing falls on a step boundary and RK4 keeps its order. After the last exit the
 deck and TMDs are propagated exactly in their eigenbasis (``_free_exact``, inputs from
 :mod:`vbi.engine.free`; RK4 kept where the eigenbasis is ill-conditioned) while the vehicle
-rides the rigid road (its exact propagator if passive, RK4 sub-steps otherwise). Peaks are
+rides the rigid road (its exact propagator if passive, RK4 sub-steps otherwise). On a rough
+road an active controller first rides ``road.approach`` the same way (RK4 sub-steps of the
+vehicle alone, ``Steps.n_approach``) so that it enters in its own response. Peaks are
 accumulated during the run and refined between samples (cubic Hermite for displacements,
 three-point parabola otherwise), so a sampled peak does not under-read the signal's peak.
 
@@ -354,6 +356,9 @@ class Steps(NamedTuple):
         (B,) free step [s]
     n_free, n_sub : ndarray
         (B,) int free steps, vehicle sub-steps per free step
+    dt_approach, n_approach : ndarray
+        (B,) the vehicle's RK4 sub-step on the road's approach before the entry [s] and
+        their count (0: the run starts at the entry from the initial state)
     """
 
     seg_t0: np.ndarray  # (B, G) start time of each segment [s]
@@ -363,6 +368,8 @@ class Steps(NamedTuple):
     dt_free: np.ndarray  # (B,)
     n_free: np.ndarray  # (B,) int
     n_sub: np.ndarray  # (B,) int: vehicle sub-steps per free step
+    dt_approach: np.ndarray  # (B,) [s]
+    n_approach: np.ndarray  # (B,) int
 
 
 class Free(NamedTuple):
@@ -1511,7 +1518,13 @@ def integrate_batch(lay, deck, car, ctrl, convective, mid, st, fr, out):
         x[:] = 0.0
         for i in range(2 * lay.d):
             x[lay.q + i] = model.row[lay.row.start + i]
-        tr.peak[:] = 0.0
+        n_approach = st.n_approach[b]
+        if n_approach > 0:  # an active vehicle settles on the road before the entry
+            h = st.dt_approach[b]
+            _vehicle_at(-n_approach * h, x, rigid.k1, rigid, model)
+            _vehicle_substeps(x, -n_approach * h, h, n_approach, False, fr.vehicle[b], model,
+                              tr, rigid)
+        tr.peak[:] = 0.0  # peaks and samples from the entry on
         tr.count[:] = 0
         rms[:, :] = 0.0
         t, row, crossing = _crossing(b, x, model, st, fuzzy, cw, tr, out)
