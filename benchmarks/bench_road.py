@@ -34,7 +34,7 @@ from vbi.engine.ride import (
     road_under_axles,
     stationary_state,
 )
-from vbi.road import ISO8608, ROAD_PERIOD, hermite_many
+from vbi.road import ISO8608, ROAD_PERIOD, TABLE_CACHE, hermite_many
 from vbi.vehicle import Vehicle
 
 
@@ -97,12 +97,18 @@ def sampling_study(speed: float = 30.0, distance: float = 100.0) -> None:
               f"{got_disp / disp - 1:+.1e}")
 
 
+#: distinct roads per band in the engine benchmark: both bands' tables stay in the
+#: process's cache (vbi.road.TABLE_CACHE), as a sweep's do when a worker's roads fit it
+ENGINE_SEEDS = 25
+
+
 def engine_ratio(quick: bool) -> None:
     """Rough against smooth road per scenario through run_batch: the paper's case (2 modes,
-    TMDs) at the same speeds, class C (seeds 0..), default band and band to 0.5 cycle/m;
-    interleaved, best of N."""
+    TMDs) at the same speeds, class C (seeds 0..24 in turn), default band and band to
+    0.5 cycle/m; interleaved, best of N."""
     speeds = np.linspace(20.0, 100.0, 20 if quick else 50)
     repeat = 2 if quick else 3
+    assert 2 * ENGINE_SEEDS <= TABLE_CACHE
 
     def batch(road):
         return [scenario_from_config({"vehicle": {"speed": float(v)}, "road": road(i),
@@ -111,9 +117,10 @@ def engine_ratio(quick: bool) -> None:
 
     cases = {
         "smooth": batch(lambda i: {"kind": "smooth"}),
-        "C, band to 2.83": batch(lambda i: {"kind": "iso8608", "class": "C", "seed": i}),
-        "C, band to 0.5": batch(lambda i: {"kind": "iso8608", "class": "C", "seed": i,
-                                           "band": [0.011, 0.5]}),
+        "C, band to 2.83": batch(lambda i: {"kind": "iso8608", "class": "C",
+                                            "seed": i % ENGINE_SEEDS}),
+        "C, band to 0.5": batch(lambda i: {"kind": "iso8608", "class": "C",
+                                           "seed": i % ENGINE_SEEDS, "band": [0.011, 0.5]}),
     }
     runs = {name: (lambda s=scenarios: run_batch(s)) for name, scenarios in cases.items()}
     if not quick:  # today's path for context: the road in the RK4 step (slow)
@@ -176,6 +183,49 @@ def accuracy() -> None:
             print(f"  {label}{path:>14s}{row}", flush=True)
 
 
+def active() -> None:
+    """Active controllers on a rough road (the road in the RK4 step): their cost against
+    their own smooth run (10 speeds 20..100 m/s, paper's case, class C, best of 3), then the
+    peaks against the DOP853 reference path with and without the approach the kernel now
+    rides (25 m bridge, 2 modes, class C to 1 cycle/m, 60 m approach)."""
+    from vbi.engine.reference import reference_solve
+
+    speeds = np.linspace(20.0, 100.0, 10)
+    for kind in ("fuzzy", "skyhook"):
+        def batch(road, kind=kind):
+            return [scenario_from_config({"vehicle": {"speed": float(v)}, "road": road(i),
+                                          "controller": {"kind": kind}})
+                    for i, v in enumerate(speeds)]
+
+        smooth = batch(lambda i: {"kind": "smooth"})
+        rough = batch(lambda i: {"kind": "iso8608", "class": "C", "seed": i})
+        run_batch(smooth[:2])
+        run_batch(rough[:2])
+        times = {"smooth": [], "rough": []}
+        for _ in range(3):
+            for name, scenarios in (("smooth", smooth), ("rough", rough)):
+                times[name].append(best_of(lambda s=scenarios: run_batch(s), 1) / len(speeds))
+        print(f"{kind:8s} smooth {min(times['smooth']) * 1e3:7.3f} ms  rough "
+              f"{min(times['rough']) * 1e3:7.3f} ms  "
+              f"{min(times['rough']) / min(times['smooth']):6.1f}x", flush=True)
+    names = ("midspan_acc_max", "body_disp_max", "body_acc_max", "actuator_force_max")
+    print("kernel peak / reference - 1 (reference with the 60 m approach; in brackets "
+          "the reference's own peak without it / with it - 1):")
+    for kind, speed in (("skyhook", 15.0), ("fuzzy", 20.0)):
+        def scenario(approach, kind=kind, speed=speed):
+            return scenario_from_config({
+                "bridge": {"length": 25.0, "n_modes": 2}, "vehicle": {"speed": speed},
+                "road": {"kind": "iso8608", "class": "C", "seed": 3, "band": [0.011, 1.0],
+                         "approach": approach},
+                "controller": {"kind": kind}, "solver": {"free_vibration": 0.1}})
+        refs = [reference_solve(scenario(a), samples_per_second=4000.0, rtol=1e-9,
+                                atol=1e-13).peaks for a in (60.0, 0.0)]
+        got = run_batch([scenario(60.0)]).peaks
+        row = "".join(f"{n}: {float(got[n][0]) / float(refs[0][n]) - 1:+.1e} "
+                      f"({float(refs[1][n]) / float(refs[0][n]) - 1:+.1e})  " for n in names)
+        print(f"  {kind:8s} {speed:4.0f} m/s  {row}", flush=True)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true")
@@ -183,9 +233,14 @@ def main() -> None:
                         help="only the rough-against-smooth cost through run_batch")
     parser.add_argument("--accuracy", action="store_true",
                         help="only the superposition against the DOP853 reference")
+    parser.add_argument("--active", action="store_true",
+                        help="only active controllers: cost, and the approach's effect")
     args = parser.parse_args()
     if args.accuracy:
         accuracy()
+        return
+    if args.active:
+        active()
         return
     engine_ratio(args.quick)
     if args.engine:

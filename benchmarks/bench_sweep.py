@@ -26,6 +26,10 @@ Usage::
 
     .venv/bin/python benchmarks/bench_sweep.py [--speeds 1250] [--chunk-sizes 2000]
     .venv/bin/python benchmarks/bench_sweep.py --speeds 12500 --chunk-sizes 2000 --checks 2
+    .venv/bin/python benchmarks/bench_sweep.py --speeds 1000 --seeds 100 --chunk-sizes 2000 --no-memory
+
+With ``--seeds S`` the grid is the Monte Carlo one of docs/roughness.md instead (speeds x S
+seeds of a class C road, quarter car, 2 modes, no TMD, passive).
 """
 
 from __future__ import annotations
@@ -49,7 +53,20 @@ from vbi.sweep.runner import open_or_create, prepare_store
 LOAD = file_option_loader()
 
 
+#: with --seeds S: the Monte Carlo grid of docs/roughness.md (speeds x S seeds of a class
+#: C road, the quarter car on the paper's bridge, 2 modes, no TMD, passive)
+SEEDS = 0
+
+
 def config(speeds: int, path: Path, chunk_size: int, n_modes=(1, 2, 4, 8)) -> dict:
+    if SEEDS:
+        return {"road": {"kind": "iso8608", "class": "C"},
+                "sweep": {"axes": {"vehicle": {"speed": f"linspace(10,100,{speeds})"},
+                                   "road": {"seed": f"range(0,{SEEDS})"},
+                                   "bridge": {"n_modes": [2]}, "tmd": ["none"],
+                                   "controller": ["passive"]},
+                          "chunk_size": chunk_size, "progress": False},
+                "store": {"path": str(path), "mode": "overwrite"}}
     return {"sweep": {"axes": {"vehicle": {"speed": f"linspace(10,200,{speeds})"},
                                "bridge": {"n_modes": list(n_modes)},
                                "tmd": ["none", "paper"], "controller": ["passive"]},
@@ -69,25 +86,34 @@ def _groups(cfg: dict, part: int = 0, parts: int = 1) -> list[list]:
     return [v[part::parts] for v in groups.values()]
 
 
-def _timed_batches(groups: list[list]) -> float:
+def _timed_batches(groups: list[list], batch: int | None = None) -> float:
+    """Seconds of warm run_batch calls over each group (in slices of ``batch`` scenarios)."""
     seconds = 0.0
     for scenarios in groups:
         run_batch(scenarios[:2])  # numba cache load, not timed
+        size = batch or len(scenarios)
         start = time.perf_counter()
-        run_batch(scenarios)
+        for i in range(0, len(scenarios), size):
+            run_batch(scenarios[i:i + size])
         seconds += time.perf_counter() - start
     return seconds
+
+
+def _batch(cfg: dict) -> int | None:
+    """A rough-road grid runs in slices of the chunk size (the superposition holds the
+    smooth run's states of a whole batch); a smooth one in one call per structure."""
+    return cfg["sweep"]["chunk_size"] if "road" in cfg else None
 
 
 def baseline(cfg: dict) -> tuple[float, int]:
     """Seconds of warm run_batch calls, one per structure, over the whole grid."""
     groups = _groups(cfg)
-    return _timed_batches(groups), sum(len(v) for v in groups)
+    return _timed_batches(groups, _batch(cfg)), sum(len(v) for v in groups)
 
 
 def _half(args: tuple) -> float:
     cfg, part, parts = args
-    return _timed_batches(_groups(cfg, part, parts))
+    return _timed_batches(_groups(cfg, part, parts), _batch(cfg))
 
 
 def parallel_baseline(cfg: dict, workers: int) -> float:
@@ -220,7 +246,14 @@ def main() -> None:
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--checks", type=int, default=0,
                         help="measure the lock + integrity records over N interleaved rounds")
+    parser.add_argument("--seeds", type=int, default=0,
+                        help="rough roads: speeds x SEEDS seeds of a class C road, 2 modes, "
+                        "no TMD (the Monte Carlo grid of docs/roughness.md)")
+    parser.add_argument("--no-memory", action="store_true",
+                        help="skip the driver-memory runs after the throughput table")
     args = parser.parse_args()
+    global SEEDS
+    SEEDS = args.seeds
     where = Path(tempfile.mkdtemp(prefix="bench_sweep_"))
     if args.checks:
         try:
@@ -231,8 +264,9 @@ def main() -> None:
     try:
         base_s, n = baseline(config(args.speeds, where / "x.zarr", 2000))
         base_rate = n / base_s
-        print(f"grid: {n} scenarios = {args.speeds} speeds x n_modes [1,2,4,8] x tmd "
-              f"[none,paper]; {args.workers} workers")
+        axes = (f"{args.seeds} seeds of a class C road, n_modes [2], tmd [none]" if SEEDS
+                else "n_modes [1,2,4,8] x tmd [none,paper]")
+        print(f"grid: {n} scenarios = {args.speeds} speeds x {axes}; {args.workers} workers")
         print(f"baseline run_batch (1 process, warm): {base_s:.2f} s, {base_rate:.0f} scenarios/s")
         par_s = parallel_baseline(config(args.speeds, where / "x.zarr", 2000), args.workers)
         par_rate = n / par_s
@@ -258,6 +292,8 @@ def main() -> None:
                   f"{n / (r['end_to_end_s'] + r['shutdown_s']) / base_rate:.2f} x baseline) "
                   "||||||||||")
             shutil.rmtree(where / f"s{chunk}.zarr")
+        if args.no_memory:
+            return
         chunk = int(args.chunk_sizes.split(",")[-1])
         r = sweep(config(args.speeds, where / "mem.zarr", chunk), args.workers, trace=True)
         print(f"\ndriver peak during a traced run of the same grid (chunk_size {chunk}, the "
