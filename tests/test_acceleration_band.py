@@ -13,7 +13,10 @@ Validates:
   that keeps every mode of its model (the paper case under ``en1990``: identical peaks)
   and refuses one that leaves a mode out, naming the key;
 - bad values (a word, zero, a negative number, a boolean, a list) are refused naming the
-  key and the value; on the command line in one line on stderr, exit 2, nothing written.
+  key and the value; on the command line in one line on stderr, exit 2, nothing written;
+- the TMD designer's envelope (``vbi.design.EngineEnvelope``, ``vbi-tune``) sums the
+  config's band, as the Python call does (1e-12), records it, and ``vbi-tune`` refuses a
+  band the RK4 kernel cannot keep before it optimises (one line, exit 2, nothing written).
 """
 
 from __future__ import annotations
@@ -144,3 +147,32 @@ def test_the_command_line_refuses_in_one_line(override, reason, tmp_path, monkey
     assert err.startswith("vbi-sweep: error: output.acceleration_band="), err
     assert reason in err and err.count("\n") == 1, err
     assert list(tmp_path.iterdir()) == []
+
+
+def test_the_tmd_envelope_sums_the_configured_band():
+    """vbi.design's envelope (vbi-tune) runs the engine with the config's band."""
+    from vbi.design import EngineEnvelope
+
+    envelopes = {band: EngineEnvelope({"bridge": RAIL, "output": {"acceleration_band": band}},
+                                      SPEEDS, [{"vehicle": option("vehicle", "hslm_a1")}])
+                 for band in (None, "en1990")}
+    for band, envelope in envelopes.items():
+        want = python_call(band)["deck_acc_max"][:, 0]
+        np.testing.assert_allclose(envelope([])[0], want, rtol=1e-12)
+        assert envelope.dataset({"none": []}).attrs["acceleration_band"] == (
+            "every mode" if band is None else band)
+    assert envelopes[None]([])[0, 0] > 1.05 * envelopes["en1990"]([])[0, 0]
+
+
+def test_vbi_tune_refuses_a_band_the_kernel_cannot_keep(tmp_path, capsys):
+    from vbi.cli.tune import main
+
+    out = tmp_path / "tune"
+    with pytest.raises(SystemExit) as exit_:
+        main(["tmd=tuned_midspan", "output.acceleration_band=0.5", "--speeds", "20,40",
+              "--out", str(out)])
+    err = capsys.readouterr().err
+    assert exit_.value.code == 2
+    assert err.startswith("vbi-tune: error: output.acceleration_band=0.5"), err
+    assert "leaves out modes above 0.5 Hz" in err and err.count("\n") == 1, err
+    assert not out.exists()

@@ -141,6 +141,7 @@ def _run(args: argparse.Namespace, envelope: Any, design: Any, out: Path,
          argv: Sequence[str]) -> int:
     from vbi.analysis.tmd import plot_convergence, plot_tmd_envelope
     from vbi.design import layout_yaml, optimise
+    from vbi.engine.moving_force import band_label
     from vbi.results import attrs
 
     n = envelope.shape[0] * envelope.shape[1]
@@ -161,6 +162,7 @@ def _run(args: argparse.Namespace, envelope: Any, design: Any, out: Path,
               f"device {args.device}: {result.design}",
               f"worst {args.target} {result.value:.6g} {units} (tuning rule: "
               f"{result.start_value:.6g}; {result.improvement:.2f} % lower)",
+              f"output.acceleration_band: {band_label(envelope.acceleration_band)}",
               "see docs/tmd.md"]
     rule = design.device["tune"]["rule"] or "start"
     layouts = {"none": [], rule: design.layout(result.start), args.name: result.layout}

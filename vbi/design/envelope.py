@@ -21,6 +21,8 @@ import numpy as np
 
 from vbi.config import resolve, scenario_from_resolved, to_plain
 from vbi.engine import Scenario, run_batch
+from vbi.engine.batch import check_kernel_band, is_force_train
+from vbi.engine.moving_force import band_label
 from vbi.engine.reference import system_matrices
 from vbi.errors import ConfigError
 from vbi.model import Bridge
@@ -93,6 +95,9 @@ class EngineEnvelope:
         the base config alone
     target : a peak variable of :data:`vbi.results.PEAKS`
 
+    The base config's ``output.acceleration_band`` (the modes the deck accelerations sum)
+    holds for every case; a case that sets another is refused.
+
     Calling the envelope with a list of device mappings (as in ``tmd.devices``) returns
     the peaks, shape (len(cases), len(speeds)); NaN where a run failed.
     """
@@ -117,6 +122,15 @@ class EngineEnvelope:
                 point = copy.deepcopy(r)
                 point["vehicle"]["speed"] = float(v)
                 self.scenarios.append(scenario_from_resolved(point))
+        self.acceleration_band = self.resolved[0]["output"]["acceleration_band"]
+        for r in self.resolved:
+            if r["output"]["acceleration_band"] != self.acceleration_band:
+                raise ConfigError("output.acceleration_band", r["output"]["acceleration_band"],
+                                  f"a case sets another band than the base config's "
+                                  f"{self.acceleration_band!r}: give it in the base config")
+        # the RK4 kernel refuses a band leaving out a mode: now, not in the optimiser's loop
+        check_kernel_band([s for s in self.scenarios if not is_force_train(s)],
+                          self.acceleration_band)
         self.base_devices = self.resolved[0]["tmd"]["devices"]
         self.bridge = self.scenarios[0].bridge
         self.evaluations = 0
@@ -144,7 +158,8 @@ class EngineEnvelope:
             groups.setdefault(s.structure(), []).append(i)
         out = np.full(len(scenarios), np.nan)
         for members in groups.values():
-            result = run_batch([scenarios[i] for i in members])
+            result = run_batch([scenarios[i] for i in members],
+                               acceleration_band=self.acceleration_band)
             out[members] = result.peaks[self.target]
         self.evaluations += 1
         return out.reshape(self.shape)
@@ -158,12 +173,14 @@ class EngineEnvelope:
         import xarray as xr
 
         data = np.stack([self(devices) for devices in layouts.values()])
-        return xr.Dataset(
+        ds = xr.Dataset(
             {self.target: (("tmd", "case", "speed"), data, attrs(self.target))},
             coords={"tmd": ("tmd", np.array(list(layouts), dtype=object),
                             {"long_name": "TMD layout"}),
                     "case": ("case", np.arange(len(self.cases)), {"long_name": "case number"}),
                     "speed": ("speed", self.speeds, {"units": "m/s", "long_name": "vehicle speed"})})
+        ds.attrs["acceleration_band"] = band_label(self.acceleration_band)
+        return ds
 
 
 class HarmonicEnvelope:
