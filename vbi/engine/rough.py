@@ -293,8 +293,10 @@ class Scratch(NamedTuple):
 
     Parameters
     ----------
-    qr, qc, q, el, w0, w1, gr0, gr1, gc0, gc1 : (K,) complex: the deck driven by the ride,
-        by the feedback ride, their sum; the linear hold's weights; G F at a step's ends
+    qr, qc, q, el, carry_r, carry_c : (K,) complex: the deck driven by the ride, by the
+        feedback ride, their sum; e^{lambda h}; each deck's w0 G F of the step's start
+    hold0, hold1 : (K, n) complex: the linear hold's weights times the modal force
+        weights, w0 G and w1 G (one product per step and deck instead of three)
     xr, xc, tmp, xdot, xcdot, vehicle : (2D,) the ride, the feedback ride, scratch, their
         rates, the whole vehicle state
     vehicle_acc : (D,) its accelerations
@@ -311,12 +313,10 @@ class Scratch(NamedTuple):
     qc: np.ndarray
     q: np.ndarray
     el: np.ndarray
-    w0: np.ndarray
-    w1: np.ndarray
-    gr0: np.ndarray
-    gr1: np.ndarray
-    gc0: np.ndarray
-    gc1: np.ndarray
+    carry_r: np.ndarray
+    carry_c: np.ndarray
+    hold0: np.ndarray
+    hold1: np.ndarray
     xr: np.ndarray
     xc: np.ndarray
     tmp: np.ndarray
@@ -362,7 +362,7 @@ def scratch(lay, kmax: int) -> Scratch:
     def zeros(k, count, dtype=float):
         return tuple(np.zeros(k, dtype=dtype) for _ in range(count))
 
-    return Scratch(*zeros(kmax, 10, complex), *zeros(d2, 6), np.zeros(lay.d), *zeros(na, 8),
+    return Scratch(*zeros(kmax, 6, complex), *zeros((kmax, n), 2, complex), *zeros(d2, 6), np.zeros(lay.d), *zeros(na, 8),
                    *zeros(n, 5), *zeros((na, n), 2), np.zeros(na, dtype=np.bool_),
                    *zeros(lay.size, 2), np.zeros(nch), *zeros((nch, 2), 2),
                    np.zeros(nch, dtype=np.int64), np.zeros((2, lay.nbody)))
@@ -408,20 +408,26 @@ def _deck_forces(kc, cc, contact, x, u, du, on, shape, force):
 
 
 @njit(cache=True, inline="always")
-def _deck_step(q, el, w0, w1, g0, g1, gmat_u, force, nk, step):
-    """The deck's eigen-coordinates q one exact step on (force held linearly, g0 = G F at the
-    step's start, g1 = G F at its end, filled here); then g0 <- g1."""
+def _deck_step(q, el, hold0, hold1, carry, force, nk, step):
+    """The deck's eigen-coordinates q one exact step on, the force held linearly:
+    q <- e^{lambda h} q + w0 G F(t) + w1 G F(t + h), with ``force`` = F(t + h) and
+    ``carry`` = w0 G F(t) from the previous step (then set to w0 G F(t + h))."""
     n = force.shape[0]
     for k in range(nk):
-        acc = 0.0j
+        # real modal forces: complex weights times reals, no complex products
+        p_re = 0.0
+        p_im = 0.0
+        c_re = 0.0
+        c_im = 0.0
         for j in range(n):
-            acc += gmat_u[k, j] * force[j]
-        g1[k] = acc
-    if step > 0:
-        for k in range(nk):
-            q[k] = el[k] * q[k] + w0[k] * g0[k] + w1[k] * g1[k]
-    for k in range(nk):
-        g0[k] = g1[k]
+            f = force[j]
+            p_re += hold1[k, j].real * f
+            p_im += hold1[k, j].imag * f
+            c_re += hold0[k, j].real * f
+            c_im += hold0[k, j].imag * f
+        if step > 0:
+            q[k] = el[k] * q[k] + carry[k] + complex(p_re, p_im)
+        carry[k] = complex(c_re, c_im)
 
 
 @njit(cache=True, inline="always")
@@ -488,7 +494,7 @@ def _road_part(b, u, step, convective, car, ride, modes, w):
     if step > 0:
         _ride_step(tr, hd, w.xr, w.tmp, w.r0, w.v0, w.r1, w.v1)
     _deck_forces(kc, cc, contact, w.xr, w.r1, w.v1, w.on, w.shape, w.force_r)
-    _deck_step(w.qr, w.el, w.w0, w.w1, w.gr0, w.gr1, modes.gmat[u], w.force_r, nk, step)
+    _deck_step(w.qr, w.el, w.hold0, w.hold1, w.carry_r, w.force_r, nk, step)
     gs = modes.state[u]
     for j in range(n):
         w.eta_r[j] = _re_dot(gs, j, w.qr, nk)
@@ -505,7 +511,7 @@ def _road_part(b, u, step, convective, car, ride, modes, w):
     if step > 0:
         _ride_step(tr, hd, w.xc, w.tmp, w.e0, w.ev0, w.e1, w.ev1)
     _deck_forces(kc, cc, contact, w.xc, w.e1, w.ev1, w.on, w.shape, w.force_c)
-    _deck_step(w.qc, w.el, w.w0, w.w1, w.gc0, w.gc1, modes.gmat[u], w.force_c, nk, step)
+    _deck_step(w.qc, w.el, w.hold0, w.hold1, w.carry_c, w.force_c, nk, step)
     for a in range(w.on.shape[0]):
         w.r0[a] = w.r1[a]
         w.v0[a] = w.v1[a]
@@ -692,7 +698,11 @@ def superpose(lay, deck, car, convective, coarse, fine, ride, roads, modes, out,
         u = modes.index[b]
         nk = modes.n_keep[u]
         for k in range(nk):
-            w.el[k], w.w0[k], w.w1[k] = linear_hold(modes.lam[u, k], fine.h[b])
+            el, w0, w1 = linear_hold(modes.lam[u, k], fine.h[b])
+            w.el[k] = el
+            for j in range(lay.n):
+                w.hold0[k, j] = w0 * modes.gmat[u, k, j]
+                w.hold1[k, j] = w1 * modes.gmat[u, k, j]
             w.qr[k] = 0.0j
             w.qc[k] = 0.0j
         for i in range(2 * lay.d):
