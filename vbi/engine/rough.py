@@ -362,7 +362,8 @@ def scratch(lay, kmax: int) -> Scratch:
     def zeros(k, count, dtype=float):
         return tuple(np.zeros(k, dtype=dtype) for _ in range(count))
 
-    return Scratch(*zeros(kmax, 6, complex), *zeros((kmax, n), 2, complex), *zeros(d2, 6), np.zeros(lay.d), *zeros(na, 8),
+    return Scratch(*zeros(kmax, 6, complex), *zeros((kmax, n), 2, complex), *zeros(d2, 6),
+                   np.zeros(lay.d), *zeros(na, 8),
                    *zeros(n, 5), *zeros((na, n), 2), np.zeros(na, dtype=np.bool_),
                    *zeros(lay.size, 2), np.zeros(nch), *zeros((nch, 2), 2),
                    np.zeros(nch, dtype=np.int64), np.zeros((2, lay.nbody)))
