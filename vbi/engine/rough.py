@@ -296,7 +296,8 @@ class Scratch(NamedTuple):
     qr, qc, q, el, carry_r, carry_c : (K,) complex: the deck driven by the ride, by the
         feedback ride, their sum; e^{lambda h}; each deck's w0 G F of the step's start
     hold0, hold1 : (K, n) complex: the linear hold's weights times the modal force
-        weights, w0 G and w1 G (one product per step and deck instead of three)
+        weights, w0 G and w1 G, per scenario (a step multiplies them by the real forces:
+        its one complex product per coordinate is e^{lambda h} q)
     xr, xc, tmp, xdot, xcdot, vehicle : (2D,) the ride, the feedback ride, scratch, their
         rates, the whole vehicle state
     vehicle_acc : (D,) its accelerations
