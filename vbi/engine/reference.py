@@ -108,77 +108,114 @@ def _contact_vector(s: Scenario, a: int, x: float) -> np.ndarray:
     return g
 
 
+def _fixed_matrices(s: Scenario, on: np.ndarray):
+    """(mass, K, C) of one piece without the contact elements of the axles ``on`` the span
+    (those move: reference_rhs adds them at each t); the others tie to the rigid road."""
+    mass, stiff, damp = system_matrices(s, None)
+    vm = s.vehicle.matrices
+    n, d = s.bridge.n_modes, vm.n_dofs
+    # off the span a contact element only touches the vehicle's block: rebuild that block
+    # from the axles off the span (not by subtracting: a rail contact of 2e9 N/m would
+    # leave rounding in the suspension's entries)
+    off = ~np.asarray(on, dtype=bool)
+    g = vm.contact[off]
+    stiff[n:n + d, n:n + d] = vm.stiffness + np.einsum("a,ai,aj->ij", vm.contact_stiffness[off],
+                                                       g, g)
+    damp[n:n + d, n:n + d] = vm.damping + np.einsum("a,ai,aj->ij", vm.contact_damping[off], g, g)
+    return mass, stiff, damp
+
+
+@dataclass(frozen=True)
+class _Piece:
+    """What reference_rhs keeps fixed over one piece of the run."""
+
+    s: Scenario
+    on_axles: tuple[int, ...]  # the axles on the span
+    mass: np.ndarray  # (dof,)
+    stiffness: np.ndarray  # (dof, dof) without the moving contact elements
+    damping: np.ndarray
+    contact: np.ndarray  # (A, dof) g_a off the span (the deck part is added on it)
+    wavenumbers: np.ndarray  # j pi / L (n,)
+    offsets: np.ndarray  # (A,) [m]
+
+
+def _moving_contacts(p: _Piece, t: float, q: np.ndarray, qd: np.ndarray):
+    """(force, K q + C q', phi, phi', g) with each axle on the span at its place at t:
+    its static load and its contact element k (g.q) g + c (g.q' - v phi'.eta) g, the
+    convective part (c != 0 only) acting like a stiffness."""
+    ve, vm = p.s.vehicle, p.s.vehicle.matrices
+    n = p.wavenumbers.size
+    force = np.zeros(p.mass.size)
+    elastic = p.stiffness @ q + p.damping @ qd
+    phi = np.zeros((p.offsets.size, n))
+    dphi = np.zeros((p.offsets.size, n))
+    g = p.contact.copy()
+    for a in p.on_axles:
+        xa = ve.speed * t - p.offsets[a]
+        phi[a] = np.sin(p.wavenumbers * xa)
+        dphi[a] = p.wavenumbers * np.cos(p.wavenumbers * xa)
+        g[a, :n] = -phi[a]
+        force[:n] -= vm.load[a] * phi[a]
+        rate = g[a] @ qd
+        if p.s.solver.convective and vm.contact_damping[a] != 0.0:
+            rate -= ve.speed * (dphi[a] @ q[:n])
+        elastic += (vm.contact_stiffness[a] * (g[a] @ q) + vm.contact_damping[a] * rate) * g[a]
+    return force, elastic, phi, dphi, g
+
+
 def reference_rhs(s: Scenario, t_probe: float | bool | None):
     """(rhs(t, state), parts(t, state)) of one piece of the run, in which the same axles
     are on the span as at ``t_probe`` (None or False: the free phase; True: every axle on
-    the span, the first wave's one-axle crossing); state = [q, q', u_a]."""
+    the span, the first wave's one-axle crossing); state = [q, q', u_a].
+
+    The matrices of :func:`system_matrices`, each moving contact element applied as its
+    rank-one product (the fixed part built once per piece, not per call)."""
     br, ve = s.bridge, s.vehicle
     vm = ve.matrices
     n, d, m = br.n_modes, vm.n_dofs, len(s.tmds)
     ns = len(vm.suspension_axle)
     dof = n + d + m
-    j = br.mode_numbers
-    beta = np.pi / br.length
     if isinstance(t_probe, bool | np.bool_):
         on = np.full(ve.n_axles, bool(t_probe))
     else:
         on = np.isfinite(_positions(s, t_probe))
+    contact = np.zeros((ve.n_axles, dof))
+    contact[:, n:n + d] = vm.contact
+    piece = _Piece(s, tuple(int(a) for a in np.flatnonzero(on)), *_fixed_matrices(s, on),
+                   contact, br.mode_numbers * (np.pi / br.length), ve.offsets)
     ctrl = s.controller
     tau = ctrl.lag
-    off_mats = system_matrices(s, None)
     rough = s.road.kind != "smooth"
+    upper, lower, below, axle = vm.upper, vm.lower, vm.lower_is_contact, vm.suspension_axle
 
     def parts(t, state):
         q, qd = state[:dof], state[dof:2 * dof]
         ua = state[2 * dof:]
-        force = np.zeros(dof)
-        xs = np.where(on, ve.speed * t - ve.offsets, np.nan)
-        if on.any():
-            mass, kk, cc = system_matrices(s, xs)
-        else:
-            mass, kk, cc = off_mats
-        road, road_rate = np.zeros(ve.n_axles), np.zeros(ve.n_axles)
+        force, elastic, phi, dphi, g = _moving_contacts(piece, t, q, qd)
+        road = road_rate = np.zeros(piece.offsets.size)
         if rough:
-            road, road_rate = road_under_axles(s.road, ve.speed, ve.offsets, ve.speed * t)
-            for a in range(ve.n_axles):
-                # contact stretch g.q - r: the road pushes the vehicle point up and the
-                # deck under the axle down (g's deck part is -phi on the span)
-                force += (vm.contact_stiffness[a] * road[a] + vm.contact_damping[a]
-                          * road_rate[a]) * _contact_vector(s, a, xs[a])
-        phi = np.zeros((ve.n_axles, n))
-        dphi = np.zeros((ve.n_axles, n))
-        for a in np.flatnonzero(on):
-            phi[a] = np.sin(j * beta * xs[a])
-            dphi[a] = j * beta * np.cos(j * beta * xs[a])
-            force[:n] -= vm.load[a] * phi[a]
-            if s.solver.convective and vm.contact_damping[a] != 0.0:
-                # c (p' - phi.eta' - v phi'.eta): the convective part acts like a stiffness
-                h = np.zeros(dof)
-                h[:n] = -ve.speed * dphi[a]
-                kk = kk + vm.contact_damping[a] * np.outer(_contact_vector(s, a, xs[a]), h)
+            road, road_rate = road_under_axles(s.road, ve.speed, piece.offsets, ve.speed * t)
+            # contact stretch g.q - r: the road pushes the vehicle point up and the deck
+            # under the axle down (g's deck part is -phi on the span)
+            force += (vm.contact_stiffness * road + vm.contact_damping * road_rate) @ g
         wc = phi @ q[:n]
         wcd = phi @ qd[:n] + (ve.speed * dphi @ q[:n] if s.solver.convective else 0.0)
         qv, qvd = q[n:n + d], qd[n:n + d]
-        r = np.zeros(ns)
-        rd = np.zeros(ns)
+        y, yd = upper @ qv, upper @ qvd
+        r = y - np.where(below, wc[axle] + road[axle], lower @ qv)
+        rd = yd - np.where(below, wcd[axle] + road_rate[axle], lower @ qvd)
         u = np.zeros(ns)
         dua = np.zeros(ns)
-        for k, a in enumerate(vm.suspension_axle):
-            y, yd = vm.upper[k] @ qv, vm.upper[k] @ qvd
-            if vm.lower_is_contact[k]:
-                lo, lod = wc[a] + road[a], wcd[a] + road_rate[a]
-            else:
-                lo, lod = vm.lower[k] @ qv, vm.lower[k] @ qvd
-            r[k], rd[k] = y - lo, yd - lod
-            cmd = ctrl.command(r[k], rd[k], y, yd)
+        for k in range(ns if ctrl.active else 0):
+            cmd = ctrl.command(r[k], rd[k], y[k], yd[k])
             if tau > 0:
                 u[k], dua[k] = ua[k], (cmd - ua[k]) / tau
             else:
                 u[k] = cmd
-            force[n:n + d] += u[k] * (vm.upper[k] - vm.lower[k])
-            if vm.lower_is_contact[k]:
-                force[:n] -= u[k] * phi[a]
-        qdd = (force - cc @ qd - kk @ q) / mass
+            force[n:n + d] += u[k] * (upper[k] - lower[k])
+            if below[k]:
+                force[:n] -= u[k] * phi[axle[k]]
+        qdd = (force - elastic) / piece.mass
         return qd, qdd, dua, wc, r, rd, u
 
     def rhs(t, state):
