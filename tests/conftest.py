@@ -7,13 +7,69 @@ small sweep writes or prints; the cluster itself is tested in tests/test_sweep_c
 and real worker processes in the sweeps of tests/test_sweep_resume.py,
 tests/test_sweep_store.py, tests/test_notebook.py and tests/test_install.py. Other cluster
 kinds (``cluster=address``, ...) still go to the real :func:`vbi.sweep.cluster.client_for`.
+
+``_compiled_kernels`` (autouse, once per worker): on a fresh checkout numba compiles the
+engine's kernels on first use (minutes each on a loaded 2-core machine) and every process
+that needs one before it is cached compiles it again: both xdist workers and the
+subprocess sweeps their tests start. Each kernel is compiled once, under a lock file, by
+the first worker to reach it (the workers take them in different orders); the other
+waits and loads it from numba's cache, and no test starts before all are cached.
 """
 
 from __future__ import annotations
 
 import contextlib
+import os
+import tempfile
+from pathlib import Path
 
 import pytest
+
+#: one tiny run per compiled kernel: the RK4 kernel, the rough-road superposition, the
+#: moving-force trains
+WARM_UPS = {
+    "kernel": {"bridge": {"length": 10.0}, "solver": {"free_vibration": 0.1}},
+    "rough": {"bridge": {"length": 10.0}, "controller": {"kind": "passive"},
+              "road": {"kind": "iso8608", "class": "A", "seed": 0, "band": [0.011, 0.2],
+                       "approach": 1.0}, "solver": {"free_vibration": 0.1}},
+    "force_train": {"bridge": {"length": 10.0}, "vehicle": {"model": "moving_force"},
+                    "solver": {"free_vibration": 0.1}},
+}
+
+
+@contextlib.contextmanager
+def _held(path: Path):
+    """An exclusive lock on ``path`` across processes (none where fcntl is missing)."""
+    try:
+        import fcntl
+    except ImportError:  # Windows: each worker compiles what it needs, as without this
+        yield
+        return
+    with open(path, "a") as handle:
+        fcntl.flock(handle, fcntl.LOCK_EX)
+        try:
+            yield
+        finally:
+            fcntl.flock(handle, fcntl.LOCK_UN)
+
+
+@pytest.fixture(scope="session", autouse=True)
+def _compiled_kernels():
+    """Compile (or load from numba's cache) each kernel of WARM_UPS once per machine."""
+    from vbi.config import scenario_from_config
+    from vbi.engine import run_batch
+
+    worker = os.environ.get("PYTEST_XDIST_WORKER", "gw0")
+    # the rough path runs the RK4 kernel first: "kernel" comes before "rough" everywhere;
+    # the second worker compiles the trains' kernel meanwhile
+    names = ["kernel", "rough", "force_train"]
+    if worker[2:].isdigit() and int(worker[2:]) % 2:
+        names = ["force_train", "kernel", "rough"]
+    where = Path(tempfile.gettempdir())
+    for name in names:
+        with _held(where / f"vbi-tests-compile-{os.getuid() if hasattr(os, 'getuid') else 0}"
+                           f"-{name}.lock"):
+            run_batch([scenario_from_config(WARM_UPS[name])])
 
 
 @pytest.fixture(scope="session")
