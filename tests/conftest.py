@@ -8,7 +8,7 @@ and real worker processes in the sweeps of tests/test_sweep_resume.py,
 tests/test_sweep_store.py, tests/test_notebook.py and tests/test_install.py. Other cluster
 kinds (``cluster=address``, ...) still go to the real :func:`vbi.sweep.cluster.client_for`.
 
-``_compiled_kernels`` (autouse, once per worker): on a fresh checkout numba compiles the
+``_compiled_kernels`` (autouse, once per xdist worker): on a fresh checkout numba compiles the
 engine's kernels on first use (minutes each on a loaded 2-core machine) and every process
 that needs one before it is cached compiles it again: both xdist workers and the
 subprocess sweeps their tests start. Each kernel is compiled once, under a lock file, by
@@ -56,10 +56,12 @@ def _held(path: Path):
 @pytest.fixture(scope="session", autouse=True)
 def _compiled_kernels():
     """Compile (or load from numba's cache) each kernel of WARM_UPS once per machine."""
+    worker = os.environ.get("PYTEST_XDIST_WORKER")
+    if worker is None:  # one process (-n0, a single test): compile on first use, as ever
+        return
     from vbi.config import scenario_from_config
     from vbi.engine import run_batch
 
-    worker = os.environ.get("PYTEST_XDIST_WORKER", "gw0")
     # the rough path runs the RK4 kernel first: "kernel" comes before "rough" everywhere;
     # the second worker compiles the trains' kernel meanwhile
     names = ["kernel", "rough", "force_train"]
