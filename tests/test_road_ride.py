@@ -15,8 +15,7 @@ a road profile, against closed forms and an independent tight-tolerance integrat
   state of the new position (1e-6, the table against the superposition);
 - the reference path (every axle on deck + r(x_a), the approach from the stationary state,
   the ride after the exit) on a stiff short bridge: the body displacement peak over a
-  harmonic road is the transmissibility at r = 2 within 0.5 % (r = 0.5 and 1 with
-  VBI_SLOW=1: about a minute on a shared core);
+  harmonic road is the transmissibility at r = 0.5, 1, 2 within 0.5 %;
 - a smooth road leaves the reference path's zero-road arithmetic unchanged (exact);
 - with VBI_SLOW=1: the coupled run on a road is the smooth run plus the vehicle alone on
   the road plus the deck driven by that ride's contact force (first-order superposition,
@@ -169,8 +168,7 @@ def stiff_short_bridge_run(ratio: float) -> tuple[float, float]:
     return res.peaks["body_disp_max"] / amplitude, want
 
 
-@pytest.mark.parametrize("ratio", [pytest.param(0.5, marks=SLOW), pytest.param(1.0, marks=SLOW),
-                                   2.0])
+@pytest.mark.parametrize("ratio", [0.5, 1.0, 2.0])
 def test_reference_path_rides_the_road(ratio):
     got, want = stiff_short_bridge_run(ratio)
     assert got == pytest.approx(want, rel=5e-3)
