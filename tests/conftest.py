@@ -19,6 +19,7 @@ waits and loads it from numba's cache, and no test starts before all are cached.
 from __future__ import annotations
 
 import contextlib
+import hashlib
 import os
 import tempfile
 from pathlib import Path
@@ -59,6 +60,7 @@ def _compiled_kernels():
     worker = os.environ.get("PYTEST_XDIST_WORKER")
     if worker is None:  # one process (-n0, a single test): compile on first use, as ever
         return
+    import vbi
     from vbi.config import scenario_from_config
     from vbi.engine import run_batch
 
@@ -67,10 +69,11 @@ def _compiled_kernels():
     names = ["kernel", "rough", "force_train"]
     if worker[2:].isdigit() and int(worker[2:]) % 2:
         names = ["force_train", "kernel", "rough"]
+    # one set of locks per checkout (each has its own numba cache next to its package)
+    checkout = hashlib.sha1(str(Path(vbi.__file__).resolve().parent).encode()).hexdigest()[:12]
     where = Path(tempfile.gettempdir())
     for name in names:
-        with _held(where / f"vbi-tests-compile-{os.getuid() if hasattr(os, 'getuid') else 0}"
-                           f"-{name}.lock"):
+        with _held(where / f"vbi-tests-compile-{checkout}-{name}.lock"):
             run_batch([scenario_from_config(WARM_UPS[name])])
 
 
