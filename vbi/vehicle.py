@@ -167,12 +167,17 @@ class VehicleMatrices:
     def n_dofs(self) -> int:
         return int(self.mass.shape[0])
 
-    def rigid_road(self) -> tuple[np.ndarray, np.ndarray]:
-        """(K, C) of the vehicle alone on a rigid road: internal plus contact elements."""
-        kk = self.stiffness + np.einsum("a,ai,aj->ij", self.contact_stiffness, self.contact,
-                                        self.contact)
-        cc = self.damping + np.einsum("a,ai,aj->ij", self.contact_damping, self.contact,
-                                      self.contact)
+    def rigid_road(self, axles: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """(K, C) of the vehicle alone on a rigid road: internal plus contact elements.
+
+        Parameters
+        ----------
+        axles : (A,) bool, the axles whose contact elements tie to the road (default all)
+        """
+        tied = slice(None) if axles is None else np.asarray(axles, dtype=bool)
+        g = self.contact[tied]
+        kk = self.stiffness + np.einsum("a,ai,aj->ij", self.contact_stiffness[tied], g, g)
+        cc = self.damping + np.einsum("a,ai,aj->ij", self.contact_damping[tied], g, g)
         return kk, cc
 
 

@@ -117,11 +117,7 @@ def _fixed_matrices(s: Scenario, on: np.ndarray):
     # off the span a contact element only touches the vehicle's block: rebuild that block
     # from the axles off the span (not by subtracting: a rail contact of 2e9 N/m would
     # leave rounding in the suspension's entries)
-    off = ~np.asarray(on, dtype=bool)
-    g = vm.contact[off]
-    stiff[n:n + d, n:n + d] = vm.stiffness + np.einsum("a,ai,aj->ij", vm.contact_stiffness[off],
-                                                       g, g)
-    damp[n:n + d, n:n + d] = vm.damping + np.einsum("a,ai,aj->ij", vm.contact_damping[off], g, g)
+    stiff[n:n + d, n:n + d], damp[n:n + d, n:n + d] = vm.rigid_road(~np.asarray(on, dtype=bool))
     return mass, stiff, damp
 
 
