@@ -13,7 +13,10 @@ engine's kernels on first use (minutes each on a loaded 2-core machine) and ever
 that needs one before it is cached compiles it again: both xdist workers and the
 subprocess sweeps their tests start. Each kernel is compiled once, under a lock file, by
 the first worker to reach it (the workers take them in different orders); the other
-waits and loads it from numba's cache, and no test starts before all are cached.
+waits and loads it from numba's cache, and no test starts before all are cached. The
+rough-road warm-up runs with the RK4 kernel replaced by a no-op (its peaks are NaN, only
+the compile matters), so that the superposition compiles while the other worker compiles
+the kernel, instead of after it.
 """
 
 from __future__ import annotations
@@ -23,6 +26,7 @@ import hashlib
 import os
 import tempfile
 from pathlib import Path
+from unittest import mock
 
 import pytest
 
@@ -62,18 +66,19 @@ def _compiled_kernels():
         return
     import vbi
     from vbi.config import scenario_from_config
-    from vbi.engine import run_batch
+    from vbi.engine import kernel, run_batch
 
-    # the rough path runs the RK4 kernel first: "kernel" comes before "rough" everywhere;
-    # the second worker compiles the trains' kernel meanwhile
+    # the two slowest compiles (kernel, then rough) go first on different workers
     names = ["kernel", "rough", "force_train"]
     if worker[2:].isdigit() and int(worker[2:]) % 2:
-        names = ["force_train", "kernel", "rough"]
+        names = ["rough", "force_train", "kernel"]
     # one set of locks per checkout (each has its own numba cache next to its package)
     checkout = hashlib.sha1(str(Path(vbi.__file__).resolve().parent).encode()).hexdigest()[:12]
     where = Path(tempfile.gettempdir())
     for name in names:
-        with _held(where / f"vbi-tests-compile-{checkout}-{name}.lock"):
+        skip_kernel = (mock.patch.object(kernel, "integrate_batch", lambda *args: None)
+                       if name == "rough" else contextlib.nullcontext())
+        with _held(where / f"vbi-tests-compile-{checkout}-{name}.lock"), skip_kernel:
             run_batch([scenario_from_config(WARM_UPS[name])])
 
 
