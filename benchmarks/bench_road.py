@@ -18,12 +18,15 @@ One core: set NUMBA_NUM_THREADS=1 OMP_NUM_THREADS=1 to be sure.
 from __future__ import annotations
 
 import argparse
+from dataclasses import replace
+from unittest import mock
 
+import numba
 import numpy as np
 from _timing import best_of
 
 from vbi.config import PAPER_TMD_DEVICES, scenario_from_config
-from vbi.engine import run_batch
+from vbi.engine import rough, run_batch
 from vbi.engine.batch import run_kernel
 from vbi.engine.ride import (
     ride,
@@ -34,7 +37,7 @@ from vbi.engine.ride import (
     road_under_axles,
     stationary_state,
 )
-from vbi.road import ISO8608, ROAD_PERIOD, TABLE_CACHE, hermite_many
+from vbi.road import ISO8608, ROAD_PERIOD, TABLE_CACHE, Smooth, hermite_many
 from vbi.vehicle import Vehicle
 
 
@@ -105,7 +108,9 @@ ENGINE_SEEDS = 25
 def engine_ratio(quick: bool) -> None:
     """Rough against smooth road per scenario through run_batch: the paper's case (2 modes,
     TMDs) at the same speeds, class C (seeds 0..24 in turn), default band and band to
-    0.5 cycle/m; interleaved, best of N."""
+    0.5 cycle/m; with the default band also the superposition without its fine grid
+    (its fixed part) and the cheapest sampling loop (:func:`sampling_floor`); interleaved,
+    best of N."""
     speeds = np.linspace(20.0, 100.0, 20 if quick else 50)
     repeat = 2 if quick else 3
     assert 2 * ENGINE_SEEDS <= TABLE_CACHE
@@ -123,6 +128,15 @@ def engine_ratio(quick: bool) -> None:
                                            "seed": i % ENGINE_SEEDS, "band": [0.011, 0.5]}),
     }
     runs = {name: (lambda s=scenarios: run_batch(s)) for name, scenarios in cases.items()}
+
+    def fixed_part(s=cases["C, band to 2.83"]):
+        with mock.patch.object(rough, "superpose", lambda *args: None):
+            run_batch(s)
+
+    # the superposition with its fine grid free: what any path that keeps its smooth run
+    # and its stationary starts costs before a single road sample
+    runs["C, 2.83, no fine grid"] = fixed_part
+    runs["C, 2.83, sampling floor"] = sampling_floor(cases["C, band to 2.83"])
     if not quick:  # today's path for context: the road in the RK4 step (slow)
         runs["C, 2.83, road in RK4"] = lambda s=cases["C, band to 2.83"]: run_kernel(s)
     for scenarios in cases.values():
@@ -137,6 +151,57 @@ def engine_ratio(quick: bool) -> None:
           f"interleaved, best of {repeat}:")
     for name, values in times.items():
         print(f"  {name:22s} {min(values) * 1e3:8.3f} ms  {min(values) / smooth:7.2f}x smooth")
+
+
+@numba.njit(cache=True)
+def _ride_peaks(transition, hold, acc_row, acc_disp, acc_rate, values, slopes, speed, steps):
+    """The cheapest sampled body-acceleration peak: a 1-DOF car (2 states, one axle) alone
+    on the rigid road, one exact step per table node (no interpolation), one max."""
+    peaks = np.zeros(steps.size)
+    for b in range(steps.size):
+        v = speed[b]
+        x0 = 0.0
+        x1 = 0.0
+        peak = 0.0
+        for k in range(steps[b]):
+            r0, d0 = values[k], slopes[k] * v
+            r1, d1 = values[k + 1], slopes[k + 1] * v
+            y0 = (transition[b, 0, 0] * x0 + transition[b, 0, 1] * x1 + hold[b, 0, 0, 0] * r0
+                  + hold[b, 1, 0, 0] * d0 + hold[b, 2, 0, 0] * r1 + hold[b, 3, 0, 0] * d1)
+            y1 = (transition[b, 1, 0] * x0 + transition[b, 1, 1] * x1 + hold[b, 0, 1, 0] * r0
+                  + hold[b, 1, 1, 0] * d0 + hold[b, 2, 1, 0] * r1 + hold[b, 3, 1, 0] * d1)
+            x0 = y0
+            x1 = y1
+            acc = acc_row[b, 0] * x0 + acc_row[b, 1] * x1 + acc_disp[b] * r1 + acc_rate[b] * d1
+            peak = max(peak, abs(acc))
+        peaks[b] = peak
+    return peaks
+
+
+def sampling_floor(scenarios):
+    """A timed call of :func:`_ride_peaks` over each scenario's fine grid (the span and the
+    free phase, one step per road table cell), its propagators built beforehand: the least
+    that sampling the road's content costs (no deck, no feedback, no smooth part, one
+    tracker), against which the superposition's ~170 ns a fine step compares."""
+    from vbi.engine.assemble import assemble
+    from vbi.engine.rough import _propagator, fine_grid
+
+    asm = assemble([replace(s, road=Smooth()) for s in scenarios], (0.5,))
+    rows, values, slopes = road_tables([s.road for s in scenarios])
+    steps = fine_grid(asm.steps, rows[:, 2], asm.car.speed)[2]
+    first = int(rows[0, 4])
+    length = int(steps.max()) + 2
+    values = np.ascontiguousarray(values[first:first + length])
+    slopes = np.ascontiguousarray(slopes[first:first + length])
+    h = rows[:, 2] / asm.car.speed
+    props = [_propagator(s.vehicle.matrices, float(hb)) for s, hb in zip(scenarios, h,
+                                                                          strict=True)]
+    transition, hold, a, b_disp, b_rate = (np.array([p[i] for p in props]) for i in range(5))
+    args = (transition, hold, np.ascontiguousarray(a[:, 1, :]), b_disp[:, 1, 0].copy(),
+            b_rate[:, 1, 0].copy(), values, slopes, asm.car.speed, steps.astype(np.int64))
+    assert values.size > steps.max() + 1  # one table, no wrap
+    _ride_peaks(*args)  # compile
+    return lambda: _ride_peaks(*args)
 
 
 def superposition_cases() -> list[tuple[str, object]]:
