@@ -1,4 +1,4 @@
-"""A one-line notice while numba compiles the kernel (about a minute after an install).
+"""A one-line notice while numba compiles the kernel (one to a few minutes after an install).
 
 Whether the compiled kernel is cached is read from numba's cache index of
 :func:`vbi.engine.kernel.integrate_batch` (``__pycache__/kernel.integrate_batch-*.nbi``
@@ -49,6 +49,6 @@ def notify(prog: str = "vbi", stream: TextIO | None = None) -> bool:
         return False
     _shown = True
     what = ("compiling" if cold else "loading or compiling")
-    print(f"{prog}: {what} the numba kernel (about a minute on the first run after an "
-          "install; cached afterwards)", file=stream or sys.stderr, flush=True)
+    print(f"{prog}: {what} the numba kernel (one to a few minutes on the first run after "
+          "an install; cached afterwards)", file=stream or sys.stderr, flush=True)
     return True
