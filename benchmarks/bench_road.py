@@ -1,10 +1,10 @@
 """Road profile cost: building an ISO 8608 table (inverse FFT, per seed) and evaluating
 r, r' by cubic Hermite interpolation (numba, per call) against a plain sum of cosines over
 the same components (numpy, the direct form of the harmonic superposition); then the
-vehicle alone on the road (vbi.engine.ride): the stationary start and the exact ride of
-the 100 m approach at one step per table cell, against one smooth-road scenario of the
-paper's case in a batch of 200 (run_batch), all measured in the same run, interleaved,
-best of N.
+vehicle alone on the road (vbi.engine.ride): the stationary start at the entry (over 25
+roads back to back, as a batch) and the exact ride of the 100 m approach at one step per
+table cell, against one smooth-road scenario of the paper's case in a batch of 200
+(run_batch), all measured in the same run, interleaved, best of N.
 
     python benchmarks/bench_road.py            # default band [0.011, 2.83] cycle/m
     python benchmarks/bench_road.py --quick
@@ -342,7 +342,15 @@ def main() -> None:
                           speed, offsets, -road.approach, prop.step, n_approach)
 
     approach()  # compile
-    seeds = iter(range(1, 10**6))
+    # at the entry, back to back over the engine benchmark's 25 roads, as a batch does
+    start_roads = [ISO8608(road_class="C", seed=i) for i in range(ENGINE_SEEDS)]
+
+    def starts():
+        for r in start_roads:
+            stationary_state(vm, offsets, r, speed, 0.0)
+
+    starts()  # build the roads' components
+    seeds = iter(range(10**6, 2 * 10**6))  # never built before in this run (the engine rows use 0..24)
     rows = {"table build (per seed)": [], "hermite eval (per point)": [],
             "cosine sum (per point)": [], "stationary start (per scenario)": [],
             "100 m approach ride (per scenario)": [],
@@ -353,8 +361,7 @@ def main() -> None:
         rows["hermite eval (per point)"].append(best_of(lambda: hermite_many(
             table.x0, table.dx, table.period, table.values, table.slopes, x), 1) / x.size)
         rows["cosine sum (per point)"].append(best_of(direct, 1) / xs.size)
-        rows["stationary start (per scenario)"].append(best_of(
-            lambda: stationary_state(vm, offsets, road, speed, -road.approach), 1))
+        rows["stationary start (per scenario)"].append(best_of(starts, 1) / len(start_roads))
         rows["100 m approach ride (per scenario)"].append(best_of(approach, 1))
         rows["smooth scenario, batch of 200 (per scenario)"].append(
             best_of(lambda: run_batch(smooth), 1) / len(smooth))
