@@ -8,6 +8,7 @@ table cell, against one smooth-road scenario of the paper's case in a batch of 2
 
     python benchmarks/bench_road.py            # default band [0.011, 2.83] cycle/m
     python benchmarks/bench_road.py --quick
+    python benchmarks/bench_road.py --engine --modes 2 4 10   # the cost against the mode count
 
 It first prints the on-span step multipliers (the road's rate joined to the accuracy
 rates) and what the road needs in an RK4 step (sampled peaks against the exact ride).
@@ -105,10 +106,10 @@ def sampling_study(speed: float = 30.0, distance: float = 100.0) -> None:
 ENGINE_SEEDS = 25
 
 
-def engine_ratio(quick: bool) -> None:
-    """Rough against smooth road per scenario through run_batch: the paper's case (2 modes,
-    TMDs) at the same speeds, class C (seeds 0..24 in turn), default band and band to
-    0.5 cycle/m; with the default band also the superposition without its fine grid
+def engine_ratio(quick: bool, n_modes: int = 2) -> None:
+    """Rough against smooth road per scenario through run_batch: the paper's case (TMDs,
+    ``n_modes`` modes) at the same speeds, class C (seeds 0..24 in turn), default band and
+    band to 0.5 cycle/m; with the default band also the superposition without its fine grid
     (its fixed part) and the cheapest sampling loop (:func:`sampling_floor`); interleaved,
     best of N."""
     speeds = np.linspace(20.0, 100.0, 20 if quick else 50)
@@ -116,7 +117,8 @@ def engine_ratio(quick: bool) -> None:
     assert 2 * ENGINE_SEEDS <= TABLE_CACHE
 
     def batch(road):
-        return [scenario_from_config({"vehicle": {"speed": float(v)}, "road": road(i),
+        return [scenario_from_config({"bridge": {"n_modes": n_modes},
+                                      "vehicle": {"speed": float(v)}, "road": road(i),
                                       "tmd": {"devices": PAPER_TMD_DEVICES}})
                 for i, v in enumerate(speeds)]
 
@@ -147,7 +149,7 @@ def engine_ratio(quick: bool) -> None:
         for name, run in runs.items():
             times[name].append(best_of(run, 1) / len(speeds))
     smooth = min(times["smooth"])
-    print(f"run_batch per scenario, paper's case, {len(speeds)} speeds 20..100 m/s, "
+    print(f"run_batch per scenario, paper's case, {n_modes} modes, {len(speeds)} speeds 20..100 m/s, "
           f"interleaved, best of {repeat}:")
     for name, values in times.items():
         print(f"  {name:22s} {min(values) * 1e3:8.3f} ms  {min(values) / smooth:7.2f}x smooth")
@@ -298,6 +300,8 @@ def main() -> None:
                         help="only the rough-against-smooth cost through run_batch")
     parser.add_argument("--accuracy", action="store_true",
                         help="only the superposition against the DOP853 reference")
+    parser.add_argument("--modes", type=int, nargs="+", default=[2],
+                        help="mode counts of the engine rows (default: 2, the paper's)")
     parser.add_argument("--active", action="store_true",
                         help="only active controllers: cost, and the approach's effect")
     args = parser.parse_args()
@@ -307,7 +311,8 @@ def main() -> None:
     if args.active:
         active()
         return
-    engine_ratio(args.quick)
+    for n_modes in args.modes:
+        engine_ratio(args.quick, n_modes)
     if args.engine:
         return
     step_multipliers()
