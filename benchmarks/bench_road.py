@@ -9,6 +9,7 @@ table cell, against one smooth-road scenario of the paper's case in a batch of 2
     python benchmarks/bench_road.py            # default band [0.011, 2.83] cycle/m
     python benchmarks/bench_road.py --quick
     python benchmarks/bench_road.py --engine --modes 2 4 10   # the cost against the mode count
+    python benchmarks/bench_road.py --engine --vehicle half_car
 
 It first prints the on-span step multipliers (the road's rate joined to the accuracy
 rates) and what the road needs in an RK4 step (sampled peaks against the exact ride).
@@ -20,10 +21,12 @@ from __future__ import annotations
 
 import argparse
 from dataclasses import replace
+from pathlib import Path
 from unittest import mock
 
 import numba
 import numpy as np
+import yaml
 from _timing import best_of
 
 from vbi.config import PAPER_TMD_DEVICES, scenario_from_config
@@ -101,24 +104,28 @@ def sampling_study(speed: float = 30.0, distance: float = 100.0) -> None:
               f"{got_disp / disp - 1:+.1e}")
 
 
+#: the vehicle files (vbi/conf/vehicle/<name>.yaml)
+VEHICLES = Path(__file__).resolve().parents[1] / "vbi" / "conf" / "vehicle"
+
 #: distinct roads per band in the engine benchmark: both bands' tables stay in the
 #: process's cache (vbi.road.TABLE_CACHE), as a sweep's do when a worker's roads fit it
 ENGINE_SEEDS = 25
 
 
-def engine_ratio(quick: bool, n_modes: int = 2) -> None:
+def engine_ratio(quick: bool, n_modes: int = 2, vehicle: str = "quarter_car") -> None:
     """Rough against smooth road per scenario through run_batch: the paper's case (TMDs,
-    ``n_modes`` modes) at the same speeds, class C (seeds 0..24 in turn), default band and
-    band to 0.5 cycle/m; with the default band also the superposition without its fine grid
-    (its fixed part) and the cheapest sampling loop (:func:`sampling_floor`); interleaved,
-    best of N."""
+    ``n_modes`` modes, ``vehicle`` from vbi/conf/vehicle) at the same speeds, class C (seeds
+    0..24 in turn), default band and band to 0.5 cycle/m; with the default band also the
+    superposition without its fine grid (its fixed part) and, for the quarter car, the
+    cheapest sampling loop (:func:`sampling_floor`); interleaved, best of N."""
     speeds = np.linspace(20.0, 100.0, 20 if quick else 50)
     repeat = 2 if quick else 3
     assert 2 * ENGINE_SEEDS <= TABLE_CACHE
+    car = yaml.safe_load((VEHICLES / f"{vehicle}.yaml").read_text())
 
     def batch(road):
         return [scenario_from_config({"bridge": {"n_modes": n_modes},
-                                      "vehicle": {"speed": float(v)}, "road": road(i),
+                                      "vehicle": {**car, "speed": float(v)}, "road": road(i),
                                       "tmd": {"devices": PAPER_TMD_DEVICES}})
                 for i, v in enumerate(speeds)]
 
@@ -138,7 +145,8 @@ def engine_ratio(quick: bool, n_modes: int = 2) -> None:
     # the superposition with its fine grid free: what any path that keeps its smooth run
     # and its stationary starts costs before a single road sample
     runs["C, 2.83, no fine grid"] = fixed_part
-    runs["C, 2.83, sampling floor"] = sampling_floor(cases["C, band to 2.83"])
+    if vehicle == "quarter_car":  # the floor's loop is a 1-DOF car's
+        runs["C, 2.83, sampling floor"] = sampling_floor(cases["C, band to 2.83"])
     if not quick:  # today's path for context: the road in the RK4 step (slow)
         runs["C, 2.83, road in RK4"] = lambda s=cases["C, band to 2.83"]: run_kernel(s)
     for scenarios in cases.values():
@@ -149,7 +157,8 @@ def engine_ratio(quick: bool, n_modes: int = 2) -> None:
         for name, run in runs.items():
             times[name].append(best_of(run, 1) / len(speeds))
     smooth = min(times["smooth"])
-    print(f"run_batch per scenario, paper's case, {n_modes} modes, {len(speeds)} speeds 20..100 m/s, "
+    print(f"run_batch per scenario, paper's case, {vehicle}, {n_modes} modes, "
+          f"{len(speeds)} speeds 20..100 m/s, "
           f"interleaved, best of {repeat}:")
     for name, values in times.items():
         print(f"  {name:22s} {min(values) * 1e3:8.3f} ms  {min(values) / smooth:7.2f}x smooth")
@@ -302,6 +311,8 @@ def main() -> None:
                         help="only the superposition against the DOP853 reference")
     parser.add_argument("--modes", type=int, nargs="+", default=[2],
                         help="mode counts of the engine rows (default: 2, the paper's)")
+    parser.add_argument("--vehicle", default="quarter_car",
+                        help="the engine rows' vehicle, a file of vbi/conf/vehicle (half_car)")
     parser.add_argument("--active", action="store_true",
                         help="only active controllers: cost, and the approach's effect")
     args = parser.parse_args()
@@ -312,7 +323,7 @@ def main() -> None:
         active()
         return
     for n_modes in args.modes:
-        engine_ratio(args.quick, n_modes)
+        engine_ratio(args.quick, n_modes, args.vehicle)
     if args.engine:
         return
     step_multipliers()
