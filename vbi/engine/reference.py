@@ -130,7 +130,7 @@ class _Piece:
     mass: np.ndarray  # (dof,)
     stiffness: np.ndarray  # (dof, dof) without the moving contact elements
     damping: np.ndarray
-    contact: np.ndarray  # (A, dof) g_a off the span (the deck part is added on it)
+    contact: np.ndarray  # (A, dof) g_a off the span (_contact_vector; the deck part is added on it)
     wavenumbers: np.ndarray  # j pi / L (n,)
     offsets: np.ndarray  # (A,) [m]
 
@@ -175,8 +175,8 @@ def reference_rhs(s: Scenario, t_probe: float | bool | None):
         on = np.full(ve.n_axles, bool(t_probe))
     else:
         on = np.isfinite(_positions(s, t_probe))
-    contact = np.zeros((ve.n_axles, dof))
-    contact[:, n:n + d] = vm.contact
+    contact = np.array([_contact_vector(s, a, np.nan) for a in range(ve.n_axles)]).reshape(
+        ve.n_axles, dof)
     piece = _Piece(s, tuple(int(a) for a in np.flatnonzero(on)), *_fixed_matrices(s, on),
                    contact, br.mode_numbers * (np.pi / br.length), ve.offsets)
     ctrl = s.controller
