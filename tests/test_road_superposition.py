@@ -12,23 +12,31 @@ the smooth-road run + the vehicle alone on the road + the deck driven by that ri
   kernel's free step); the final states, both at the end of the free phase, within 1e-4 of
   each state's largest value;
 - run_batch sends a passive vehicle on a rough road to the superposition and an active
-  controller to the kernel (which rides the road in its step).
+  controller to the kernel (which rides the road in its step);
+- the fine grid's shortcuts agree with the general forms they replace: the road looked up
+  by table cell (a fixed advance per step) with vbi.road.hermite_in, across the table's
+  wrap and many periods of a short one, within 1e-12 (slopes 1e-10: rounding of the
+  position times the curvature); the branch-free parabola of evenly
+  spaced samples with kernel._track on a noisy signal, within 1e-13.
 """
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
+from numba import njit
 from test_road_ride import HALF_CAR
 
 from vbi.config import PAPER_TMD_DEVICES, scenario_from_config
 from vbi.engine import run_batch
 from vbi.engine.batch import run_kernel
+from vbi.engine.kernel import _track
 from vbi.engine.reference import reference_solve
-from vbi.engine.rough import run_rough, superposable
+from vbi.engine.ride import road_tables
+from vbi.engine.rough import _cell_at, _road_in_cell, _track_even, run_rough, superposable
 from vbi.engine.scenario import Scenario, Solver
 from vbi.model import Bridge
-from vbi.road import ISO8608
+from vbi.road import ISO8608, Harmonic, hermite_in
 from vbi.vehicle import Vehicle
 
 SHORT_BRIDGE = {"length": 25.0, "youngs_modulus": 3.5e10, "second_moment": 1.3901,
@@ -96,3 +104,60 @@ def test_run_batch_dispatch():
     assert not superposable(active)
     np.testing.assert_array_equal(run_batch([active]).peaks["body_acc_max"],
                                   run_kernel([active]).peaks["body_acc_max"])
+
+
+@njit(cache=True)
+def _lookups_both_ways(row, values, slopes, x_start, advance, steps):
+    """r, r' at x_start + k advance [m]: by hermite_in, and by cells as the fine grid does."""
+    out = np.zeros((steps, 4))
+    cell0 = _cell_at(row, x_start)
+    rate = advance / row[2]
+    wrap = 0.0
+    for k in range(steps):
+        x = x_start + k * advance
+        out[k, 0], out[k, 1] = hermite_in(row[1], row[2], row[3], int(row[4]), int(row[5]),
+                                          values, slopes, x)
+        p = cell0 + k * rate - wrap
+        while p >= row[5]:
+            wrap += row[5]
+            p -= row[5]
+        out[k, 2], out[k, 3] = _road_in_cell(row, values, slopes, p)
+    return out
+
+
+@pytest.mark.parametrize("road, x_start, advance, steps", [
+    (ISO8608("C", seed=4), 2048.0 - 3.3, 0.0297, 400),   # across the table's wrap
+    (ISO8608("C", seed=4), -1.7, 0.03125, 200),           # behind the entry, on nodes
+    (Harmonic(amplitude=0.01, wavelength=0.7), 0.2, 0.0213, 2000),  # ~60 periods
+])
+def test_road_by_cells_equals_hermite(road, x_start, advance, steps):
+    rows, values, slopes = road_tables([road])
+    got = _lookups_both_ways(rows[0], values, slopes, x_start, advance, steps)
+    scale = np.abs(got[:, :2]).max(axis=0)
+    assert scale.min() > 0.0
+    np.testing.assert_allclose(got[:, 2], got[:, 0], rtol=0, atol=1e-12 * scale[0])
+    # a position 65,000 cells into the table is rounded to ~1e-11 of a cell either way; the
+    # slope moves with the road's curvature, ~3e-12 of its scale here
+    np.testing.assert_allclose(got[:, 3], got[:, 1], rtol=0, atol=1e-10 * scale[1])
+
+
+@njit(cache=True)
+def _peaks_both_ways(samples, h):
+    peak = np.zeros(2)
+    prev_s = np.full((2, 2), np.nan)
+    prev_t = np.zeros((2, 2))
+    count = np.zeros(2, dtype=np.int64)
+    for k in range(samples.size):
+        _track(0, samples[k], k * h, peak, prev_s, prev_t, count)
+        _track_even(1, samples[k], peak, prev_s)
+    return peak
+
+
+def test_even_parabola_equals_the_kernels():
+    rng = np.random.default_rng(7)
+    for trial in range(50):
+        # a road-like signal: a slow wave plus noise, so that local maxima are frequent
+        samples = np.sin(0.01 * np.arange(3000) + trial) + 0.3 * rng.standard_normal(3000)
+        kernel_peak, even_peak = _peaks_both_ways(samples, 1e-3)
+        assert kernel_peak > np.abs(samples).max()  # the parabola refined the peak
+        assert even_peak == pytest.approx(kernel_peak, rel=1e-13, abs=0)

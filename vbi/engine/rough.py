@@ -47,7 +47,6 @@ from vbi.engine.kernel import _track, _track_smooth
 from vbi.engine.moving_force import _re as _re_dot
 from vbi.engine.moving_force import held_force_structures, linear_hold
 from vbi.engine.ride import (
-    hermite_flat,
     ride_eigen,
     ride_propagator,
     road_tables,
@@ -302,6 +301,7 @@ class Scratch(NamedTuple):
         rates, the whole vehicle state
     vehicle_acc : (D,) its accelerations
     r0, v0, r1, v1, e0, ev0, e1, ev1 : (A,) road and deck motion under the axles [m, m/s]
+    cell0, wrap : (A,) the axles' road table cells at a phase's start, periods passed since
     force_r, force_c, eta_r, eta_rd, eta : (n,) modal forces, deck modes and rates
     shape, slope : (A, n) mode shapes and slopes under the axles
     on : (A,) bool, the axle on the span
@@ -333,6 +333,8 @@ class Scratch(NamedTuple):
     ev0: np.ndarray
     e1: np.ndarray
     ev1: np.ndarray
+    cell0: np.ndarray
+    wrap: np.ndarray
     force_r: np.ndarray
     force_c: np.ndarray
     eta_r: np.ndarray
@@ -364,7 +366,7 @@ def scratch(lay, kmax: int) -> Scratch:
         return tuple(np.zeros(k, dtype=dtype) for _ in range(count))
 
     return Scratch(*zeros(kmax, 6, complex), *zeros((kmax, n), 2, complex), *zeros(d2, 6),
-                   np.zeros(lay.d), *zeros(na, 8),
+                   np.zeros(lay.d), *zeros(na, 10),
                    *zeros(n, 5), *zeros((na, n), 2), np.zeros(na, dtype=np.bool_),
                    *zeros(lay.size, 2), np.zeros(nch), *zeros((nch, 2), 2),
                    np.zeros(nch, dtype=np.int64), np.zeros((2, lay.nbody)))
@@ -446,8 +448,73 @@ def _rate(a_ride, b_disp, b_rate, x, u, du, out):
 
 
 @njit(cache=True, inline="always")
-def _track_bodies(lay, body_dofs, w, t):
-    """Each body's bounce and pitch peaks (displacement with its rate, acceleration) at t."""
+def _track_even(c, s, peak, prev_s):
+    """The running |peak| of channel c with sample s, evenly spaced after the two in
+    ``prev_s[c]`` (NaN until there are two): the kernel's three-point parabola
+    (kernel._track), its vertex taken when the middle sample is a local max of |s| (it then
+    lies between the outer two), without branches: the fine grid's accelerations carry the
+    road's noise, whose frequent local maxima make _track's branches unpredictable."""
+    y0 = prev_s[c, 0]
+    y1 = prev_s[c, 1]
+    e = s - y0
+    den = s - 2.0 * y1 + y0
+    a1 = abs(y1)
+    ok = (a1 >= abs(y0)) & (a1 >= abs(s)) & (den != 0.0)
+    vertex = abs(y1 - 0.125 * e * e / (den if ok else 1.0))
+    peak[c] = max(peak[c], max(vertex if ok else 0.0, abs(s)))
+    prev_s[c, 0] = y1
+    prev_s[c, 1] = s
+
+
+@njit(cache=True, inline="always")
+def _cell_at(row, x):
+    """Position x [m] in cells of a scenario's periodic road table, in [0, n) (``row`` as
+    vbi.engine.ride.hermite_flat reads it from index 1: x0, dx, period, first, n)."""
+    s = x - row[1]
+    s -= row[3] * math.floor(s / row[3])
+    return min(s / row[2], row[5] * (1.0 - 1e-16))
+
+
+@njit(cache=True, inline="always")
+def _road_in_cell(row, values, slopes, p):
+    """(r [m], r' [1]) at cell position p in [0, n) of the table: vbi.road.hermite_in
+    without its divisions and floors (a fine step moves p by a fixed amount)."""
+    dx = row[2]
+    first = int(row[4])
+    n = int(row[5])
+    j = int(p)
+    j1 = j + 1 if j + 1 < n else 0
+    r, dr = hermite_unit(values[first + j], slopes[first + j] * dx, values[first + j1],
+                         slopes[first + j1] * dx, p - j)
+    return r, dr / dx
+
+
+@njit(cache=True, inline="always")
+def _road_cells(row, values, slopes, w, k, rate, v):
+    """The road under each axle (w.r1 [m], w.v1 [m/s]) k fine steps of ``rate`` cells from
+    its cells w.cell0; w.wrap counts the table's periods passed."""
+    n = row[5]
+    for a in range(w.cell0.shape[0]):
+        p = w.cell0[a] + k * rate - w.wrap[a]
+        while p >= n:
+            w.wrap[a] += n
+            p -= n
+        w.r1[a], dr = _road_in_cell(row, values, slopes, p)
+        w.v1[a] = dr * v
+
+
+@njit(cache=True, inline="always")
+def _anchor_cells(row, w, x_first, offsets):
+    """w.cell0: the cells of the axles at the first axle's position x_first [m]."""
+    for a in range(w.cell0.shape[0]):
+        w.cell0[a] = _cell_at(row, x_first - offsets[a])
+        w.wrap[a] = 0.0
+
+
+@njit(cache=True, inline="always")
+def _track_bodies(lay, body_dofs, w, t, even):
+    """Each body's bounce and pitch peaks (displacement with its rate, acceleration) at t,
+    the acceleration by :func:`_track_even` when ``even`` (an even grid) or kernel._track."""
     d = w.vehicle_acc.shape[0]
     for kb in range(lay.nbody):
         for side in range(2):
@@ -456,21 +523,22 @@ def _track_bodies(lay, body_dofs, w, t):
                 ch = lay.c_body + 4 * kb + 2 * side
                 _track_smooth(ch, w.vehicle[dof], w.vehicle[d + dof], t, w.peak, w.prev_s,
                               w.prev_t, w.count)
-                _track(ch + 1, w.vehicle_acc[dof], t, w.peak, w.prev_s, w.prev_t, w.count)
+                if even:
+                    _track_even(ch + 1, w.vehicle_acc[dof], w.peak, w.prev_s)
+                else:
+                    _track(ch + 1, w.vehicle_acc[dof], t, w.peak, w.prev_s, w.prev_t, w.count)
 
 
 @njit(cache=True, inline="always")
-def _road_inputs(b, t, kx, step, deck, car, roads, w):
-    """The road under each axle at t (w.r1, w.v1), which axles are on the span and their
-    mode shapes and slopes."""
+def _road_inputs(b, t, rate, kx, step, deck, car, roads, w):
+    """The road under each axle at t, ``step`` fine steps of ``rate`` road table cells on
+    (w.r1, w.v1), which axles are on the span and their mode shapes and slopes."""
     v = car.speed[b]
     beta = deck.beta[b]
     span = math.pi / beta
-    row = roads.rows[b]
+    _road_cells(roads.rows[b], roads.values, roads.slopes, w, step, rate, v)
     for a in range(w.on.shape[0]):
         xa = v * t - car.offset[b, a]
-        w.r1[a], w.v1[a] = hermite_flat(row, 1, roads.values, roads.slopes, xa)
-        w.v1[a] *= v
         w.on[a] = step <= kx and 0.0 <= xa <= span
         if w.on[a]:  # sin(j theta), cos(j theta) by the Chebyshev recurrence (kernel)
             s1 = math.sin(beta * xa)
@@ -585,7 +653,7 @@ def _vehicle_outputs(b, u, t, lay, car, ride, modes, w):
         w.vehicle[i] = w.xr[i] + w.xc[i] + w.sm[lay.q + i]
         w.vehicle[d + i] = w.xr[d + i] + w.xc[d + i] + w.sm[lay.qd + i]
         w.vehicle_acc[i] = w.xdot[d + i] + w.xcdot[d + i] + w.smd[lay.qd + i]
-    _track_bodies(lay, car.body_dofs, w, t)
+    _track_bodies(lay, car.body_dofs, w, t, False)
     nk = modes.n_keep[u]
     for j in range(n):
         w.eta[j] = w.sm[j] + _re_dot(modes.state[u], j, w.q, nk)
@@ -614,9 +682,11 @@ def _crossing(b, lay, deck, car, convective, coarse, fine, ride, roads, modes, w
     kx = fine.to_exit[b]
     last = coarse.n_on[b]
     i_coarse = 0
+    _anchor_cells(roads.rows[b], w, 0.0, car.offset[b])
+    rate = car.speed[b] * hb / roads.rows[b, 2]
     for step in range(kx + 1):
         t = step * hb
-        _road_inputs(b, t, kx, step, deck, car, roads, w)
+        _road_inputs(b, t, rate, kx, step, deck, car, roads, w)
         _road_part(b, u, step, convective, car, ride, modes, w)
         if step < kx:
             i_coarse = _smooth_at(b, t, i_coarse, coarse, w)
@@ -655,11 +725,11 @@ def _free_phase(b, lay, deck, car, fine, ride, roads, modes, w):
         w.xr[i] += w.xc[i]
     stride = max(1, int(fine.dt_free[b] / hb))
     since = 0
+    _anchor_cells(row, w, v * t_exit, off)
+    rate = v * hb / row[2]
     for step in range(fine.to_exit[b] + 1, fine.n_total[b] + 1):
         t = t_exit + (step - fine.to_exit[b]) * hb
-        for a in range(w.on.shape[0]):
-            w.r1[a], w.v1[a] = hermite_flat(row, 1, roads.values, roads.slopes, v * t - off[a])
-            w.v1[a] *= v
+        _road_cells(row, roads.values, roads.slopes, w, step - fine.to_exit[b], rate, v)
         _ride_step(tr, hd, w.xr, w.tmp, w.r0, w.v0, w.r1, w.v1)
         for a in range(w.on.shape[0]):
             w.r0[a] = w.r1[a]
@@ -669,7 +739,8 @@ def _free_phase(b, lay, deck, car, fine, ride, roads, modes, w):
             w.vehicle[i] = w.xr[i]
             w.vehicle[d + i] = w.xr[d + i]
             w.vehicle_acc[i] = w.xdot[d + i]
-        _track_bodies(lay, car.body_dofs, w, t)
+        # the exit's three samples are unevenly spaced (h, then h_free <= h)
+        _track_bodies(lay, car.body_dofs, w, t, step > fine.to_exit[b] + 1)
         since += 1
         if since == stride or step == fine.n_total[b]:
             for k in range(nk):
@@ -714,6 +785,7 @@ def superpose(lay, deck, car, convective, coarse, fine, ride, roads, modes, out,
         w.ev0[:] = 0.0
         w.sm[:] = 0.0
         w.peak[:] = 0.0
+        w.prev_s[:, :] = np.nan  # _track_even's "no samples yet"
         w.count[:] = 0
         w.rms[:, :] = 0.0
         _crossing(b, lay, deck, car, convective, coarse, fine, ride, roads, modes, w)
