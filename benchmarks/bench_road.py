@@ -193,7 +193,8 @@ def sampling_floor(scenarios):
     """A timed call of :func:`_ride_peaks` over each scenario's fine grid (the span and the
     free phase, one step per road table cell), its propagators built beforehand: the least
     that sampling the road's content costs (no deck, no feedback, no smooth part, one
-    tracker), against which the superposition's ~170 ns a fine step compares."""
+    tracker), against which the superposition's ~150-160 ns a fine step (benchmarks/ab_superpose.py)
+    compares."""
     from vbi.engine.assemble import assemble
     from vbi.engine.rough import _propagator, fine_grid
 

@@ -86,6 +86,27 @@ def run_rough(scenarios: Sequence[Scenario], points: Sequence[float] = (0.5,)):
     """
     from vbi.engine.batch import kernel_result  # batch dispatches here
 
+    prepared = superpose_inputs(scenarios, points)
+    if prepared is None:
+        return None
+    asm, out, args = prepared
+    superpose(*args)
+    return kernel_result(scenarios, asm, out, points, False)
+
+
+def superpose_inputs(scenarios: Sequence[Scenario], points: Sequence[float] = (0.5,)):
+    """Step 1 of the module docstring and the inputs of :func:`superpose` (steps 2-4).
+
+    Returns (the smooth batch's vbi.engine.assemble.Assembled, the kernel.Out that
+    :func:`superpose` fills, its arguments), or None when a deck of the batch has no
+    well-conditioned eigenbasis. ``benchmarks/ab_superpose.py`` times :func:`superpose`
+    alone on these.
+
+    Parameters
+    ----------
+    scenarios : the batch, sharing one structure, every one :func:`superposable`
+    points : span fractions x / L of the deck output points
+    """
     smooth = [replace(s, road=Smooth()) for s in scenarios]
     asm = assemble(smooth, points)
     lay, st = asm.layout, asm.steps
@@ -119,10 +140,10 @@ def run_rough(scenarios: Sequence[Scenario], points: Sequence[float] = (0.5,)):
     re_im = np.einsum("bij,bj->bi", state_inverse[index], deck_part)
     q_exit = np.ascontiguousarray(re_im[:, :k] + 1j * re_im[:, k:])
     modes = Modes(index, n_keep, lam, gmat, *(gains[name] for name in Modes._fields[4:11]), q_exit)
-    superpose(lay, asm.deck, asm.car, asm.convective, Coarse(out.hist_t, out.hist_state, n_on),
-              Fine(*grid, st.dt_free), Ride(*ride_arrays), Roads(roads, values, slopes), modes,
-              Outputs(out.peaks, out.body_acc_rms, out.final_state), scratch(lay, k))
-    return kernel_result(scenarios, asm, out, points, False)
+    args = (lay, asm.deck, asm.car, asm.convective, Coarse(out.hist_t, out.hist_state, n_on),
+            Fine(*grid, st.dt_free), Ride(*ride_arrays), Roads(roads, values, slopes), modes,
+            Outputs(out.peaks, out.body_acc_rms, out.final_state), scratch(lay, k))
+    return asm, out, args
 
 
 def fine_grid(steps, dx: np.ndarray, speed: np.ndarray) -> tuple[np.ndarray, ...]:
