@@ -129,7 +129,22 @@ def hermite_in(x0: float, dx: float, period: float, first: int, n: int, values: 
             j = n - 1
         else:
             j, u = n - 2, float(n - 1)
-    t = u - j
+    return hermite_cell(dx, first, n, values, slopes, j, u - j)
+
+
+@numba.njit(cache=True, inline="always")
+def hermite_cell(dx: float, first: int, n: int, values: np.ndarray, slopes: np.ndarray,
+                 j: int, t: float) -> tuple[float, float]:
+    """(r [m], r' [1]) at t in [0, 1] of cell j of a table (its last cell wraps to index 0).
+
+    Parameters
+    ----------
+    dx : the table's spacing [m]
+    first, n : where the table starts in ``values`` / ``slopes`` and its length
+    values, slopes : r [m] and r' [1] at the table points
+    j : the cell, 0 <= j < n
+    t : position in the cell [1]
+    """
     j1 = j + 1 if j + 1 < n else 0
     p0, p1 = values[first + j], values[first + j1]
     m0, m1 = slopes[first + j] * dx, slopes[first + j1] * dx

@@ -53,7 +53,7 @@ from vbi.engine.ride import (
     stationary_state,
 )
 from vbi.engine.scenario import Scenario
-from vbi.road import Smooth, hermite_unit
+from vbi.road import Smooth, hermite_cell, hermite_unit
 
 #: ride propagators by (vehicle matrices, step): a speed x seed sweep shares them
 _PROPAGATORS: dict[tuple, tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]] = {}
@@ -500,14 +500,8 @@ def _cell_at(row, x):
 def _road_in_cell(row, values, slopes, p):
     """(r [m], r' [1]) at cell position p in [0, n) of the table: vbi.road.hermite_in
     without its divisions and floors (a fine step moves p by a fixed amount)."""
-    dx = row[2]
-    first = int(row[4])
-    n = int(row[5])
     j = int(p)
-    j1 = j + 1 if j + 1 < n else 0
-    r, dr = hermite_unit(values[first + j], slopes[first + j] * dx, values[first + j1],
-                         slopes[first + j1] * dx, p - j)
-    return r, dr / dx
+    return hermite_cell(row[2], int(row[4]), int(row[5]), values, slopes, j, p - j)
 
 
 @njit(cache=True, inline="always")
