@@ -2,6 +2,16 @@
 
 __version__ = "0.1.0"
 
+from vbi import jit_cache
+
+try:  # before any jitted function loads from numba's cache
+    jit_cache.refresh()
+except (ImportError, AttributeError) as error:  # numba's private locator API moved
+    import warnings
+
+    warnings.warn(f"vbi could not check numba's cache against its sources ({error}); after "
+                  "changing vbi's sources, clear vbi's __pycache__/*.nbi", stacklevel=2)
+
 from vbi.errors import ConfigError
 from vbi.simulate import simulate
 
