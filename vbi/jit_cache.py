@@ -3,15 +3,19 @@
 numba keys a cached function on its own source file only: a jitted function that calls a
 jitted function of another module keeps that callee's old machine code after the other
 module changes (an editable install after ``git pull``, a developer's edit), and computes
-silently with it. :func:`refresh`, run when vbi is imported, clears the cached functions of
-vbi's jitted modules when any of their sources has changed since the cache was written
-(a digest of them is stamped next to each cache directory); they then compile afresh.
+silently with it; so does a constant imported from another module, which numba freezes
+into the machine code. :func:`refresh`, run when vbi is imported, clears the cached
+functions of vbi's jitted modules when any of the sources they are built from (the jitted
+modules and every package module they import, transitively) has changed since the cache
+was written (a digest of them is stamped next to each cache directory); they then compile
+afresh.
 """
 
 from __future__ import annotations
 
 import hashlib
 import os
+import re
 from collections.abc import Iterable
 from pathlib import Path
 
@@ -31,6 +35,51 @@ def jit_sources(root: Path = PACKAGE) -> list[Path]:
     """
     return sorted(p for p in Path(root).rglob("*.py")
                   if "__pycache__" not in p.parts and any(m in p.read_bytes() for m in MARKERS))
+
+
+def watched_sources(root: Path = PACKAGE) -> list[Path]:
+    """The jitted modules under ``root`` and the package's modules they import,
+    transitively (absolute imports of the package ``root.name``), sorted.
+
+    Parameters
+    ----------
+    root : a package directory
+    """
+    root = Path(root)
+    todo = jit_sources(root)
+    seen = set(todo)
+    while todo:
+        for module in _imported(todo.pop(), root):
+            if module not in seen:
+                seen.add(module)
+                todo.append(module)
+    return sorted(seen)
+
+
+_FROM = re.compile(rb"^[ \t]*from[ \t]+([\w.]+)[ \t]+import[ \t]+(\([^)]*\)|[^\n]*)", re.M)
+_IMPORT = re.compile(rb"^[ \t]*import[ \t]+([\w., \t]+)", re.M)
+
+
+def _imported(source: Path, root: Path) -> set[Path]:
+    """The modules of the package at ``root`` that ``source`` imports (absolute imports;
+    read by pattern, not parsed: ast took 0.17 s for vbi's 20, this a few ms)."""
+    names = []
+    text = source.read_bytes()
+    for module, imported in _FROM.findall(text):
+        imported = re.sub(rb"#[^\n]*", b"", imported).strip(b"()")
+        names += [module, *(module + b"." + n.split()[0] for n in imported.split(b",") if n.split())]
+    for imported in _IMPORT.findall(text):
+        names += [n.split()[0] for n in imported.split(b",") if n.split()]
+    found = set()
+    for name in names:
+        parts = name.decode().split(".")
+        if parts[0] != root.name:
+            continue
+        for candidate in (root.joinpath(*parts[1:]).with_suffix(".py"),
+                          root.joinpath(*parts[1:], "__init__.py")):
+            if candidate.is_file():
+                found.add(candidate)
+    return found
 
 
 def sources_digest(paths: Iterable[Path], root: Path = PACKAGE) -> str:
@@ -73,7 +122,7 @@ def _placeholder():
 
 def refresh(root: Path = PACKAGE) -> int:
     """Clear numba's cached functions of the jitted modules under ``root`` wherever the
-    stamp next to them differs from their sources' digest, then stamp the digest.
+    stamp next to them differs from the digest of :func:`watched_sources`, then stamp it.
 
     Returns the number of cache files removed. A cache directory that cannot be written
     is left as it is (numba then falls back to another, or compiles in memory).
@@ -83,7 +132,7 @@ def refresh(root: Path = PACKAGE) -> int:
     root : the package directory (vbi's own by default)
     """
     sources = jit_sources(root)
-    digest = sources_digest(sources, root)
+    digest = sources_digest(watched_sources(root), root)
     by_dir: dict[Path, set[str]] = {}
     for source in sources:
         where = cache_dir(source)
