@@ -6,7 +6,7 @@ from vbi import jit_cache
 
 try:  # before any jitted function loads from numba's cache
     jit_cache.refresh()
-except (ImportError, AttributeError) as error:  # numba's private locator API moved
+except (ImportError, AttributeError, OSError) as error:  # numba's API moved; unreadable
     import warnings
 
     warnings.warn(f"vbi could not check numba's cache against its sources ({error}); after "
