@@ -30,7 +30,7 @@ import yaml
 from _timing import best_of
 
 from vbi.config import PAPER_TMD_DEVICES, scenario_from_config
-from vbi.engine import rough, run_batch
+from vbi.engine import rough, run_batch, unrolled
 from vbi.engine.batch import run_kernel
 from vbi.engine.ride import (
     ride,
@@ -142,6 +142,11 @@ def engine_ratio(quick: bool, n_modes: int = 2, vehicle: str = "quarter_car") ->
         with mock.patch.object(rough, "superpose", lambda *args: None):
             run_batch(s)
 
+    def unrolled_path(s=cases["C, band to 2.83"]):
+        with mock.patch.object(unrolled, "BATCH", 1):  # a sweep's chunks take it by size
+            run_batch(s)
+
+    runs["C, 2.83, unrolled"] = unrolled_path
     # the superposition with its fine grid free: what any path that keeps its smooth run
     # and its stationary starts costs before a single road sample
     runs["C, 2.83, no fine grid"] = fixed_part
@@ -151,6 +156,7 @@ def engine_ratio(quick: bool, n_modes: int = 2, vehicle: str = "quarter_car") ->
         runs["C, 2.83, road in RK4"] = lambda s=cases["C, band to 2.83"]: run_kernel(s)
     for scenarios in cases.values():
         run_batch(scenarios[:2])  # compile, build the tables
+    unrolled_path()  # compile (or load) the unrolled layout
     run_kernel(cases["C, band to 2.83"][:1])
     times = {name: [] for name in runs}
     for _ in range(repeat):  # interleaved

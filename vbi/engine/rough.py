@@ -40,7 +40,7 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
-from vbi.engine import kernel
+from vbi.engine import kernel, unrolled
 from vbi.engine.assemble import assemble
 from vbi.engine.free import free_propagators
 from vbi.engine.kernel import _track, _track_smooth
@@ -90,7 +90,11 @@ def run_rough(scenarios: Sequence[Scenario], points: Sequence[float] = (0.5,)):
     if prepared is None:
         return None
     asm, out, args = prepared
-    superpose(*args)
+    run = superpose
+    key = unrolled.key_of(args) if len(scenarios) >= unrolled.BATCH else None
+    if key is not None:  # bit-identical and faster, after a compile per layout
+        run = unrolled.module_for(key).superpose
+    run(*args)
     return kernel_result(scenarios, asm, out, points, False)
 
 
