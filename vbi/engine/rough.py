@@ -33,6 +33,7 @@ are not linear: they keep the kernel with the road in the RK4 step
 from __future__ import annotations
 
 import math
+import warnings
 from collections.abc import Sequence
 from dataclasses import replace
 from typing import NamedTuple
@@ -93,7 +94,11 @@ def run_rough(scenarios: Sequence[Scenario], points: Sequence[float] = (0.5,)):
     run = superpose
     key = unrolled.key_of(args) if len(scenarios) >= unrolled.BATCH else None
     if key is not None:  # bit-identical and faster, after a compile per layout
-        run = unrolled.module_for(key).superpose
+        try:
+            run = unrolled.module_for(key).superpose
+        except OSError as error:  # no writable cache directory: the generic path
+            warnings.warn(f"vbi: the unrolled fine grid is unavailable ({error}); running "
+                          "the generic one", stacklevel=2)
     run(*args)
     return kernel_result(scenarios, asm, out, points, False)
 
