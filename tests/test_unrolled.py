@@ -4,12 +4,14 @@ bit-identical (np.array_equal), on the paper's quarter car and bridge with a TMD
 ISO 8608 and harmonic roads and with no free phase; with VBI_SLOW=1 also the two-axle half
 car with pitch on a 3-mode bridge. run_batch takes the unrolled path from
 unrolled.BATCH scenarios on and returns the same bits. Generated modules are named by the
-sources' digest: a module built from other sources is removed, never loaded.
+sources' digest: a module built from other sources is never loaded, and removed once
+older than unrolled.STALE_DAYS.
 """
 
 from __future__ import annotations
 
 import os
+import time
 
 import numpy as np
 import pytest
@@ -71,20 +73,27 @@ def test_unrolled_half_car_is_bit_identical():
     assert np.array_equal(generic.final, fast.final)
 
 
-def test_a_module_from_other_sources_is_removed(tmp_path, monkeypatch):
+def test_a_module_from_other_sources_is_removed_once_old(tmp_path, monkeypatch):
     monkeypatch.setenv("VBI_CACHE_DIR", str(tmp_path))
     where = unrolled.cache_dir()
     assert where == tmp_path / "unrolled"
-    where.mkdir(parents=True)
-    (where / "__pycache__").mkdir()
-    old = where / "rough_0123456789abcdef_0000000000000000.py"
-    old.write_text("raise RuntimeError('stale: must not be imported')\n")
-    (where / "__pycache__" / f"{old.stem}.superpose-1.py311.nbi").write_text("")
+    (where / "__pycache__").mkdir(parents=True)
     digest = unrolled.jit_cache.sources_digest(unrolled.jit_cache.watched_sources())[:16]
-    assert not old.name.startswith(f"rough_{digest}_")
+    modules = {}
+    for tag, age_days in (("old", 31.0), ("recent", 1.0), ("current", 31.0)):
+        prefix = digest if tag == "current" else f"{tag:0>16}"[:16]
+        path = where / f"rough_{prefix}_{'0' * 16}.py"
+        path.write_text("raise RuntimeError('stale: must not be imported')\n")
+        (where / "__pycache__" / f"{path.stem}.superpose-1.py311.nbi").write_text("")
+        stamp = time.time() - age_days * 86400.0
+        os.utime(path, (stamp, stamp))
+        modules[tag] = path
     unrolled._remove_stale(where, digest)
-    assert not old.exists()
-    assert not list((where / "__pycache__").iterdir())
+    assert not modules["old"].exists()  # other sources, written 31 days ago
+    assert modules["recent"].exists()  # other sources (another checkout), 1 day
+    assert modules["current"].exists()  # these sources, however old
+    cached = {p.name.split(".")[0] for p in (where / "__pycache__").iterdir()}
+    assert cached == {modules["recent"].stem, modules["current"].stem}
 
 
 def test_the_source_follows_the_layout():

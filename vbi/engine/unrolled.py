@@ -10,7 +10,8 @@ bit-identical (``tests/test_unrolled.py``) and the fine grid takes about 0.55 of
 disk like the others), so :func:`vbi.engine.rough.run_rough` takes this path only for
 batches of at least :data:`BATCH` scenarios. The generated modules are files in
 :func:`cache_dir`, named by the layout and by the digest of the sources they are built from
-(:mod:`vbi.jit_cache`), so a changed source never loads an old one.
+(:mod:`vbi.jit_cache`), so a changed source never loads an old one; old ones are removed
+after :data:`STALE_DAYS`.
 """
 
 from __future__ import annotations
@@ -20,6 +21,7 @@ import importlib.util
 import inspect
 import os
 import sys
+import time
 from pathlib import Path
 from typing import NamedTuple
 
@@ -30,6 +32,8 @@ from vbi import jit_cache
 BATCH = int(os.environ.get("VBI_UNROLLED_BATCH", "500"))
 #: generated modules loaded in this process, by key
 _LOADED: dict = {}
+#: a generated module from other sources is removed this many days after it was written
+STALE_DAYS = 30.0
 
 
 class Key(NamedTuple):
@@ -129,9 +133,12 @@ def module_for(key: Key):
 
 
 def _remove_stale(where: Path, digest: str) -> None:
-    """Generated modules (and numba's caches of them) built from other sources."""
+    """Generated modules (and numba's caches of them) built from other sources and written
+    more than :data:`STALE_DAYS` ago: another checkout sharing the directory keeps its own
+    for a while instead of recompiling each time the two alternate."""
+    cutoff = time.time() - STALE_DAYS * 86400.0
     for old in where.glob("rough_*.py"):
-        if not old.name.startswith(f"rough_{digest}_"):
+        if not old.name.startswith(f"rough_{digest}_") and old.stat().st_mtime < cutoff:
             old.unlink(missing_ok=True)
             for cached in (where / "__pycache__").glob(f"{old.stem}.*"):
                 cached.unlink(missing_ok=True)
