@@ -104,4 +104,8 @@ def test_the_source_follows_the_layout():
     assert unrolled.source(other) != unrolled.source(key)
     text = unrolled.source(key)
     compile(text, "generated", "exec")  # valid Python
+    assert unrolled.fits(key)  # the paper's car with a TMD: 2 modes, 800-odd lines
+    big = key._replace(lay=(10, *key.lay[1:]), nk=11)  # ten modes
+    assert text.count("\n") < unrolled.MAX_LINES < unrolled.source(big).count("\n")
+    assert not unrolled.fits(big)
     assert "def crossing(" in text and "def free_phase(" in text and "def superpose(" in text

@@ -93,7 +93,7 @@ def run_rough(scenarios: Sequence[Scenario], points: Sequence[float] = (0.5,)):
     asm, out, args = prepared
     run = superpose
     key = unrolled.key_of(args) if len(scenarios) >= unrolled.BATCH else None
-    if key is not None:  # bit-identical and faster, after a compile per layout
+    if key is not None and unrolled.fits(key):  # bit-identical, faster, a compile per layout
         try:
             run = unrolled.module_for(key).superpose
         except OSError as error:  # no writable cache directory: the generic path

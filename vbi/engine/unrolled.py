@@ -8,7 +8,7 @@ loop. Each operation is the generic code's, in the same order, so the results ar
 bit-identical (``tests/test_unrolled.py``) and the fine grid takes about 0.55 of the time
 (docs/roughness.md). The price is a numba compile per layout (one to two minutes, cached on
 disk like the others), so :func:`vbi.engine.rough.run_rough` takes this path only for
-batches of at least :data:`BATCH` scenarios. The generated modules are files in
+batches of at least :data:`BATCH` scenarios and layouts whose source :func:`fits`. The generated modules are files in
 :func:`cache_dir`, named by the layout and by the digest of the sources they are built from
 (:mod:`vbi.jit_cache`), so a changed source never loads an old one; old ones are removed
 after :data:`STALE_DAYS`.
@@ -30,10 +30,15 @@ from vbi import jit_cache
 #: the smallest batch that takes the unrolled path (its compile is paid once per layout);
 #: the environment's VBI_UNROLLED_BATCH overrides it (a huge value: never)
 BATCH = int(os.environ.get("VBI_UNROLLED_BATCH", "500"))
-#: generated modules loaded in this process, by key
+#: generated modules loaded in this process, and their sources, by key
 _LOADED: dict = {}
+_SOURCES: dict = {}
 #: a generated module from other sources is removed this many days after it was written
 STALE_DAYS = 30.0
+#: the largest generated source taken (lines): the paper's car with its TMDs is 925, four
+#: modes without TMDs 874, the half car with three modes 1705; ten modes with TMDs (3997)
+#: took over ten minutes to compile
+MAX_LINES = 2000
 
 
 class Key(NamedTuple):
@@ -74,6 +79,17 @@ def key_of(args) -> Key | None:
                tuple(bool(v) for v in car.lower_is_contact), tuple(int(v) for v in car.susp_axle))
 
 
+def fits(key: Key) -> bool:
+    """True when the layout's generated source is at most :data:`MAX_LINES` long (its compile
+    a few minutes at most); larger layouts keep the generic fine grid.
+
+    Parameters
+    ----------
+    key : the layout (:class:`Key`)
+    """
+    return source(key).count("\n") <= MAX_LINES
+
+
 def cache_dir() -> Path:
     """Where generated modules are written: ``$VBI_CACHE_DIR/unrolled``, else
     ``$XDG_CACHE_HOME/vbi/unrolled``, else ``~/.cache/vbi/unrolled``."""
@@ -91,12 +107,16 @@ def source(key: Key) -> str:
     ----------
     key : the layout (:class:`Key`)
     """
-    from vbi.engine import rough
+    hit = _SOURCES.get(key)
+    if hit is None:
+        from vbi.engine import rough
 
-    wrapper = inspect.getsource(rough.superpose.py_func)
-    wrapper = wrapper.replace("_crossing(b,", "crossing(b,").replace("_free_phase(b,",
-                                                                     "free_phase(b,")
-    return "\n".join([_HEADER, _crossing_source(key), _free_source(key), wrapper])
+        wrapper = inspect.getsource(rough.superpose.py_func)
+        wrapper = wrapper.replace("_crossing(b,", "crossing(b,").replace("_free_phase(b,",
+                                                                         "free_phase(b,")
+        hit = "\n".join([_HEADER, _crossing_source(key), _free_source(key), wrapper])
+        _SOURCES[key] = hit
+    return hit
 
 
 def module_for(key: Key):
