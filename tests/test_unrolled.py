@@ -78,7 +78,7 @@ def test_a_module_from_other_sources_is_removed_once_old(tmp_path, monkeypatch):
     where = unrolled.cache_dir()
     assert where == tmp_path / "unrolled"
     (where / "__pycache__").mkdir(parents=True)
-    digest = unrolled.jit_cache.sources_digest(unrolled.jit_cache.watched_sources())[:16]
+    digest = unrolled.jit_cache.package_digest()[:16]
     modules = {}
     for tag, age_days in (("old", 31.0), ("recent", 1.0), ("current", 31.0)):
         prefix = digest if tag == "current" else f"{tag:0>16}"[:16]
@@ -105,7 +105,7 @@ def test_the_source_follows_the_layout():
     text = unrolled.source(key)
     compile(text, "generated", "exec")  # valid Python
     assert unrolled.fits(key)  # the paper's car with a TMD: 2 modes, 800-odd lines
-    big = key._replace(lay=(10, *key.lay[1:]), nk=11)  # ten modes
+    big = key._replace(lay=key.lay._replace(n=10), nk=11)  # ten modes
     assert text.count("\n") < unrolled.MAX_LINES < unrolled.source(big).count("\n")
     assert not unrolled.fits(big)
     assert "def crossing(" in text and "def free_phase(" in text and "def superpose(" in text

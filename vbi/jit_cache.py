@@ -13,6 +13,7 @@ afresh.
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import os
 import re
@@ -37,16 +38,17 @@ def jit_sources(root: Path = PACKAGE) -> list[Path]:
                   if "__pycache__" not in p.parts and any(m in p.read_bytes() for m in MARKERS))
 
 
-def watched_sources(root: Path = PACKAGE) -> list[Path]:
+def watched_sources(root: Path = PACKAGE, jitted: list[Path] | None = None) -> list[Path]:
     """The jitted modules under ``root`` and the package's modules they import,
     transitively (absolute imports of the package ``root.name``), sorted.
 
     Parameters
     ----------
     root : a package directory
+    jitted : its :func:`jit_sources`, if already read
     """
     root = Path(root)
-    todo = jit_sources(root)
+    todo = list(jit_sources(root) if jitted is None else jitted)
     seen = set(todo)
     while todo:
         for module in _imported(todo.pop(), root):
@@ -97,6 +99,13 @@ def sources_digest(paths: Iterable[Path], root: Path = PACKAGE) -> str:
     return digest.hexdigest()
 
 
+@functools.cache
+def package_digest() -> str:
+    """The digest of vbi's own :func:`watched_sources`, read once per process: the sources
+    of the code this process runs (vbi.engine.unrolled names its modules by it)."""
+    return sources_digest(watched_sources())
+
+
 def cache_dir(source: Path) -> Path | None:
     """Where numba caches the functions of ``source`` (its locators, in numba's order:
     NUMBA_CACHE_DIR, the ``__pycache__`` next to it, the user-wide cache), or None.
@@ -132,7 +141,8 @@ def refresh(root: Path = PACKAGE) -> int:
     root : the package directory (vbi's own by default)
     """
     sources = jit_sources(root)
-    digest = sources_digest(watched_sources(root), root)
+    digest = (package_digest() if Path(root) == PACKAGE
+              else sources_digest(watched_sources(root, sources), root))
     by_dir: dict[Path, set[str]] = {}
     for source in sources:
         where = cache_dir(source)

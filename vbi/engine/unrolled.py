@@ -6,10 +6,10 @@ points) at run time and keeps the state in scratch arrays. Here ``rough._crossin
 :class:`Key`): every size is unrolled and the state lives in local variables across the time
 loop. Each operation is the generic code's, in the same order, so the results are
 bit-identical (``tests/test_unrolled.py``) and the fine grid takes about 0.55 of the time
-(docs/roughness.md). The price is a numba compile per layout (one to two minutes, cached on
-disk like the others), so :func:`vbi.engine.rough.run_rough` takes this path only for
-batches of at least :data:`BATCH` scenarios and layouts whose source :func:`fits`. The generated modules are files in
-:func:`cache_dir`, named by the layout and by the digest of the sources they are built from
+(docs/roughness.md). The price is a numba compile per layout (one to a few minutes, cached
+on disk like the others), so :func:`vbi.engine.rough.run_rough` takes this path only for
+batches of at least :data:`BATCH` scenarios and layouts whose source :func:`fits`. The
+generated modules are files in :func:`cache_dir`, named by the layout and by the digest of the sources they are built from
 (:mod:`vbi.jit_cache`), so a changed source never loads an old one; old ones are removed
 after :data:`STALE_DAYS`.
 """
@@ -36,8 +36,8 @@ _SOURCES: dict = {}
 #: a generated module from other sources is removed this many days after it was written
 STALE_DAYS = 30.0
 #: the largest generated source taken (lines): the paper's car with its TMDs is 925, four
-#: modes without TMDs 874, the half car with three modes 1705; ten modes with TMDs (3997)
-#: took over ten minutes to compile
+#: modes without TMDs 874, the half car with three modes 1705; the half car with ten modes
+#: and the paper's TMDs (5091) had not compiled after eleven minutes
 MAX_LINES = 2000
 
 
@@ -47,7 +47,7 @@ class Key(NamedTuple):
 
     Parameters
     ----------
-    lay : kernel.Layout (sizes and channel offsets)
+    lay : the batch's kernel.Layout (sizes and channel offsets)
     nk : eigen-coordinates of the deck
     convective : the contact's convective term
     body_dofs, lower_is_contact, susp_axle : the vehicle's, as tuples
@@ -74,7 +74,7 @@ def key_of(args) -> Key | None:
     kept = {int(k) for k in modes.n_keep}
     if len(kept) != 1:
         return None
-    return Key(tuple(lay), kept.pop(), bool(convective),
+    return Key(lay, kept.pop(), bool(convective),
                tuple(tuple(int(v) for v in row) for row in car.body_dofs),
                tuple(bool(v) for v in car.lower_is_contact), tuple(int(v) for v in car.susp_axle))
 
@@ -131,7 +131,7 @@ def module_for(key: Key):
     if hit is not None:
         return hit
     text = source(key)
-    digest = jit_cache.sources_digest(jit_cache.watched_sources())[:16]
+    digest = jit_cache.package_digest()[:16]
     name = f"rough_{digest}_{hashlib.sha256(text.encode()).hexdigest()[:16]}"
     where = cache_dir()
     where.mkdir(parents=True, exist_ok=True)
@@ -142,8 +142,8 @@ def module_for(key: Key):
         partial.write_text(text)
         os.replace(partial, path)  # atomic: concurrent workers write the same text
     if not any((where / "__pycache__").glob(f"{name}.superpose-*.nbi")):
-        print(f"vbi: compiling the rough-road superposition for this layout (a minute or two "
-              f"on the first run; cached in {where})", file=sys.stderr, flush=True)
+        print(f"vbi: compiling the rough-road superposition for this layout (one to a few "
+              f"minutes on the first run; cached in {where})", file=sys.stderr, flush=True)
     spec = importlib.util.spec_from_file_location(f"vbi_unrolled_{name}", path)
     module = importlib.util.module_from_spec(spec)
     sys.modules[spec.name] = module
@@ -213,7 +213,7 @@ def _crossing_source(key: Key) -> str:
 
 def _road_setup(e: _Lines, key: Key) -> None:
     """The scenario's road table, speed and the ride's coefficients as locals."""
-    lay = _layout(key)
+    lay = key.lay
     for line in ("u = modes.index[b]", "row = roads.rows[b]", "values = roads.values",
                  "slopes = roads.slopes", "v = car.speed[b]", "ntab = row[5]", "rdx = row[2]",
                  "rfirst = int(row[4])", "rn = int(row[5])",
@@ -230,7 +230,7 @@ def _road_setup(e: _Lines, key: Key) -> None:
 
 def _ride_coefficients(e: _Lines, key: Key, transition: str, hold: str) -> None:
     """The exact ride step's transition and hold as locals."""
-    lay = _layout(key)
+    lay = key.lay
     d2 = 2 * lay.d
     for i in range(d2):
         for j in range(d2):
@@ -242,7 +242,7 @@ def _ride_coefficients(e: _Lines, key: Key, transition: str, hold: str) -> None:
 
 def _crossing_setup(e: _Lines, key: Key) -> None:
     """The crossing's coefficients, gains and starting state as locals."""
-    lay, nk = _layout(key), key.nk
+    lay, nk = key.lay, key.nk
     for line in ("hb = fine.h[b]", "kx = fine.to_exit[b]", "last = coarse.n_on[b]",
                  "i_coarse = 0", "beta = deck.beta[b]", "span = math.pi / beta",
                  "rate = car.speed[b] * hb / row[2]"):
@@ -282,7 +282,7 @@ def _crossing_setup(e: _Lines, key: Key) -> None:
 
 def _gains(e: _Lines, key: Key) -> None:
     """The deck's output gains (complex, as real and imaginary parts) and mode shapes."""
-    lay, nk = _layout(key), key.nk
+    lay, nk = key.lay, key.nk
     for name, rows, array in (("gs", 2 * lay.n + 2 * lay.m, "modes.state[u]"),
                               ("gd", lay.p, "modes.disp[u]"), ("gr", lay.p, "modes.rate[u]"),
                               ("ga", lay.p, "modes.acc[u]"), ("st", lay.m, "modes.stroke[u]"),
@@ -306,7 +306,7 @@ def _gains(e: _Lines, key: Key) -> None:
 
 def _road_lookup(e: _Lines, key: Key, step: str, level: int) -> None:
     """rough._road_cells: the road under each axle ``step`` fine steps on."""
-    for a in range(_layout(key).a):
+    for a in range(key.lay.a):
         e(f"p = cell0_{a} + {step} * rate - wrap_{a}", level)
         e("while p >= ntab:", level)
         e(f"wrap_{a} += ntab", level + 1)
@@ -318,14 +318,14 @@ def _road_lookup(e: _Lines, key: Key, step: str, level: int) -> None:
 
 def _shapes(e: _Lines, key: Key, level: int) -> None:
     """rough._road_inputs' axles on the span, mode shapes and slopes (Chebyshev)."""
-    for a in range(_layout(key).a):
+    for a in range(key.lay.a):
         e(f"xa = v * t - off_{a}", level)
         e(f"on_{a} = step <= kx and 0.0 <= xa <= span", level)
         e(f"if on_{a}:", level)
         for line in ("s1 = math.sin(beta * xa)", "c1 = math.cos(beta * xa)",
                      "s_prev, c_prev, s_j, c_j = 0.0, 1.0, s1, c1"):
             e(line, level + 1)
-        for j in range(_layout(key).n):
+        for j in range(key.lay.n):
             e(f"shape_{a}_{j} = s_j", level + 1)
             e(f"slope_{a}_{j} = ({j} + 1) * beta * c_j", level + 1)
             e("s_prev, s_j = s_j, 2.0 * c1 * s_j - s_prev", level + 1)
@@ -334,7 +334,7 @@ def _shapes(e: _Lines, key: Key, level: int) -> None:
 
 def _ride_step(e: _Lines, key: Key, x: str, inputs: tuple, level: int, guard: bool) -> None:
     """rough._ride_step on the locals ``x``_i with inputs (u0, du0, u1, du1)."""
-    lay = _layout(key)
+    lay = key.lay
     d2 = 2 * lay.d
     u0, du0, u1, du1 = inputs
     if guard:
@@ -354,7 +354,7 @@ def _ride_step(e: _Lines, key: Key, x: str, inputs: tuple, level: int, guard: bo
 
 def _deck_forces(e: _Lines, key: Key, x: str, u: str, du: str, force: str, level: int) -> None:
     """rough._deck_forces into the locals ``force``_j."""
-    lay = _layout(key)
+    lay = key.lay
     for j in range(lay.n):
         e(f"{force}_{j} = 0.0", level)
     for a in range(lay.a):
@@ -374,7 +374,7 @@ def _deck_step(e: _Lines, key: Key, q: str, carry: str, force: str, level: int) 
     for k in range(key.nk):
         for line in ("p_re = 0.0", "p_im = 0.0", "c_re = 0.0", "c_im = 0.0"):
             e(line, level)
-        for j in range(_layout(key).n):
+        for j in range(key.lay.n):
             e(f"p_re += h1r_{k}_{j} * {force}_{j}", level)
             e(f"p_im += h1i_{k}_{j} * {force}_{j}", level)
             e(f"c_re += h0r_{k}_{j} * {force}_{j}", level)
@@ -393,7 +393,7 @@ def _re_dot(e: _Lines, key: Key, gain: str, row: int, q: str, level: int) -> Non
 
 def _road_part(e: _Lines, key: Key, level: int) -> None:
     """rough._road_part: the ride, the deck it drives, the first feedback term."""
-    lay = _layout(key)
+    lay = key.lay
     _ride_step(e, key, "xr", ("r0", "v0", "r1", "v1"), level, True)
     _deck_forces(e, key, "xr", "r1", "v1", "fr", level)
     _deck_step(e, key, "qr", "car_r", "fr", level)
@@ -421,7 +421,7 @@ def _road_part(e: _Lines, key: Key, level: int) -> None:
 
 def _smooth_or_exit(e: _Lines, key: Key, level: int) -> None:
     """The smooth state at t, or at the exit the smooth run's state joining the road part."""
-    lay = _layout(key)
+    lay = key.lay
     e("if step < kx:", level)
     e("i_coarse = _smooth_at(b, t, i_coarse, coarse, w)", level + 1)
     e("else:", level)
@@ -439,7 +439,7 @@ def _smooth_or_exit(e: _Lines, key: Key, level: int) -> None:
 
 def _deck_outputs_unrolled(e: _Lines, key: Key, level: int) -> None:
     """rough._deck_outputs with the forces' direct term."""
-    lay = _layout(key)
+    lay = key.lay
     n = lay.n
     for pt in range(lay.p):
         for gain, name in (("gd", "disp"), ("gr", "rate_"), ("ga", "dacc")):
@@ -465,7 +465,7 @@ def _deck_outputs_unrolled(e: _Lines, key: Key, level: int) -> None:
 
 def _rates(e: _Lines, key: Key, out: str, x: str, u: str, du: str, level: int) -> None:
     """rough._rate's acceleration rows (the only ones read) into ``out``_i."""
-    lay = _layout(key)
+    lay = key.lay
     for i in range(lay.d, 2 * lay.d):
         e("acc = 0.0", level)
         for j in range(2 * lay.d):
@@ -477,7 +477,7 @@ def _rates(e: _Lines, key: Key, out: str, x: str, u: str, du: str, level: int) -
 
 def _vehicle_outputs_unrolled(e: _Lines, key: Key, level: int) -> None:
     """rough._vehicle_outputs and the crossing's rms integral."""
-    lay = _layout(key)
+    lay = key.lay
     d, n = lay.d, lay.n
     _rates(e, key, "xd", "xr", "r1", "v1", level)
     _rates(e, key, "xcd", "xc", "e1", "ev1", level)
@@ -514,7 +514,7 @@ def _vehicle_outputs_unrolled(e: _Lines, key: Key, level: int) -> None:
 
 def _body_channels(key: Key) -> list[tuple[int, int]]:
     """(degree of freedom, displacement channel) of each body's bounce and pitch."""
-    lay = _layout(key)
+    lay = key.lay
     return [(dof, lay.c_body + 4 * kb + 2 * side)
             for kb in range(lay.nbody) for side in range(2)
             if (dof := key.body_dofs[kb][side]) >= 0]
@@ -522,7 +522,7 @@ def _body_channels(key: Key) -> list[tuple[int, int]]:
 
 def _write_back(e: _Lines, key: Key) -> None:
     """What the free phase and the wrapper read from the scratch after the crossing."""
-    lay = _layout(key)
+    lay = key.lay
     for i in range(2 * lay.d):
         e(f"w.xr[{i}] = xr_{i}")
         e(f"w.xc[{i}] = xc_{i}")
@@ -540,7 +540,7 @@ def _write_back(e: _Lines, key: Key) -> None:
 
 def _free_source(key: Key) -> str:
     """rough._free_phase unrolled: after the last exit, the vehicle rides the road alone."""
-    lay = _layout(key)
+    lay = key.lay
     e = _Lines()
     e.lines.append("@njit(cache=True, _nrt=False)")
     e.lines.append("def free_phase(b, lay, deck, car, fine, ride, roads, modes, w):")
@@ -582,10 +582,3 @@ def _free_source(key: Key) -> str:
     for i in range(2 * lay.d):
         e(f"w.xr[{i}] = xr_{i}")
     return e.text()
-
-
-def _layout(key: Key):
-    """The key's kernel.Layout."""
-    from vbi.engine.kernel import Layout
-
-    return Layout(*key.lay)
