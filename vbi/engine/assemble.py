@@ -9,7 +9,7 @@ import numpy as np
 
 from vbi.control import code
 from vbi.engine import kernel
-from vbi.engine.ride import road_tables, stationary_state
+from vbi.engine.ride import road_tables, stationary_states
 from vbi.engine.scenario import Scenario
 from vbi.errors import ConfigError
 
@@ -438,11 +438,15 @@ def _road_inputs(scenarios: Sequence[Scenario]) -> dict[str, np.ndarray]:
     (vbi.engine.ride; zero on a smooth road)."""
     rows, values, slopes = road_tables([s.road for s in scenarios])
     d = scenarios[0].vehicle.matrices.n_dofs
-    start = np.zeros((len(scenarios), 2 * d))
-    for b, s in enumerate(scenarios):
-        if s.road.kind != "smooth":  # where the kernel's run starts: the approach's start
-            start[b] = stationary_state(s.vehicle.matrices, s.vehicle.offsets, s.road,
-                                        s.vehicle.speed, -approach_ridden(s))
+    if all(s.road.kind == "smooth" for s in scenarios):
+        return {"road": rows, "start": np.zeros((len(scenarios), 2 * d)),
+                "road_values": values, "road_slopes": slopes}
+    # where the kernel's run starts: the approach's start (zero on a smooth road)
+    start = stationary_states([s.vehicle.matrices for s in scenarios],
+                              [s.vehicle.offsets for s in scenarios],
+                              [s.road for s in scenarios],
+                              [s.vehicle.speed for s in scenarios],
+                              [-approach_ridden(s) for s in scenarios])
     return {"road": rows, "start": start, "road_values": values, "road_slopes": slopes}
 
 

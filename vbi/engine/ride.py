@@ -27,6 +27,7 @@ from __future__ import annotations
 import functools
 import math
 import threading
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numba
@@ -318,7 +319,10 @@ def road_tables(roads: list) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     roads : each scenario's profile (vbi.road)
     """
     rows = np.zeros((len(roads), ROAD_FIELDS))
-    ridden = {b: road.periodic_table() for b, road in enumerate(roads) if road.kind != "smooth"}
+    distinct = {road: None for road in roads if road.kind != "smooth"}
+    for road in distinct:  # once per road: a batch may hold more roads than vbi.road caches
+        distinct[road] = road.periodic_table()
+    ridden = {b: distinct[road] for b, road in enumerate(roads) if road.kind != "smooth"}
     if not ridden:
         return rows, np.zeros(2), np.zeros(2)
     start = _TABLES.place({id(table): table for table in ridden.values()})
@@ -379,66 +383,155 @@ def stationary_state(matrices: VehicleMatrices, offsets: np.ndarray, road, speed
     speed : vehicle speed v [m/s]
     x_first : position of the first axle [m]
     """
-    d = matrices.n_dofs
-    n, components, even = _complex_components(road)
-    if d == 0 or n.size == 0:
-        return np.zeros(2 * d)
-    # x = Re sum_k (i w_k - A)^-1 (B0 + i w_k B1) u_k, in A's eigenbasis: one division per
-    # component and state instead of one solve per component (a damped A is diagonalisable)
-    _, lam, vec, w_disp, w_rate = ride_eigen(matrices)
-    x_axles = x_first - np.asarray(offsets, dtype=float)
-    modal = _stationary_sum(n, components, even, speed, x_axles, w_disp, w_rate, lam)
-    return (vec @ modal).real
+    return stationary_states([matrices], [offsets], [road], [speed], [x_first])[0]
 
 
-#: components between exact re-anchorings of the phase recurrence of _stationary_sum
+def stationary_states(matrices: Sequence[VehicleMatrices], offsets: Sequence[np.ndarray],
+                      roads: Sequence, speeds: Sequence[float],
+                      x_first: Sequence[float]) -> np.ndarray:
+    """:func:`stationary_state` of a batch (B, 2D), the same numbers one by one.
+
+    The frequency response of each component depends on the vehicle, its speed and the
+    component's wavenumber, not on the road's phases, so it is computed once per
+    (vehicle, speed, position, wavenumbers) and shared by the seeds of a speed; each road's
+    components are read once per batch (a batch may hold more roads than vbi.road caches).
+
+    Parameters
+    ----------
+    matrices, offsets, roads, speeds, x_first : per scenario, as :func:`stationary_state`
+    """
+    nb = len(roads)
+    d = matrices[0].n_dofs if nb else 0
+    out = np.zeros((nb, 2 * d))
+    components: dict = {}
+    eigen: dict[int, tuple] = {}  # by id(matrices): one lookup per vehicle, not per scenario
+    groups: dict[tuple, list[int]] = {}
+    for b, road in enumerate(roads):
+        if road not in components:
+            components[road] = _complex_components(road)
+        n, _, even = components[road]
+        if d == 0 or n.size == 0:
+            continue
+        if id(matrices[b]) not in eigen:
+            eigen[id(matrices[b])] = (ride_eigen(matrices[b]), matrices[b])
+        grid = (n.size, float(n[0]), float(n[-1])) if even else n.tobytes()
+        key = (id(eigen[id(matrices[b])][0][0]), np.asarray(offsets[b], dtype=float).tobytes(),
+               float(speeds[b]), float(x_first[b]), grid)
+        groups.setdefault(key, []).append(b)
+    for members in groups.values():  # one transfer alive at a time: K x 2D complex each
+        first = members[0]
+        _, lam, vec, w_disp, w_rate = eigen[id(matrices[first])][0]
+        n, _, even = components[roads[first]]
+        x_axles = float(x_first[first]) - np.asarray(offsets[first], dtype=float)
+        roads_of = (components[roads[first]][1][np.newaxis] if len(members) == 1
+                    else np.array([components[roads[b]][1] for b in members]))
+        modal = _stationary_sums(n, even, float(speeds[first]), x_axles, w_disp, w_rate,
+                                 lam, roads_of)
+        out[members] = _to_states(vec, modal)
+    return out
+
+
+#: components between exact re-anchorings of the phase recurrence of _stationary_sums
 _ANCHOR = 64
 
 
 @numba.njit(cache=True)
-def _stationary_sum(n: np.ndarray, components: np.ndarray, even: bool, speed: float,
-                    x_axles: np.ndarray, w_disp: np.ndarray, w_rate: np.ndarray,
-                    lam: np.ndarray) -> np.ndarray:
-    """sum_k (i w_k - lam)^-1 (W0 + i w_k W1) u_k in the eigenbasis (numba: K components).
+def _stationary_sums(n: np.ndarray, even: bool, speed: float, x_axles: np.ndarray,
+                     w_disp: np.ndarray, w_rate: np.ndarray, lam: np.ndarray,
+                     components: np.ndarray) -> np.ndarray:
+    """(S, 2D) sum_k (i w_k - lam)^-1 sum_a (W0 + i w_k W1) e^{2 pi i n_k x_a} u_sk in the
+    eigenbasis, for S roads u on one wavenumber grid (numba): each component's response is
+    computed once for all of them, and each road's sum runs in k order (two partial sums),
+    so a road's numbers do not depend on the others.
 
     Parameters
     ----------
-    n, components : the road's components (K,) [cycle/m] and A e^{i phase} [m]
+    n : the roads' wavenumbers (K,) [cycle/m]
     even : n evenly spaced: the phase factors e^{2 pi i n_k x} by recurrence (re-anchored
         every _ANCHOR components) instead of a cosine and a sine each
     speed : vehicle speed v [m/s]
     x_axles : the axles' positions (A,) [m]
     w_disp, w_rate : B0 and B1 in the eigenbasis (2D, A)
     lam : eigenvalues of A (2D,) [1/s]
+    components : (S, K) each road's A e^{i phase} [m]
     """
-    out = np.zeros(lam.size, dtype=np.complex128)
+    d2 = lam.size
     na = x_axles.size
-    u = np.empty(na, dtype=np.complex128)
-    factor = np.ones(na, dtype=np.complex128)
-    rotate = np.ones(na, dtype=np.complex128)
+    ns = components.shape[0]
+    sums = np.zeros((ns, d2, 4))  # re, im of the even and of the odd k
+    # per block of _ANCHOR components: their frequencies, the axles' phase factors and the
+    # responses, in loops over k that LLVM vectorises
+    omega = np.empty(_ANCHOR)
+    f_re = np.ones((na, _ANCHOR))
+    f_im = np.zeros((na, _ANCHOR))
+    t_re = np.empty((d2, _ANCHOR))
+    t_im = np.empty((d2, _ANCHOR))
     dn = n[1] - n[0] if even else 0.0
-    for a in range(na):
-        theta = 2.0 * math.pi * dn * x_axles[a]
-        rotate[a] = complex(math.cos(theta), math.sin(theta))
-    for k in range(n.size):
-        omega = 2.0 * math.pi * n[k] * speed
+    for k0 in range(0, n.size, _ANCHOR):
+        m = min(n.size - k0, _ANCHOR)
+        for i in range(m):
+            omega[i] = 2.0 * math.pi * n[k0 + i] * speed
         for a in range(na):
             if x_axles[a] == 0.0:
-                u[a] = components[k]
-                continue
-            if not even or k % _ANCHOR == 0:
-                theta = 2.0 * math.pi * n[k] * x_axles[a]
-                factor[a] = complex(math.cos(theta), math.sin(theta))
-            else:
-                factor[a] *= rotate[a]
-            u[a] = components[k] * factor[a]
-        for j in range(lam.size):
-            acc = 0j
-            for a in range(na):
-                acc += (w_disp[j, a] + 1j * omega * w_rate[j, a]) * u[a]
-            # acc / (i omega - lam), the division by its conjugate over |.|^2
-            re = -lam[j].real
-            im = omega - lam[j].imag
-            scale = 1.0 / (re * re + im * im)
-            out[j] += acc * complex(re * scale, -im * scale)
+                continue  # the factor is 1
+            theta = 2.0 * math.pi * dn * x_axles[a]
+            rot_re, rot_im = math.cos(theta), math.sin(theta)
+            for i in range(m):
+                if not even or i == 0:
+                    theta = 2.0 * math.pi * n[k0 + i] * x_axles[a]
+                    f_re[a, i], f_im[a, i] = math.cos(theta), math.sin(theta)
+                else:
+                    f_re[a, i] = f_re[a, i - 1] * rot_re - f_im[a, i - 1] * rot_im
+                    f_im[a, i] = f_re[a, i - 1] * rot_im + f_im[a, i - 1] * rot_re
+        for j in range(d2):
+            # acc / (i omega - lam), acc = sum_a (W0 + i omega W1) f_a, in real parts
+            lam_re, lam_im = lam[j].real, lam[j].imag
+            for i in range(m):
+                acc_re = 0.0
+                acc_im = 0.0
+                for a in range(na):
+                    c_re = w_disp[j, a].real - omega[i] * w_rate[j, a].imag
+                    c_im = w_disp[j, a].imag + omega[i] * w_rate[j, a].real
+                    acc_re += c_re * f_re[a, i] - c_im * f_im[a, i]
+                    acc_im += c_re * f_im[a, i] + c_im * f_re[a, i]
+                re = -lam_re
+                im = omega[i] - lam_im
+                scale = 1.0 / (re * re + im * im)
+                d_re = re * scale
+                d_im = -im * scale
+                t_re[j, i] = acc_re * d_re - acc_im * d_im
+                t_im[j, i] = acc_re * d_im + acc_im * d_re
+        for s in range(ns):
+            for j in range(d2):
+                re0, im0, re1, im1 = sums[s, j, 0], sums[s, j, 1], sums[s, j, 2], sums[s, j, 3]
+                for i in range(0, m - 1, 2):  # k0 is even: re0, im0 take the even k
+                    u = components[s, k0 + i]
+                    re0 += t_re[j, i] * u.real - t_im[j, i] * u.imag
+                    im0 += t_re[j, i] * u.imag + t_im[j, i] * u.real
+                    u = components[s, k0 + i + 1]
+                    re1 += t_re[j, i + 1] * u.real - t_im[j, i + 1] * u.imag
+                    im1 += t_re[j, i + 1] * u.imag + t_im[j, i + 1] * u.real
+                if m % 2:
+                    u = components[s, k0 + m - 1]
+                    re0 += t_re[j, m - 1] * u.real - t_im[j, m - 1] * u.imag
+                    im0 += t_re[j, m - 1] * u.imag + t_im[j, m - 1] * u.real
+                sums[s, j, 0], sums[s, j, 1], sums[s, j, 2], sums[s, j, 3] = re0, im0, re1, im1
+    out = np.empty((ns, d2), dtype=np.complex128)
+    for s in range(ns):
+        for j in range(d2):
+            out[s, j] = complex(sums[s, j, 0] + sums[s, j, 2], sums[s, j, 1] + sums[s, j, 3])
+    return out
+
+
+@numba.njit(cache=True)
+def _to_states(vec: np.ndarray, modal: np.ndarray) -> np.ndarray:
+    """Re(vec @ modal[s]) for each row s (S, 2D), in a fixed order (numpy's matrix products
+    take other kernels, with other roundings, for other numbers of rows)."""
+    out = np.zeros((modal.shape[0], vec.shape[0]))
+    for s in range(modal.shape[0]):
+        for i in range(vec.shape[0]):
+            acc = 0.0
+            for j in range(vec.shape[1]):
+                acc += vec[i, j].real * modal[s, j].real - vec[i, j].imag * modal[s, j].imag
+            out[s, i] = acc
     return out

@@ -51,7 +51,7 @@ from vbi.engine.ride import (
     ride_eigen,
     ride_propagator,
     road_tables,
-    stationary_state,
+    stationary_states,
 )
 from vbi.engine.scenario import Scenario
 from vbi.road import Smooth, hermite_cell, hermite_unit
@@ -107,9 +107,9 @@ def superpose_inputs(scenarios: Sequence[Scenario], points: Sequence[float] = (0
     """Step 1 of the module docstring and the inputs of :func:`superpose` (steps 2-4).
 
     Returns (the smooth batch's vbi.engine.assemble.Assembled, the kernel.Out that
-    :func:`superpose` fills, its arguments), or None when a deck of the batch has no
-    well-conditioned eigenbasis. ``benchmarks/ab_superpose.py`` times :func:`superpose`
-    alone on these.
+    :func:`superpose` fills, its histories one per distinct smooth run; its arguments), or
+    None when a deck of the batch has no well-conditioned eigenbasis.
+    ``benchmarks/ab_superpose.py`` times :func:`superpose` alone on these.
 
     Parameters
     ----------
@@ -123,36 +123,57 @@ def superpose_inputs(scenarios: Sequence[Scenario], points: Sequence[float] = (0
     index, exact, n_keep, lam, gmat, gains, state_inverse = structures
     if not exact.all():
         return None
-    nb = len(scenarios)
-    n_rows = int(st.n_on.max()) + 1
-    out = kernel.Out(
-        peaks=np.zeros((nb, lay.n_channels)), body_acc_rms=np.zeros((nb, lay.nbody)),
-        final_state=np.zeros((nb, lay.size)), record=True,
-        hist_t=np.full((nb, n_rows), np.nan), hist=np.full((nb, n_rows, kernel.N_HIST), np.nan),
-        hist_tmd=np.full((nb, n_rows, lay.m), np.nan),
-        hist_vehicle=np.full((nb, n_rows, lay.n_hist_vehicle), np.nan),
-        hist_state=np.full((nb, n_rows, 3 * lay.size), np.nan))
-    # the smooth run's crossing only: the free phase is the fine grid's (step 4)
-    no_free = np.zeros_like(st.n_free)
-    fp = free_propagators(asm.arrays, lay.n, lay.m, st.dt_free, st.n_sub)
-    free = kernel.Free(fp.index, fp.exact, fp.n_keep, fp.mu, fp.vinv, fp.vw, fp.gain, fp.vehicle)
-    kernel.integrate_batch(lay, asm.deck, asm.car, asm.control, asm.convective, asm.mid,
-                           st.kernel()._replace(n_free=no_free), free, out)
+    out, row = _smooth_runs(smooth, asm, points)
     roads, values, slopes = road_tables([s.road for s in scenarios])
     grid = fine_grid(st, roads[:, 2], asm.car.speed)
     ride_arrays = _ride_arrays(scenarios, grid[0], grid[3])
     # the smooth exit state in the deck's eigenbasis, joined to the road part at the exit
     n_on = st.n_on.astype(np.int64)
-    exit_state = out.hist_state[np.arange(nb), n_on, :lay.size]
+    exit_state = out.hist_state[row, n_on, :lay.size]
     deck_part = np.concatenate([exit_state[:, :lay.q], exit_state[:, lay.z:lay.ua]], axis=1)
     k = lam.shape[1]
     re_im = np.einsum("bij,bj->bi", state_inverse[index], deck_part)
     q_exit = np.ascontiguousarray(re_im[:, :k] + 1j * re_im[:, k:])
     modes = Modes(index, n_keep, lam, gmat, *(gains[name] for name in Modes._fields[4:11]), q_exit)
-    args = (lay, asm.deck, asm.car, asm.convective, Coarse(out.hist_t, out.hist_state, n_on),
+    args = (lay, asm.deck, asm.car, asm.convective, Coarse(out.hist_t, out.hist_state, n_on, row),
             Fine(*grid, st.dt_free), Ride(*ride_arrays), Roads(roads, values, slopes), modes,
             Outputs(out.peaks, out.body_acc_rms, out.final_state), scratch(lay, k))
     return asm, out, args
+
+
+def _smooth_runs(smooth: list[Scenario], asm, points: Sequence[float]):
+    """Step 1: the smooth runs' crossings, recorded (kernel.Out.hist_state), one per
+    distinct smooth scenario: the seeds of a speed share one, so a Monte Carlo batch runs
+    each once (a scenario's run does not depend on its batch: the same numbers).
+
+    Returns (the kernel.Out, its peaks, rms and final states sized for the whole batch
+    for :func:`superpose` to fill; each scenario's row in its histories (B,)).
+    """
+    lay = asm.layout
+    nb = len(smooth)
+    first: dict[Scenario, int] = {}
+    row = np.array([first.setdefault(s, len(first)) for s in smooth], dtype=np.int64)
+    kasm = asm if len(first) == nb else assemble(list(first), points)
+    ks = kasm.steps
+    nu = len(first)
+    n_rows = int(ks.n_on.max()) + 1
+    out = kernel.Out(
+        peaks=np.zeros((nu, lay.n_channels)), body_acc_rms=np.zeros((nu, lay.nbody)),
+        final_state=np.zeros((nu, lay.size)), record=True,
+        hist_t=np.full((nu, n_rows), np.nan), hist=np.full((nu, n_rows, kernel.N_HIST), np.nan),
+        hist_tmd=np.full((nu, n_rows, lay.m), np.nan),
+        hist_vehicle=np.full((nu, n_rows, lay.n_hist_vehicle), np.nan),
+        hist_state=np.full((nu, n_rows, 3 * lay.size), np.nan))
+    # the crossing only: the free phase is the fine grid's (step 4)
+    no_free = np.zeros_like(ks.n_free)
+    fp = free_propagators(kasm.arrays, lay.n, lay.m, ks.dt_free, ks.n_sub)
+    free = kernel.Free(fp.index, fp.exact, fp.n_keep, fp.mu, fp.vinv, fp.vw, fp.gain, fp.vehicle)
+    kernel.integrate_batch(lay, kasm.deck, kasm.car, kasm.control, kasm.convective, kasm.mid,
+                           ks.kernel()._replace(n_free=no_free), free, out)
+    out = out._replace(peaks=np.zeros((nb, lay.n_channels)),
+                       body_acc_rms=np.zeros((nb, lay.nbody)),
+                       final_state=np.zeros((nb, lay.size)))
+    return out, row
 
 
 def fine_grid(steps, dx: np.ndarray, speed: np.ndarray) -> tuple[np.ndarray, ...]:
@@ -189,8 +210,10 @@ def _ride_arrays(scenarios: Sequence[Scenario], h: np.ndarray,
                                                                                strict=True)]
         return [np.ascontiguousarray(np.array([a[i] for a in arrays])) for i in parts]
 
-    start = np.array([stationary_state(s.vehicle.matrices, s.vehicle.offsets, s.road,
-                                       s.vehicle.speed, 0.0) for s in scenarios])
+    start = stationary_states([s.vehicle.matrices for s in scenarios],
+                              [s.vehicle.offsets for s in scenarios],
+                              [s.road for s in scenarios],
+                              [s.vehicle.speed for s in scenarios], [0.0] * len(scenarios))
     return (*stack(h, range(5)), np.ascontiguousarray(start), *stack(h_free, range(2)))
 
 
@@ -213,14 +236,16 @@ class Coarse(NamedTuple):
 
     Parameters
     ----------
-    t : (B, H) step times [s]
-    state : (B, H, 3 size) states, derivatives, left limits of the derivatives
+    t : (U, H) step times [s], one row per distinct smooth run
+    state : (U, H, 3 size) states, derivatives, left limits of the derivatives
     n_on : (B,) the exit's row
+    row : (B,) each scenario's smooth run in ``t`` and ``state``
     """
 
     t: np.ndarray
     state: np.ndarray
     n_on: np.ndarray
+    row: np.ndarray
 
 
 class Fine(NamedTuple):
@@ -618,8 +643,8 @@ def _smooth_at(b, t, i, coarse, w):
     """The smooth state and its rate at t (w.sm, w.smd) by cubic Hermite between the
     kernel's steps i and i + 1 (the left limit of the derivative at i + 1); returns the
     interval, searched on from i."""
-    ht = coarse.t[b]
-    hs = coarse.state[b]
+    ht = coarse.t[coarse.row[b]]
+    hs = coarse.state[coarse.row[b]]
     size = w.sm.shape[0]
     last = coarse.n_on[b]
     while i + 1 < last and ht[i + 1] <= t:
@@ -718,7 +743,7 @@ def _crossing(b, lay, deck, car, convective, coarse, fine, ride, roads, modes, w
             for k in range(nk):
                 w.qc[k] += modes.q_exit[b, k]
             for i in range(2 * lay.d):
-                w.xr[i] += coarse.state[b, last, lay.q + i]
+                w.xr[i] += coarse.state[coarse.row[b], last, lay.q + i]
             w.sm[:] = 0.0
             w.smd[:] = 0.0
         for k in range(nk):

@@ -428,7 +428,7 @@ def _smooth_or_exit(e: _Lines, key: Key, level: int) -> None:
     for k in range(key.nk):
         e(f"qc_{k} += modes.q_exit[b, {k}]", level + 1)
     for i in range(2 * lay.d):
-        e(f"xr_{i} += coarse.state[b, last, {lay.q + i}]", level + 1)
+        e(f"xr_{i} += coarse.state[coarse.row[b], last, {lay.q + i}]", level + 1)
     e("w.sm[:] = 0.0", level + 1)
     e("w.smd[:] = 0.0", level + 1)
     e("sm = w.sm", level)
