@@ -110,14 +110,19 @@ VEHICLES = Path(__file__).resolve().parents[1] / "vbi" / "conf" / "vehicle"
 #: distinct roads per band in the engine benchmark: both bands' tables stay in the
 #: process's cache (vbi.road.TABLE_CACHE), as a sweep's do when a worker's roads fit it
 ENGINE_SEEDS = 25
+#: the Monte Carlo row's batch, seeds x speeds: 500 scenarios (the unrolled path's
+#: threshold) on the default band's ENGINE_SEEDS roads
+MC_SEEDS, MC_SPEEDS = ENGINE_SEEDS, 20
 
 
 def engine_ratio(quick: bool, n_modes: int = 2, vehicle: str = "quarter_car") -> None:
     """Rough against smooth road per scenario through run_batch: the paper's case (TMDs,
     ``n_modes`` modes, ``vehicle`` from vbi/conf/vehicle) at the same speeds, class C (seeds
     0..24 in turn), default band and band to 0.5 cycle/m; with the default band also the
-    superposition without its fine grid (its fixed part) and, for the quarter car, the
-    cheapest sampling loop (:func:`sampling_floor`); interleaved, best of N."""
+    superposition without its fine grid (its fixed part), a Monte Carlo batch (MC_SEEDS
+    seeds at each of MC_SPEEDS speeds, sharing per speed what does not depend on the road)
+    and, for the quarter car, the cheapest sampling loop (:func:`sampling_floor`);
+    interleaved, best of N."""
     speeds = np.linspace(20.0, 100.0, 20 if quick else 50)
     repeat = 2 if quick else 3
     assert 2 * ENGINE_SEEDS <= TABLE_CACHE
@@ -147,6 +152,15 @@ def engine_ratio(quick: bool, n_modes: int = 2, vehicle: str = "quarter_car") ->
             run_batch(s)
 
     runs["C, 2.83, unrolled"] = unrolled_path
+    # a Monte Carlo batch: MC_SEEDS seeds at each of MC_SPEEDS speeds share per speed the
+    # smooth run and the stationary starts' frequency response (a sweep's chunk of
+    # 1000 speeds x 2 seeds shares them by two)
+    monte_carlo = [scenario_from_config({"bridge": {"n_modes": n_modes},
+                                         "vehicle": {**car, "speed": float(v)},
+                                         "road": {"kind": "iso8608", "class": "C", "seed": i},
+                                         "tmd": {"devices": PAPER_TMD_DEVICES}})
+                   for i in range(MC_SEEDS) for v in np.linspace(20.0, 100.0, MC_SPEEDS)]
+    runs[f"C, 2.83, {MC_SPEEDS} x {MC_SEEDS} seeds"] = lambda: run_batch(monte_carlo)
     # the superposition with its fine grid free: what any path that keeps its smooth run
     # and its stationary starts costs before a single road sample
     runs["C, 2.83, no fine grid"] = fixed_part
@@ -159,9 +173,12 @@ def engine_ratio(quick: bool, n_modes: int = 2, vehicle: str = "quarter_car") ->
     unrolled_path()  # compile (or load) the unrolled layout
     run_kernel(cases["C, band to 2.83"][:1])
     times = {name: [] for name in runs}
+    size = {name: len(speeds) for name in runs}
+    size[f"C, 2.83, {MC_SPEEDS} x {MC_SEEDS} seeds"] = len(monte_carlo)
+    run_batch(monte_carlo)  # its roads' tables and components, cached like the others'
     for _ in range(repeat):  # interleaved
         for name, run in runs.items():
-            times[name].append(best_of(run, 1) / len(speeds))
+            times[name].append(best_of(run, 1) / size[name])
     smooth = min(times["smooth"])
     print(f"run_batch per scenario, paper's case, {vehicle}, {n_modes} modes, "
           f"{len(speeds)} speeds 20..100 m/s, "
