@@ -469,38 +469,8 @@ def _stationary_sums(n: np.ndarray, even: bool, speed: float, x_axles: np.ndarra
     dn = n[1] - n[0] if even else 0.0
     for k0 in range(0, n.size, _ANCHOR):
         m = min(n.size - k0, _ANCHOR)
-        for i in range(m):
-            omega[i] = 2.0 * math.pi * n[k0 + i] * speed
-        for a in range(na):
-            if x_axles[a] == 0.0:
-                continue  # the factor is 1
-            theta = 2.0 * math.pi * dn * x_axles[a]
-            rot_re, rot_im = math.cos(theta), math.sin(theta)
-            for i in range(m):
-                if not even or i == 0:
-                    theta = 2.0 * math.pi * n[k0 + i] * x_axles[a]
-                    f_re[a, i], f_im[a, i] = math.cos(theta), math.sin(theta)
-                else:
-                    f_re[a, i] = f_re[a, i - 1] * rot_re - f_im[a, i - 1] * rot_im
-                    f_im[a, i] = f_re[a, i - 1] * rot_im + f_im[a, i - 1] * rot_re
-        for j in range(d2):
-            # acc / (i omega - lam), acc = sum_a (W0 + i omega W1) f_a, in real parts
-            lam_re, lam_im = lam[j].real, lam[j].imag
-            for i in range(m):
-                acc_re = 0.0
-                acc_im = 0.0
-                for a in range(na):
-                    c_re = w_disp[j, a].real - omega[i] * w_rate[j, a].imag
-                    c_im = w_disp[j, a].imag + omega[i] * w_rate[j, a].real
-                    acc_re += c_re * f_re[a, i] - c_im * f_im[a, i]
-                    acc_im += c_re * f_im[a, i] + c_im * f_re[a, i]
-                re = -lam_re
-                im = omega[i] - lam_im
-                scale = 1.0 / (re * re + im * im)
-                d_re = re * scale
-                d_im = -im * scale
-                t_re[j, i] = acc_re * d_re - acc_im * d_im
-                t_im[j, i] = acc_re * d_im + acc_im * d_re
+        _block_responses(k0, m, (n, even, dn, speed), (x_axles, w_disp, w_rate, lam),
+                         (omega, f_re, f_im, t_re, t_im))
         for s in range(ns):
             for j in range(d2):
                 re0, im0, re1, im1 = sums[s, j, 0], sums[s, j, 1], sums[s, j, 2], sums[s, j, 3]
@@ -521,6 +491,50 @@ def _stationary_sums(n: np.ndarray, even: bool, speed: float, x_axles: np.ndarra
         for j in range(d2):
             out[s, j] = complex(sums[s, j, 0] + sums[s, j, 2], sums[s, j, 1] + sums[s, j, 3])
     return out
+
+
+@numba.njit(cache=True, inline="always")
+def _block_responses(k0, m, grid, vehicle, work):
+    """The responses (t_re, t_im)[j, i] of the components k0 + i, i < m, of one block of
+    :func:`_stationary_sums` (their phase factors re-anchored at the block's start); grid
+    (n, even, dn, speed), vehicle (x_axles, w_disp, w_rate, lam), work (omega, f_re, f_im,
+    t_re, t_im) as there."""
+    n, even, dn, speed = grid
+    x_axles, w_disp, w_rate, lam = vehicle
+    omega, f_re, f_im, t_re, t_im = work
+    na = x_axles.size
+    for i in range(m):
+        omega[i] = 2.0 * math.pi * n[k0 + i] * speed
+    for a in range(na):
+        if x_axles[a] == 0.0:
+            continue  # the factor is 1
+        theta = 2.0 * math.pi * dn * x_axles[a]
+        rot_re, rot_im = math.cos(theta), math.sin(theta)
+        for i in range(m):
+            if not even or i == 0:
+                theta = 2.0 * math.pi * n[k0 + i] * x_axles[a]
+                f_re[a, i], f_im[a, i] = math.cos(theta), math.sin(theta)
+            else:
+                f_re[a, i] = f_re[a, i - 1] * rot_re - f_im[a, i - 1] * rot_im
+                f_im[a, i] = f_re[a, i - 1] * rot_im + f_im[a, i - 1] * rot_re
+    for j in range(lam.size):
+        # acc / (i omega - lam), acc = sum_a (W0 + i omega W1) f_a, in real parts
+        lam_re, lam_im = lam[j].real, lam[j].imag
+        for i in range(m):
+            acc_re = 0.0
+            acc_im = 0.0
+            for a in range(na):
+                c_re = w_disp[j, a].real - omega[i] * w_rate[j, a].imag
+                c_im = w_disp[j, a].imag + omega[i] * w_rate[j, a].real
+                acc_re += c_re * f_re[a, i] - c_im * f_im[a, i]
+                acc_im += c_re * f_im[a, i] + c_im * f_re[a, i]
+            re = -lam_re
+            im = omega[i] - lam_im
+            scale = 1.0 / (re * re + im * im)
+            d_re = re * scale
+            d_im = -im * scale
+            t_re[j, i] = acc_re * d_re - acc_im * d_im
+            t_im[j, i] = acc_re * d_im + acc_im * d_re
 
 
 @numba.njit(cache=True)
