@@ -16,21 +16,20 @@ changes no number (issue 10).
 from __future__ import annotations
 
 import math
+from pathlib import Path
 from unittest import mock
 
 import numpy as np
+import yaml
 
+import vbi
 from vbi.config import scenario_from_config
 from vbi.engine import kernel, ride, rough, run_batch
 from vbi.road import ISO8608, TABLE_CACHE, Harmonic, Smooth
 
-WHEEL = {"mass": 1000.0, "stiffness": 1.0e6, "damping": 1.0e4}
-SUSPENSION = {"stiffness": 1.0e6, "damping": 1.0e4}
-HALF_CAR = {"model": "half_car_test", "speed": 20.0,
-            "axles": [{"offset": 0.0, "suspension": SUSPENSION, "wheel": WHEEL},
-                      {"offset": 4.0, "suspension": SUSPENSION, "wheel": WHEEL}],
-            "bodies": [{"mass": 10000.0, "pitch_inertia": 20000.0, "position": 2.0,
-                        "axles": [0, 1]}]}
+#: the shipped two-axle half car (VBI-2D's "Vehicle 2": 4 dofs, wheels 4 m apart)
+HALF_CAR = yaml.safe_load((Path(vbi.__file__).parent / "conf" / "vehicle" / "half_car.yaml")
+                          .read_text())
 
 
 def _direct(vehicle, road, speed, x_first):
