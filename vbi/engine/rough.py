@@ -6,7 +6,8 @@ response to the road, computed here in four steps (docs/roughness.md measures th
 against the DOP853 reference path):
 
 1. the smooth-road coupled run, as today (the RK4 kernel at its coarse step; it records
-   its states and their derivatives at its steps, ``kernel.Out.hist_state``);
+   its states and their derivatives at its steps, ``kernel.Out.hist_state``), one per
+   distinct smooth scenario: the seeds of a speed share it;
 2. the vehicle alone on the rigid road (:mod:`vbi.engine.ride`, the exact propagator with
    a cubic Hermite road hold, one step per road table cell), from its stationary state at
    the entry (``stationary_state``) through the crossing and the free phase;
