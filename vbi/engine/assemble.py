@@ -437,17 +437,26 @@ def _road_inputs(scenarios: Sequence[Scenario]) -> dict[str, np.ndarray]:
     axle at the entry, or at the start of the approach an active vehicle rides
     (vbi.engine.ride; zero on a smooth road)."""
     rows, values, slopes = road_tables([s.road for s in scenarios])
-    d = scenarios[0].vehicle.matrices.n_dofs
-    if all(s.road.kind == "smooth" for s in scenarios):
-        return {"road": rows, "start": np.zeros((len(scenarios), 2 * d)),
-                "road_values": values, "road_slopes": slopes}
-    # where the kernel's run starts: the approach's start (zero on a smooth road)
-    start = stationary_states([s.vehicle.matrices for s in scenarios],
-                              [s.vehicle.offsets for s in scenarios],
-                              [s.road for s in scenarios],
-                              [s.vehicle.speed for s in scenarios],
-                              [-approach_ridden(s) for s in scenarios])
+    # where the kernel's run starts: the approach's start
+    start = stationary_starts(scenarios, [-approach_ridden(s) for s in scenarios])
     return {"road": rows, "start": start, "road_values": values, "road_slopes": slopes}
+
+
+def stationary_starts(scenarios: Sequence[Scenario], x_first: Sequence[float]) -> np.ndarray:
+    """Each scenario's passive stationary state on its road (B, 2D) with the first axle at
+    ``x_first`` [m] (vbi.engine.ride.stationary_states; zero on a smooth road).
+
+    Parameters
+    ----------
+    scenarios : the batch
+    x_first : the first axle's position per scenario [m]
+    """
+    if all(s.road.kind == "smooth" for s in scenarios):  # no components to sum
+        return np.zeros((len(scenarios), 2 * scenarios[0].vehicle.matrices.n_dofs))
+    return stationary_states([s.vehicle.matrices for s in scenarios],
+                             [s.vehicle.offsets for s in scenarios],
+                             [s.road for s in scenarios],
+                             [s.vehicle.speed for s in scenarios], x_first)
 
 
 def _read_only(table: np.ndarray) -> np.ndarray:

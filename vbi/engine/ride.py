@@ -403,24 +403,27 @@ def stationary_states(matrices: Sequence[VehicleMatrices], offsets: Sequence[np.
     nb = len(roads)
     d = matrices[0].n_dofs if nb else 0
     out = np.zeros((nb, 2 * d))
+    if d == 0:
+        return out
     components: dict = {}
-    eigen: dict[int, tuple] = {}  # by id(matrices): one lookup per vehicle, not per scenario
+    # by id(matrices), alive in the caller's list: one lookup per vehicle, not per scenario
+    eigen: dict[int, tuple] = {}
     groups: dict[tuple, list[int]] = {}
     for b, road in enumerate(roads):
         if road not in components:
             components[road] = _complex_components(road)
         n, _, even = components[road]
-        if d == 0 or n.size == 0:
+        if n.size == 0:
             continue
         if id(matrices[b]) not in eigen:
-            eigen[id(matrices[b])] = (ride_eigen(matrices[b]), matrices[b])
+            eigen[id(matrices[b])] = ride_eigen(matrices[b])
         grid = (n.size, float(n[0]), float(n[-1])) if even else n.tobytes()
-        key = (id(eigen[id(matrices[b])][0][0]), np.asarray(offsets[b], dtype=float).tobytes(),
+        key = (id(eigen[id(matrices[b])][0]), np.asarray(offsets[b], dtype=float).tobytes(),
                float(speeds[b]), float(x_first[b]), grid)
         groups.setdefault(key, []).append(b)
-    for members in groups.values():  # one transfer alive at a time: K x 2D complex each
+    for members in groups.values():  # one group's responses alive at a time
         first = members[0]
-        _, lam, vec, w_disp, w_rate = eigen[id(matrices[first])][0]
+        _, lam, vec, w_disp, w_rate = eigen[id(matrices[first])]
         n, _, even = components[roads[first]]
         x_axles = float(x_first[first]) - np.asarray(offsets[first], dtype=float)
         roads_of = (components[roads[first]][1][np.newaxis] if len(members) == 1

@@ -43,7 +43,7 @@ import numpy as np
 from numba import njit
 
 from vbi.engine import kernel, unrolled
-from vbi.engine.assemble import assemble
+from vbi.engine.assemble import assemble, stationary_starts
 from vbi.engine.free import free_propagators
 from vbi.engine.kernel import _track, _track_smooth
 from vbi.engine.moving_force import _re as _re_dot
@@ -52,7 +52,6 @@ from vbi.engine.ride import (
     ride_eigen,
     ride_propagator,
     road_tables,
-    stationary_states,
 )
 from vbi.engine.scenario import Scenario
 from vbi.road import Smooth, hermite_cell, hermite_unit
@@ -211,10 +210,7 @@ def _ride_arrays(scenarios: Sequence[Scenario], h: np.ndarray,
                                                                                strict=True)]
         return [np.ascontiguousarray(np.array([a[i] for a in arrays])) for i in parts]
 
-    start = stationary_states([s.vehicle.matrices for s in scenarios],
-                              [s.vehicle.offsets for s in scenarios],
-                              [s.road for s in scenarios],
-                              [s.vehicle.speed for s in scenarios], [0.0] * len(scenarios))
+    start = stationary_starts(scenarios, [0.0] * len(scenarios))
     return (*stack(h, range(5)), np.ascontiguousarray(start), *stack(h_free, range(2)))
 
 
