@@ -10,6 +10,7 @@ table cell, against one smooth-road scenario of the paper's case in a batch of 2
     python benchmarks/bench_road.py --quick
     python benchmarks/bench_road.py --engine --modes 2 4 10   # the cost against the mode count
     python benchmarks/bench_road.py --engine --vehicle half_car
+    python benchmarks/bench_road.py --engine --free-vibration 0   # the crossing alone
 
 It first prints the on-span step multipliers (the road's rate joined to the accuracy
 rates) and what the road needs in an RK4 step (sampled peaks against the exact ride).
@@ -115,9 +116,11 @@ ENGINE_SEEDS = 25
 MC_SEEDS, MC_SPEEDS = ENGINE_SEEDS, 20
 
 
-def engine_ratio(quick: bool, n_modes: int = 2, vehicle: str = "quarter_car") -> None:
+def engine_ratio(quick: bool, n_modes: int = 2, vehicle: str = "quarter_car",
+                 free_vibration: float | None = None) -> None:
     """Rough against smooth road per scenario through run_batch: the paper's case (TMDs,
-    ``n_modes`` modes, ``vehicle`` from vbi/conf/vehicle) at the same speeds, class C (seeds
+    ``n_modes`` modes, ``vehicle`` from vbi/conf/vehicle, ``solver.free_vibration`` [s],
+    None = one fundamental period as by default) at the same speeds, class C (seeds
     0..24 in turn), default band and band to 0.5 cycle/m; with the default band also the
     superposition without its fine grid (its fixed part), a Monte Carlo batch (MC_SEEDS
     seeds at each of MC_SPEEDS speeds, sharing per speed what does not depend on the road)
@@ -127,11 +130,12 @@ def engine_ratio(quick: bool, n_modes: int = 2, vehicle: str = "quarter_car") ->
     repeat = 2 if quick else 3
     assert 2 * ENGINE_SEEDS <= TABLE_CACHE
     car = yaml.safe_load((VEHICLES / f"{vehicle}.yaml").read_text())
+    solver = {"free_vibration": free_vibration}
 
     def batch(road):
         return [scenario_from_config({"bridge": {"n_modes": n_modes},
                                       "vehicle": {**car, "speed": float(v)}, "road": road(i),
-                                      "tmd": {"devices": PAPER_TMD_DEVICES}})
+                                      "tmd": {"devices": PAPER_TMD_DEVICES}, "solver": solver})
                 for i, v in enumerate(speeds)]
 
     cases = {
@@ -158,7 +162,8 @@ def engine_ratio(quick: bool, n_modes: int = 2, vehicle: str = "quarter_car") ->
     monte_carlo = [scenario_from_config({"bridge": {"n_modes": n_modes},
                                          "vehicle": {**car, "speed": float(v)},
                                          "road": {"kind": "iso8608", "class": "C", "seed": i},
-                                         "tmd": {"devices": PAPER_TMD_DEVICES}})
+                                         "tmd": {"devices": PAPER_TMD_DEVICES},
+                                         "solver": solver})
                    for i in range(MC_SEEDS) for v in np.linspace(20.0, 100.0, MC_SPEEDS)]
     runs[f"C, 2.83, {MC_SPEEDS} x {MC_SEEDS} seeds"] = lambda: run_batch(monte_carlo)
     # the superposition with its fine grid free: what any path that keeps its smooth run
@@ -180,8 +185,9 @@ def engine_ratio(quick: bool, n_modes: int = 2, vehicle: str = "quarter_car") ->
         for name, run in runs.items():
             times[name].append(best_of(run, 1) / size[name])
     smooth = min(times["smooth"])
+    free = "one fundamental period" if free_vibration is None else f"{free_vibration:g} s"
     print(f"run_batch per scenario, paper's case, {vehicle}, {n_modes} modes, "
-          f"{len(speeds)} speeds 20..100 m/s, "
+          f"{len(speeds)} speeds 20..100 m/s, free phase {free}, "
           f"interleaved, best of {repeat}:")
     for name, values in times.items():
         print(f"  {name:22s} {min(values) * 1e3:8.3f} ms  {min(values) / smooth:7.2f}x smooth")
@@ -339,6 +345,9 @@ def main() -> None:
                         help="the engine rows' vehicle, a file of vbi/conf/vehicle (half_car)")
     parser.add_argument("--active", action="store_true",
                         help="only active controllers: cost, and the approach's effect")
+    parser.add_argument("--free-vibration", type=float, default=None,
+                        help="solver.free_vibration [s] of the engine rows (default: one "
+                             "fundamental period)")
     args = parser.parse_args()
     if args.accuracy:
         accuracy()
@@ -347,7 +356,7 @@ def main() -> None:
         active()
         return
     for n_modes in args.modes:
-        engine_ratio(args.quick, n_modes, args.vehicle)
+        engine_ratio(args.quick, n_modes, args.vehicle, args.free_vibration)
     if args.engine:
         return
     step_multipliers()
