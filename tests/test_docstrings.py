@@ -40,7 +40,7 @@ UNDOCUMENTED: dict[str, int] = {
     "vbi/design/optimise.py": 7,
     "vbi/engine/assemble.py": 14,
     "vbi/engine/batch.py": 1,
-    "vbi/engine/free.py": 25,
+    "vbi/engine/free.py": 17,
     "vbi/engine/moving_force.py": 10,
     "vbi/engine/phase_rhs.py": 14,
     "vbi/engine/reference.py": 19,

@@ -15,7 +15,11 @@ forms and the DOP853 reference path (vbi.engine.reference), and determinism.
   (the controller settling on the span, not before it);
 - a rough road is not refused any more (``require_smooth`` is gone);
 - ``vbi.simulate`` with histories on a rough road also returns ``road_disp``, the profile
-  under the first axle, on the history times (a harmonic road: its closed form, 1e-12 m).
+  under the first axle, on the history times (a harmonic road: its closed form, 1e-12 m);
+- after the exit the histories follow the vehicle at its own sub-step, not at the free
+  deck's coarser one: on a 30 Hz harmonic road the body acceleration history equals the
+  reference's within 1e-3 of its range and its largest sample is within 1 % of the
+  reference's peak, and recording changes no bit of the peaks or the final state.
 """
 
 from __future__ import annotations
@@ -27,6 +31,7 @@ from test_road_ride import stiff_short_bridge
 from vbi import simulate
 from vbi.config import scenario_from_config
 from vbi.engine import run_batch
+from vbi.engine.batch import run_kernel
 from vbi.engine.reference import reference_solve
 from vbi.engine.scenario import Scenario, Solver
 from vbi.model import Bridge
@@ -109,3 +114,30 @@ def test_an_active_controller_rides_the_approach():
     worst = max(abs(float(np.ravel(at_entry[n])[0]) / float(np.ravel(ref[n])[0]) - 1.0)
                 for n in names)
     assert worst > 0.05  # the approach matters here: the test can tell
+
+
+def test_histories_after_the_exit_follow_the_vehicle_at_its_sub_step():
+    # 30 m/s over a 1 m harmonic road: 30 Hz under the wheel after the exit, where the free
+    # deck's own step (the paper's bridge: 1 / (30 f_fastest)) samples 25 Hz
+    s = scenario_from_config({"bridge": {"n_modes": 2}, "vehicle": {"speed": 30.0},
+                              "road": {"kind": "harmonic", "amplitude": 0.002,
+                                       "wavelength": 1.0, "approach": 1.0},
+                              "solver": {"free_vibration": 1.0}})
+    got = run_kernel([s], histories=True)
+    plain = run_kernel([s])
+    for name, value in plain.peaks.items():  # recording changes no bit of the run
+        np.testing.assert_array_equal(got.peaks[name], value, err_msg=name)
+    np.testing.assert_array_equal(got.final_state, plain.final_state)
+    t = got.time[0]
+    after = t > s.crossing_time
+    assert np.diff(t[after]).max() < 1.0 / (20 * 30.0)  # 20+ samples per road period
+    assert np.all(np.diff(t) > 0)
+    ref = reference_solve(s, samples_per_second=20000.0, rtol=1e-10, atol=1e-14)
+    acc = got.histories["body_acc"][0][after]
+    want = np.interp(t[after], ref.time, ref.body_acc)
+    span = np.ptp(ref.body_acc[ref.time > s.crossing_time])
+    np.testing.assert_allclose(acc, want, rtol=0, atol=1e-3 * span)
+    # sampled at 30+ per period, a sine's largest sample is within 1 - cos(pi / 30) = 5.5e-3
+    # of its peak (measured 3.2e-3; the free deck's step read 7.6e-2 under it)
+    peak_after = np.abs(ref.body_acc[ref.time > s.crossing_time]).max()
+    assert 1 - 1e-2 < np.abs(acc).max() / peak_after <= 1 + 1e-4

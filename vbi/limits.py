@@ -76,8 +76,9 @@ def from_steps(scenarios: Sequence[Scenario], st: Steps, histories: bool = False
     state = np.full(len(scenarios), float(state_size(first)))
     memory = np.full(len(scenarios), float(PROPAGATOR_BYTES * (2 * n + 2 * m) ** 2))
     if histories:
+        rows = st.history_rows(first.vehicle.matrices.n_dofs)
         with np.errstate(over="ignore", invalid="ignore"):
-            memory = np.maximum(memory, steps * (HISTORY_BYTES + 8 * m))
+            memory = np.maximum(memory, np.where(broken, np.inf, rows) * (HISTORY_BYTES + 8 * m))
     with np.errstate(over="ignore", invalid="ignore"):
         seconds = steps * state * SECONDS_PER_STEP_STATE
     return Work(steps, state, memory, seconds)

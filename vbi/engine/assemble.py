@@ -70,6 +70,19 @@ class Steps:
         """The whole run [s]."""
         return self.crossing_time + self.n_free * self.dt_free
 
+    def history_rows(self, vehicle_dofs: int) -> np.ndarray:
+        """(B,) history rows a run can write at most: one per crossing step and per free
+        step, and with a vehicle one per sub-step of the free phase (the kernel's exact free
+        phase records them).
+
+        Parameters
+        ----------
+        vehicle_dofs : the vehicle's degrees of freedom (0: a moving-force train)
+        """
+        per_free = self.n_sub if vehicle_dofs else np.ones_like(self.n_sub)
+        # in floats: a huge run's count must not wrap the int64 around
+        return self.n_on + self.n_free.astype(float) * per_free + 1.0
+
     def kernel(self) -> kernel.Steps:
         """The same steps as the kernel's named tuple."""
         return kernel.Steps(self.seg_t0, self.seg_dt, self.seg_n, self.seg_on, self.dt_free,

@@ -157,7 +157,7 @@ def run_kernel(scenarios: Sequence[Scenario], histories: bool = False,
     lay, st = asm.layout, asm.steps
     out = _kernel_outputs(lay, st, len(scenarios), histories)
     fp = free_propagators(asm.arrays, lay.n, lay.m, st.dt_free, st.n_sub)
-    free = kernel.Free(fp.index, fp.exact, fp.n_keep, fp.mu, fp.vinv, fp.vw, fp.gain, fp.vehicle)
+    free = kernel.free_inputs(fp)
     kernel.integrate_batch(lay, asm.deck, asm.car, asm.control, asm.convective, asm.mid,
                            st.kernel(), free, out)
     return kernel_result(scenarios, asm, out, points, histories)
@@ -176,7 +176,7 @@ def kernel_result(scenarios: Sequence[Scenario], asm, out: kernel.Out,
     points : span fractions x / L of the asked deck output points
     histories : whether ``out`` holds histories to return
     """
-    lay, st = asm.layout, asm.steps
+    lay = asm.layout
     nb = len(scenarios)
     peaks, final = out.peaks, out.final_state
     rms = out.body_acc_rms[:, 0] if lay.nbody else np.zeros(nb)
@@ -200,13 +200,15 @@ def kernel_result(scenarios: Sequence[Scenario], asm, out: kernel.Out,
     result.update({"tmd_stroke_max": tmd_peaks, "final_state": final, "body_peaks": body,
                    "body_bounce_acc_rms": body_rms})
     if histories:
-        result.update(_kernel_histories(out, lay, st.n_on + st.n_free + 1))
+        # the rows the kernel wrote (hist_t is NaN after them): more than n_on + n_free + 1
+        # where its exact free phase records a sub-stepped vehicle's sub-steps
+        result.update(_kernel_histories(out, lay, np.isfinite(out.hist_t).sum(axis=1)))
     return BatchResult(**result)
 
 
 def _kernel_outputs(lay: kernel.Layout, st, nb: int, histories: bool) -> kernel.Out:
     """The kernel's output arrays for ``nb`` scenarios (histories sized to the longest)."""
-    n_rows = int((st.n_on + st.n_free).max()) + 1 if histories else 1
+    n_rows = int(st.history_rows(lay.d).max()) if histories else 1
     rows = nb if histories else 1
     return kernel.Out(
         peaks=np.zeros((nb, lay.n_channels)), body_acc_rms=np.zeros((nb, lay.nbody)),

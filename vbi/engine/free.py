@@ -32,16 +32,31 @@ COND_LIMIT = 1e6
 @dataclass(frozen=True)
 class FreePropagators:
     """Kernel inputs for the exact free phase: U distinct structures of a batch of B
-    scenarios (P = kept eigenvalues <= N)."""
+    scenarios (P = kept eigenvalues <= N).
 
-    index: np.ndarray  # (B,) int64: each scenario's structure row
-    exact: np.ndarray  # (U,) bool
-    n_keep: np.ndarray  # (U,) int64: P
-    mu: np.ndarray  # (U, N) complex: exp(lambda h_free), kept entries first
-    vinv: np.ndarray  # (U, N, N) complex: rows of V^-1 for the kept eigenvalues
-    vw: np.ndarray  # (U, N, N) complex: w_k V[:, k] for the kept eigenvalues
-    gain: np.ndarray  # (U, 3P + 3m, N) complex: w_k (C V)[:, k], the output channels
-    vehicle: np.ndarray  # (B, 2D, 2D): expm of the passive vehicle over one sub-step
+    Parameters
+    ----------
+    index : (B,) int64, each scenario's structure row
+    exact : (U,) bool, the structures propagated exactly (the others keep RK4)
+    n_keep : (U,) int64, P
+    mu : (U, N) complex, exp(lambda h_free), kept entries first
+    vinv : (U, N, N) complex, rows of V^-1 for the kept eigenvalues
+    vw : (U, N, N) complex, w_k V[:, k] for the kept eigenvalues
+    gain : (U, 3P + 3m, N) complex, w_k (C V)[:, k], the output channels
+    vehicle : (B, 2D, 2D), expm of the passive vehicle over one sub-step
+    mu_sub : (B, N) complex, exp(lambda h_sub) over each scenario's vehicle sub-step h_sub
+        (the structure at the history rows between free steps)
+    """
+
+    index: np.ndarray
+    exact: np.ndarray
+    n_keep: np.ndarray
+    mu: np.ndarray
+    vinv: np.ndarray
+    vw: np.ndarray
+    gain: np.ndarray
+    vehicle: np.ndarray
+    mu_sub: np.ndarray
 
     @property
     def body(self) -> np.ndarray:
@@ -184,6 +199,8 @@ def free_propagators(a: dict[str, np.ndarray], n: int, m: int, dt_free: np.ndarr
         gain = output_matrix(mat, u["phi_pts"], u["phi_t"], n, m).astype(complex) @ vw
     vinv = np.where(exact[:, None, None], vinv * keep[:, :, None], 0.0)
     h_sub = dt_free / np.maximum(n_sub, 1)
+    with np.errstate(all="ignore"):  # the structure between free steps, for history rows
+        mu_sub = np.where(keep[index], np.exp(lam[index] * h_sub[:, None]), 0.0)
     veh = vehicle_matrix(a)
     d2 = veh.shape[1]
     if d2:
@@ -194,6 +211,7 @@ def free_propagators(a: dict[str, np.ndarray], n: int, m: int, dt_free: np.ndarr
         index=index, exact=exact, n_keep=n_keep, mu=np.ascontiguousarray(mu),
         vinv=np.ascontiguousarray(vinv), vw=np.ascontiguousarray(vw),
         gain=np.ascontiguousarray(gain), vehicle=np.ascontiguousarray(veh),
+        mu_sub=np.ascontiguousarray(mu_sub),
     )
 
 

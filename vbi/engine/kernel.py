@@ -377,7 +377,7 @@ class Free(NamedTuple):
 
     Parameters
     ----------
-    index, exact, n_keep, mu, vinv, vw, gain : ndarray
+    index, exact, n_keep, mu, vinv, vw, gain, mu_sub : ndarray
         see vbi.engine.free.FreePropagators
     vehicle : ndarray
         (B, 2d, 2d) exact propagator of the passive vehicle per sub-step
@@ -391,6 +391,17 @@ class Free(NamedTuple):
     vw: np.ndarray
     gain: np.ndarray
     vehicle: np.ndarray  # (B, 2d, 2d) exact propagator of the passive vehicle per sub-step
+    mu_sub: np.ndarray  # (B, N) complex: the structure's step over one vehicle sub-step
+
+
+def free_inputs(propagators) -> Free:
+    """The kernel's :class:`Free` from a :class:`vbi.engine.free.FreePropagators`.
+
+    Parameters
+    ----------
+    propagators : FreePropagators, whose fields carry the same names
+    """
+    return Free(*(getattr(propagators, name) for name in Free._fields))
 
 
 class Model(NamedTuple):
@@ -1155,7 +1166,9 @@ def _structure_index(i, lay):
 def _free_exact(b, x, t0, row0, model, st, fr, out, tr, rigid):
     """The free phase of scenario b from its exit state x at t0: the structure exactly in its
     eigenbasis (vbi.engine.free), the vehicle on the rigid road; leaves the final state in x.
-    History rows start at row0."""
+    History rows start at row0: one per free step and, for a vehicle sub-stepped n_sub
+    times, one after each of its sub-steps (the structure there by ``fr.mu_sub``), so that
+    a vehicle faster than the structure (a rough road's) is recorded at its own step."""
     lay = model.lay
     peak, prev_s, prev_t, count = tr
     gain = fr.gain
@@ -1176,6 +1189,8 @@ def _free_exact(b, x, t0, row0, model, st, fr, out, tr, rigid):
     n_sub = st.n_sub[b]
     n_free = st.n_free[b]
     h = dt / n_sub
+    rows = n_sub if out.record and lay.d else 1  # history rows per free step
+    q_sub = np.empty(nk, dtype=np.complex128)
     # the exact propagator has no road input: RK4 sub-steps ride a profile
     exact_vehicle = model.kind == PASSIVE and model.row[lay.row.road] == 0.0
     prop = fr.vehicle[b]
@@ -1194,12 +1209,24 @@ def _free_exact(b, x, t0, row0, model, st, fr, out, tr, rigid):
         if step == 0:
             _track_vehicle(x, rigid.k1, t, model, rigid.work, tr)
         if out.record:
-            _record_free(out, b, row0 + step, t, x, q, nk, fi, gain, model, rigid)
+            _record_free(out, b, row0 + step * rows, t, x, q, nk, fi, gain, model, rigid)
         if step == n_free:
             break
+        if rows > 1:
+            # the same sub-steps one at a time (t + j h + 0 h is t + j h: the same bits),
+            # each recorded with the structure carried from this step's q
+            for k in range(nk):
+                q_sub[k] = q[k]
+            for j in range(n_sub):
+                _vehicle_substeps(x, t + j * h, h, 1, exact_vehicle, prop, model, tr, rigid)
+                if j < n_sub - 1:
+                    for k in range(nk):
+                        q_sub[k] = q_sub[k] * fr.mu_sub[b, k]
+                    _record_free(out, b, row0 + step * rows + j + 1, t + (j + 1) * h, x,
+                                 q_sub, nk, fi, gain, model, rigid)
         for k in range(nk):
             q[k] = q[k] * mu[fi, k]
-        if lay.d:
+        if lay.d and rows == 1:
             _vehicle_substeps(x, t, h, n_sub, exact_vehicle, prop, model, tr, rigid)
     for i in range(size):
         acc = 0.0
