@@ -151,4 +151,4 @@ def test_condition_is_scale_free_and_speeds_share_one_decomposition():
     speeds = [_scenario(v) for v in np.linspace(20.0, 200.0, 20)]
     fp = _propagators(speeds)
     assert fp.exact.shape == (1,) and fp.vinv.shape[0] == 1  # one copy for 20 speeds
-    assert np.all(fp.index == 0) and fp.body.shape[0] == 20
+    assert np.all(fp.index == 0) and fp.vehicle.shape[0] == 20

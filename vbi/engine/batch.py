@@ -156,8 +156,7 @@ def run_kernel(scenarios: Sequence[Scenario], histories: bool = False,
     asm = assemble(scenarios, points)
     lay, st = asm.layout, asm.steps
     out = _kernel_outputs(lay, st, len(scenarios), histories)
-    fp = free_propagators(asm.arrays, lay.n, lay.m, st.dt_free, st.n_sub)
-    free = kernel.free_inputs(fp)
+    free = free_propagators(asm.arrays, lay.n, lay.m, st.dt_free, st.n_sub)
     kernel.integrate_batch(lay, asm.deck, asm.car, asm.control, asm.convective, asm.mid,
                            st.kernel(), free, out)
     return kernel_result(scenarios, asm, out, points, histories)

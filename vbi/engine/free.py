@@ -19,49 +19,14 @@ points, then the m TMD strokes, their rates and the m TMD displacements.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import numpy as np
 from scipy.linalg import expm
+
+from vbi.engine.kernel import Free
 
 # A free phase whose eigenvector matrix is worse conditioned than this keeps RK4: the
 # exact propagation would lose about log10(COND_LIMIT) of the 16 digits.
 COND_LIMIT = 1e6
-
-
-@dataclass(frozen=True)
-class FreePropagators:
-    """Kernel inputs for the exact free phase: U distinct structures of a batch of B
-    scenarios (P = kept eigenvalues <= N).
-
-    Parameters
-    ----------
-    index : (B,) int64, each scenario's structure row
-    exact : (U,) bool, the structures propagated exactly (the others keep RK4)
-    n_keep : (U,) int64, P
-    mu : (U, N) complex, exp(lambda h_free), kept entries first
-    vinv : (U, N, N) complex, rows of V^-1 for the kept eigenvalues
-    vw : (U, N, N) complex, w_k V[:, k] for the kept eigenvalues
-    gain : (U, 3P + 3m, N) complex, w_k (C V)[:, k], the output channels
-    vehicle : (B, 2D, 2D), expm of the passive vehicle over one sub-step
-    mu_sub : (B, N) complex, exp(lambda h_sub) over each scenario's vehicle sub-step h_sub
-        (the structure at the history rows between free steps)
-    """
-
-    index: np.ndarray
-    exact: np.ndarray
-    n_keep: np.ndarray
-    mu: np.ndarray
-    vinv: np.ndarray
-    vw: np.ndarray
-    gain: np.ndarray
-    vehicle: np.ndarray
-    mu_sub: np.ndarray
-
-    @property
-    def body(self) -> np.ndarray:
-        """The first wave's name of ``vehicle`` (the quarter car's 2x2 propagator)."""
-        return self.vehicle
 
 
 def structure_matrix(a: dict[str, np.ndarray], n: int, m: int) -> np.ndarray:
@@ -173,7 +138,7 @@ def conjugate_halves(lam: np.ndarray, vec: np.ndarray, vinv: np.ndarray):
 
 
 def free_propagators(a: dict[str, np.ndarray], n: int, m: int, dt_free: np.ndarray,
-                     n_sub: np.ndarray) -> FreePropagators:
+                     n_sub: np.ndarray) -> Free:
     """Eigen-decompose each distinct free phase of a batch once (a sweep's speeds share it).
 
     ``a`` holds the kernel's Deck and Car arrays by field name (Assembled.arrays). The
@@ -207,7 +172,7 @@ def free_propagators(a: dict[str, np.ndarray], n: int, m: int, dt_free: np.ndarr
         vkeys = np.concatenate([veh.reshape(nb, -1), h_sub[:, None]], axis=1)
         vfirst, vindex = _unique_rows(vkeys)
         veh = expm(veh[vfirst] * h_sub[vfirst, None, None])[vindex]
-    return FreePropagators(
+    return Free(
         index=index, exact=exact, n_keep=n_keep, mu=np.ascontiguousarray(mu),
         vinv=np.ascontiguousarray(vinv), vw=np.ascontiguousarray(vw),
         gain=np.ascontiguousarray(gain), vehicle=np.ascontiguousarray(veh),

@@ -373,14 +373,21 @@ class Steps(NamedTuple):
 
 
 class Free(NamedTuple):
-    """Exact free phase (vbi.engine.free.FreePropagators).
+    """Kernel inputs for the exact free phase (built by vbi.engine.free.free_propagators): U
+    distinct structures of a batch of B scenarios (P = kept eigenvalues <= N).
 
     Parameters
     ----------
-    index, exact, n_keep, mu, vinv, vw, gain, mu_sub : ndarray
-        see vbi.engine.free.FreePropagators
-    vehicle : ndarray
-        (B, 2d, 2d) exact propagator of the passive vehicle per sub-step
+    index : (B,) int64, each scenario's structure row
+    exact : (U,) bool, the structures propagated exactly (the others keep RK4)
+    n_keep : (U,) int64, P
+    mu : (U, N) complex, exp(lambda h_free), kept entries first
+    vinv : (U, N, N) complex, rows of V^-1 for the kept eigenvalues
+    vw : (U, N, N) complex, w_k V[:, k] for the kept eigenvalues
+    gain : (U, 3P + 3m, N) complex, w_k (C V)[:, k], the output channels
+    vehicle : (B, 2D, 2D), expm of the passive vehicle over one sub-step
+    mu_sub : (B, N) complex, exp(lambda h_sub) over each scenario's vehicle sub-step h_sub
+        (the structure at the history rows between free steps)
     """
 
     index: np.ndarray
@@ -390,18 +397,8 @@ class Free(NamedTuple):
     vinv: np.ndarray
     vw: np.ndarray
     gain: np.ndarray
-    vehicle: np.ndarray  # (B, 2d, 2d) exact propagator of the passive vehicle per sub-step
-    mu_sub: np.ndarray  # (B, N) complex: the structure's step over one vehicle sub-step
-
-
-def free_inputs(propagators) -> Free:
-    """The kernel's :class:`Free` from a :class:`vbi.engine.free.FreePropagators`.
-
-    Parameters
-    ----------
-    propagators : FreePropagators, whose fields carry the same names
-    """
-    return Free(*(getattr(propagators, name) for name in Free._fields))
+    vehicle: np.ndarray
+    mu_sub: np.ndarray
 
 
 class Model(NamedTuple):

@@ -166,8 +166,7 @@ def _smooth_runs(smooth: list[Scenario], asm, points: Sequence[float]):
         hist_state=np.full((nu, n_rows, 3 * lay.size), np.nan))
     # the crossing only: the free phase is the fine grid's (step 4)
     no_free = np.zeros_like(ks.n_free)
-    fp = free_propagators(kasm.arrays, lay.n, lay.m, ks.dt_free, ks.n_sub)
-    free = kernel.free_inputs(fp)
+    free = free_propagators(kasm.arrays, lay.n, lay.m, ks.dt_free, ks.n_sub)
     kernel.integrate_batch(lay, kasm.deck, kasm.car, kasm.control, kasm.convective, kasm.mid,
                            ks.kernel()._replace(n_free=no_free), free, out)
     out = out._replace(peaks=np.zeros((nb, lay.n_channels)),
