@@ -117,11 +117,11 @@ def test_an_active_controller_rides_the_approach():
 
 
 def test_histories_after_the_exit_follow_the_vehicle_at_its_sub_step():
-    # 30 m/s over a 1 m harmonic road: 30 Hz under the wheel after the exit, where the free
-    # deck's own step (the paper's bridge: 1 / (30 f_fastest)) samples 25 Hz
-    s = scenario_from_config({"bridge": {"n_modes": 2}, "vehicle": {"speed": 30.0},
+    # 60 m/s over a 2 m harmonic road: 30 Hz under the wheel after the exit, where the free
+    # deck's own step (the paper's bridge: 0.0385 s) samples 26 Hz
+    s = scenario_from_config({"bridge": {"n_modes": 2}, "vehicle": {"speed": 60.0},
                               "road": {"kind": "harmonic", "amplitude": 0.002,
-                                       "wavelength": 1.0, "approach": 1.0},
+                                       "wavelength": 2.0, "approach": 1.0},
                               "solver": {"free_vibration": 1.0}})
     got = run_kernel([s], histories=True)
     plain = run_kernel([s])
@@ -132,12 +132,12 @@ def test_histories_after_the_exit_follow_the_vehicle_at_its_sub_step():
     after = t > s.crossing_time
     assert np.diff(t[after]).max() < 1.0 / (20 * 30.0)  # 20+ samples per road period
     assert np.all(np.diff(t) > 0)
-    ref = reference_solve(s, samples_per_second=20000.0, rtol=1e-10, atol=1e-14)
+    ref = reference_solve(s, samples_per_second=8000.0, rtol=1e-9, atol=1e-13)
     acc = got.histories["body_acc"][0][after]
     want = np.interp(t[after], ref.time, ref.body_acc)
     span = np.ptp(ref.body_acc[ref.time > s.crossing_time])
     np.testing.assert_allclose(acc, want, rtol=0, atol=1e-3 * span)
     # sampled at 30+ per period, a sine's largest sample is within 1 - cos(pi / 30) = 5.5e-3
-    # of its peak (measured 3.2e-3; the free deck's step read 7.6e-2 under it)
+    # of its peak (measured 1.5e-4 under; the free deck's step read 3.2e-2 under it)
     peak_after = np.abs(ref.body_acc[ref.time > s.crossing_time]).max()
     assert 1 - 1e-2 < np.abs(acc).max() / peak_after <= 1 + 1e-4
