@@ -1,6 +1,8 @@
 """Actuator force laws in the engine: passive / skyhook / PD / fuzzy, on either feedback
 signal, with saturation and first-order lag. Validates: the kernel's fuzzy table lookup
-against FuzzySurface.evaluate; force_limit 0 == passive; across 10-200 m/s (20 speeds)
+against FuzzySurface.evaluate; a law's command at one point (the plain-float path the
+reference right-hand sides take at every step) equals its command over arrays bit for bit,
+clipped and saturated inputs included; force_limit 0 == passive; across 10-200 m/s (20 speeds)
 every law stays finite, within its force limit, leaves the deck within 1e-3 of passive
 (measured <= 7e-4), acts in its own direction (a law on the body lowers the body's peak
 displacement, a law on the suspension its peak stroke, at every speed; a sign error
@@ -40,6 +42,25 @@ def test_kernel_lookup_equals_surface_evaluate():
     want = surface.evaluate(pts[:, 0], pts[:, 1])
     got = np.array([kernel.surface_lookup(surface.table, e, de) for e, de in pts])
     np.testing.assert_allclose(got, want, rtol=0, atol=1e-12)
+
+
+@pytest.mark.parametrize("limit", [None, 0.0])
+@pytest.mark.parametrize("name", list(CONTROLLERS))
+def test_command_at_one_point_equals_the_array_command(name, limit):
+    extra = {} if limit is None else {"force_limit": limit}
+    law = scenario_from_config(_cfg({**CONTROLLERS[name], **extra})).controller
+    rng = np.random.default_rng(11)
+    # (r, rd, y, yd) about the paper's 90 m/s magnitudes (docs/control.md), then far
+    # outside the universes (clipped, saturated) and zeros
+    points = rng.normal(size=(4, 3000)) * np.array([[5e-3], [3e-2], [5e-3], [3e-2]])
+    points[:, 1000:2000] *= 50.0
+    points[:, :5] = 0.0
+    want = law.command(*points)
+    got = np.array([law.command(*(np.float64(v) for v in column)) for column in points.T])
+    assert np.array_equal(got, want)
+    assert np.array_equal(np.signbit(got), np.signbit(want))
+    assert np.abs(got).max() <= law.force_limit
+    assert type(law.command(*points[:, 7].tolist())) is type(got[7]) is np.float64
 
 
 @pytest.mark.parametrize("name", list(CONTROLLERS))

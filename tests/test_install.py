@@ -28,6 +28,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from vbi import jit_cache
+
 ROOT = Path(__file__).resolve().parents[1]
 
 
@@ -38,7 +40,8 @@ def _run(args, cwd, env, timeout=600):
 
 @pytest.fixture(scope="module")
 def installed(tmp_path_factory):
-    """(venv bin directory, environment, the wheel) of a fresh install of vbi."""
+    """(venv bin directory, environment, the wheel, the numba cache files copied into it)
+    of a fresh install of vbi."""
     base = tmp_path_factory.mktemp("install")
     source = base / "src"
     source.mkdir()
@@ -64,31 +67,39 @@ def installed(tmp_path_factory):
     # then this environment's dependencies, without its editable vbi (a plain path line:
     # the .pth files there, the editable finder's among them, are not processed)
     (purelib / "_vbi_test_deps.pth").write_text("\n".join(site.getsitepackages()) + "\n")
-    _copy_numba_cache(ROOT / "vbi", purelib / "vbi")
+    copied = _copy_numba_cache(ROOT / "vbi", purelib / "vbi")
     env["PATH"] = f"{venv / 'bin'}{os.pathsep}{env.get('PATH', '')}"
     env["MPLBACKEND"] = "Agg"
-    return venv / "bin", env, wheel
+    return venv / "bin", env, wheel, copied
 
 
-def _copy_numba_cache(checkout: Path, installed: Path) -> None:
-    """numba's cache files of the checkout, beside the installed sources (same stamps)."""
+def _copy_numba_cache(checkout: Path, installed: Path) -> list[Path]:
+    """numba's cache files of the checkout, beside the installed sources (same stamps);
+    returns the compiled functions' files (.nbc) copied."""
+    copied = []
     for cache in checkout.rglob("__pycache__"):
         files = [*cache.glob("*.nbi"), *cache.glob("*.nbc")]
         if not files:
             continue
+        # without vbi's stamp of the sources the cache was built from, the installed
+        # vbi's jit_cache.refresh() takes the copy for stale and clears it at import
+        files += [p for p in [cache / jit_cache.STAMP] if p.exists()]
         target = installed / cache.parent.relative_to(checkout) / "__pycache__"
         target.mkdir(parents=True, exist_ok=True)
         for f in files:
             shutil.copy2(f, target / f.name)
+            if f.suffix == ".nbc":
+                copied.append(target / f.name)
         for src in cache.parent.glob("*.py"):
             dst = installed / src.relative_to(checkout)
             if dst.exists() and dst.read_bytes() == src.read_bytes():
                 stat = src.stat()
                 os.utime(dst, ns=(stat.st_atime_ns, stat.st_mtime_ns))
+    return copied
 
 
 def test_the_wheel_ships_the_config_tree_and_no_pipelines_package(installed):
-    _, _, wheel = installed
+    _, _, wheel, _ = installed
     names = zipfile.ZipFile(wheel).namelist()
     assert "vbi/conf/config.yaml" in names and "vbi/conf/sweep/smoke.yaml" in names
     assert "vbi/conf/__init__.py" in names and "vbi/cli/sweep.py" in names
@@ -97,10 +108,13 @@ def test_the_wheel_ships_the_config_tree_and_no_pipelines_package(installed):
 
 
 def test_commands_answer_from_a_fresh_venv(installed, tmp_path):
-    bin_dir, env, _ = installed
+    bin_dir, env, _, copied = installed
     out = _run([bin_dir / "python", "-c", "import vbi, vbi.conf; print(vbi.__file__)"],
                tmp_path, env)
     assert out.returncode == 0, out.stderr
+    # the installed vbi kept the copied kernels (it checks them against its sources at
+    # import; a copy it took for stale would be cleared and every command below compile)
+    assert all(f.exists() for f in copied), [f.name for f in copied if not f.exists()]
     assert str(bin_dir.parent) in out.stdout and str(ROOT) not in out.stdout
     out = _run([bin_dir / "vbi", "--version"], tmp_path, env)
     assert out.returncode == 0 and out.stdout.startswith("vbi "), out.stderr
@@ -118,7 +132,7 @@ def test_commands_answer_from_a_fresh_venv(installed, tmp_path):
 def test_sweep_and_report_from_a_fresh_venv(installed, tmp_path):
     import xarray as xr
 
-    bin_dir, env, _ = installed
+    bin_dir, env, _, _ = installed
     # one worker process: the install is the subject, not the parallel run
     out = _run([bin_dir / "vbi-sweep", "sweep=smoke", "sweep.progress=false",
                 "cluster.n_workers=1"], tmp_path, env)

@@ -17,6 +17,7 @@ paper: e = -r) or the body displacement (e = -y); de/dt comes from the state.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping
 from dataclasses import dataclass, fields
 from typing import Any, ClassVar
@@ -182,9 +183,16 @@ class Controller:
         yd : body velocity [m/s]
         """
         on_suspension = getattr(self, "signal", "suspension") == "suspension"
+        limit = self.force_limit  # a law without one (passive) overrides command
+        if type(r) is type(rd) is type(y) is type(yd) is np.float64:
+            # one point, the reference right-hand side's every call: in plain floats, as
+            # numpy's per-call overhead was most of a law's cost (the same bits: np.clip is
+            # maximum then minimum)
+            u = self._law(-r, -rd, yd) if on_suspension else self._law(-y, -yd, yd)
+            if math.isfinite(u):
+                return np.float64(min(max(u, -limit), limit))
         e, de = (-np.asarray(r), -np.asarray(rd)) if on_suspension else (-np.asarray(y),
                                                                          -np.asarray(yd))
-        limit = self.force_limit  # a law without one (passive) overrides command
         return np.clip(self._law(e, de, np.asarray(yd)), -limit, limit)
 
     def _law(self, e: np.ndarray, de: np.ndarray, yd: np.ndarray) -> np.ndarray:

@@ -530,6 +530,9 @@ class FuzzySurface:
         The reference for the numba engine: i = min(int((x + 1) / h), n - 2),
         t = (x + 1) / h - i, per axis.
         """
+        if (type(e) is type(de) is np.float64 or type(e) is type(de) is float) and \
+                math.isfinite(e) and math.isfinite(de):
+            return np.float64(self._evaluate_one(float(e), float(de)))
         x = np.clip(np.asarray(e, dtype=np.float64), -1.0, 1.0)
         y = np.clip(np.asarray(de, dtype=np.float64), -1.0, 1.0)
         x, y = np.broadcast_arrays(x, y)
@@ -543,6 +546,27 @@ class FuzzySurface:
         t = self.table
         return (1.0 - tx) * ((1.0 - ty) * t[i, j] + ty * t[i, j + 1]) + tx * (
             (1.0 - ty) * t[i + 1, j] + ty * t[i + 1, j + 1]
+        )
+
+    def _evaluate_one(self, e: float, de: float) -> float:
+        """:meth:`evaluate` at one finite point in plain floats, with the same operations
+        in the same order (so the same bits): the reference right-hand side calls it at
+        every step, where numpy's per-call overhead was most of a fuzzy law's cost."""
+        plain = self.__dict__.get("_plain")
+        if plain is None:  # the table as nested lists, once (the dataclass is frozen)
+            plain = self.__dict__.setdefault("_plain", (
+                self.table.tolist(), self.table.shape[0] - 2, self.table.shape[1] - 2,
+                self.h_error, self.h_rate))
+        rows, last_i, last_j, h_error, h_rate = plain
+        sx = (min(max(e, -1.0), 1.0) + 1.0) / h_error
+        sy = (min(max(de, -1.0), 1.0) + 1.0) / h_rate
+        i = min(int(sx), last_i)
+        j = min(int(sy), last_j)
+        tx = sx - i
+        ty = sy - j
+        lo, hi = rows[i], rows[i + 1]
+        return (1.0 - tx) * ((1.0 - ty) * lo[j] + ty * lo[j + 1]) + tx * (
+            (1.0 - ty) * hi[j] + ty * hi[j + 1]
         )
 
 

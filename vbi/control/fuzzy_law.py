@@ -10,6 +10,7 @@ e = -y for ``signal: body``; de is its rate from the state.
 from __future__ import annotations
 
 import functools
+import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import ClassVar
@@ -137,6 +138,11 @@ class Fuzzy(Active):
         e : error [m]
         de : its rate [m/s]
         """
+        if type(e) is type(de) is np.float64:  # one point (Controller.command's scalars)
+            u = self.force_scale * self.surface().evaluate(e / self.error_scale,
+                                                           de / self.rate_scale)
+            if math.isfinite(u):
+                return np.float64(min(max(u, -self.force_limit), self.force_limit))
         u = self.force_scale * self.surface().evaluate(np.asarray(e) / self.error_scale,
                                                        np.asarray(de) / self.rate_scale)
         return np.clip(u, -self.force_limit, self.force_limit)
