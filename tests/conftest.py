@@ -82,6 +82,22 @@ def _compiled_kernels():
             run_batch([scenario_from_config(WARM_UPS[name])])
 
 
+#: the files that take longest (a fresh clone's run, 2026-12-23: 30-210 s each), run first:
+#: ``--dist loadfile`` gives a file to the first free worker in collection order, so a long
+#: file left to the end keeps one worker busy while the other idles (94 s of 919 in that run)
+LONGEST_FIRST = ("test_control_accuracy.py", "test_sweep_lock.py", "test_notebook.py",
+                 "test_unrolled.py", "test_install.py", "test_sweep_cli.py",
+                 "test_road_ride.py", "test_engine_reference.py", "test_sweep_resume.py",
+                 "test_sweep_cluster.py", "test_sweep_integrity.py", "test_report_figures.py")
+
+
+def pytest_collection_modifyitems(config, items):
+    """Collect the :data:`LONGEST_FIRST` files first (a stable sort: files stay whole and
+    the rest keep their order)."""
+    rank = {name: i for i, name in enumerate(LONGEST_FIRST)}
+    items.sort(key=lambda item: rank.get(item.path.name, len(LONGEST_FIRST)))
+
+
 @pytest.fixture(scope="session")
 def _threaded_client():
     """One in-process Dask client (a scheduler and a worker of two threads) for the session."""
