@@ -1,6 +1,7 @@
 """Actuator force laws in the engine: passive / skyhook / PD / fuzzy, on either feedback
 signal, with saturation and first-order lag. Validates: the kernel's fuzzy table lookup
-against FuzzySurface.evaluate; a law's command at one point (the plain-float path the
+against FuzzySurface.evaluate, NaN inputs included (NaN out, where int(NaN) used to index
+outside the table: a diverged fuzzy scenario crashed its process); a law's command at one point (the plain-float path the
 reference right-hand sides take at every step) equals its command over arrays bit for bit,
 clipped and saturated inputs included; force_limit 0 == passive; across 10-200 m/s (20 speeds)
 every law stays finite, within its force limit, leaves the deck within 1e-3 of passive
@@ -9,6 +10,9 @@ displacement, a law on the suspension its peak stroke, at every speed; a sign er
 fails this) and decays at least as fast as the passive suspension; bad controller input
 named by key and value. The accuracy of each law's integration against the reference
 over the speed range is tests/test_control_accuracy.py."""
+
+import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -42,6 +46,36 @@ def test_kernel_lookup_equals_surface_evaluate():
     want = surface.evaluate(pts[:, 0], pts[:, 1])
     got = np.array([kernel.surface_lookup(surface.table, e, de) for e, de in pts])
     np.testing.assert_allclose(got, want, rtol=0, atol=1e-12)
+
+
+def test_nan_inputs_give_nan_in_the_kernel_and_the_surface():
+    surface = tabulate(FuzzyMembership())
+    e = np.array([0.3, np.nan, -0.4, np.nan, 2.0])
+    de = np.array([np.nan, 0.1, -0.7, np.nan, -0.2])
+    got = surface.evaluate(e, de)
+    assert np.isnan(got[[0, 1, 3]]).all()
+    finite = surface.evaluate(e[[2, 4]], de[[2, 4]])
+    assert np.isfinite(finite).all() and np.array_equal(got[[2, 4]], finite)
+    assert np.isnan(surface.evaluate(np.float64(np.nan), np.float64(0.2)))
+    for point in zip(e, de, strict=True):
+        want = surface.evaluate(*point)
+        looked = kernel.surface_lookup(surface.table, *point)
+        assert np.isnan(looked) == np.isnan(want)
+        if not np.isnan(want):
+            assert abs(looked - want) <= 1e-12
+
+
+def test_a_diverged_fuzzy_scenario_reads_nan_and_its_process_survives():
+    # a body of 1e308 kg overflows the state to NaN; the fuzzy lookup then took int(NaN)
+    # as its cell and the process died of a segmentation fault (rc -11)
+    code = ("import warnings, vbi; warnings.simplefilter('ignore'); "
+            "ds = vbi.simulate({'controller': {'kind': 'fuzzy'}, "
+            "'vehicle': {'mass': 1.0e308, 'speed': 60.0}, 'solver': {'free_vibration': 0.1}}); "
+            "print(float(ds['body_acc_max']), float(ds['midspan_disp_max']))")
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          timeout=900)
+    assert done.returncode == 0, done.stderr[-2000:]
+    assert done.stdout.split() == ["nan", "nan"]
 
 
 @pytest.mark.parametrize("limit", [None, 0.0])

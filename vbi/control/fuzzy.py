@@ -527,7 +527,7 @@ class FuzzySurface:
         e : normalised error (clipped to [-1, 1])
         de : normalised rate (clipped to [-1, 1])
 
-        The reference for the numba engine: i = min(int((x + 1) / h), n - 2),
+        NaN in either gives NaN there. The reference for the numba engine: i = min(int((x + 1) / h), n - 2),
         t = (x + 1) / h - i, per axis.
         """
         if (type(e) is type(de) is np.float64 or type(e) is type(de) is float) and \
@@ -539,8 +539,9 @@ class FuzzySurface:
         n, m = self.table.shape
         sx = (x + 1.0) / self.h_error
         sy = (y + 1.0) / self.h_rate
-        i = np.minimum(sx.astype(np.intp), n - 2)
-        j = np.minimum(sy.astype(np.intp), m - 2)
+        # NaN (a diverged state) reads cell 0 and stays NaN through tx, ty
+        i = np.minimum(np.where(np.isnan(sx), 0.0, sx).astype(np.intp), n - 2)
+        j = np.minimum(np.where(np.isnan(sy), 0.0, sy).astype(np.intp), m - 2)
         tx = sx - i
         ty = sy - j
         t = self.table

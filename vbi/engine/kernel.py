@@ -503,8 +503,10 @@ def surface_lookup(table, e, de):
     table : ndarray
         (ne, nd) values on the uniform grid
     e, de : float
-        the inputs, each in [-1, 1] (clipped)
+        the inputs, each in [-1, 1] (clipped); NaN if either is NaN
     """
+    if e != e or de != de:  # NaN (a diverged state) has no cell: int(NaN) read outside the table
+        return np.nan
     ne = table.shape[0]
     nd = table.shape[1]
     e = _clip(e, -1.0, 1.0)
