@@ -19,7 +19,10 @@ forms and the DOP853 reference path (vbi.engine.reference), and determinism.
 - after the exit the histories follow the vehicle at its own sub-step, not at the free
   deck's coarser one: on a 30 Hz harmonic road the body acceleration history equals the
   reference's within 1e-3 of its range and its largest sample is within 1 % of the
-  reference's peak, and recording changes no bit of the peaks or the final state.
+  reference's peak, and recording changes no bit of the peaks or the final state;
+- a fuzzy car whose force reaches the surface's flat top after the exit (where the force
+  is tracked by the parabola, which overshot that top by up to 5.7 %): its force peak is
+  the reference's within 1e-3 and never above force_scale times the surface's largest |S|.
 """
 
 from __future__ import annotations
@@ -30,6 +33,7 @@ from test_road_ride import stiff_short_bridge
 
 from vbi import simulate
 from vbi.config import scenario_from_config
+from vbi.control.fuzzy import tabulate
 from vbi.engine import run_batch
 from vbi.engine.batch import run_kernel
 from vbi.engine.reference import reference_solve
@@ -141,3 +145,21 @@ def test_histories_after_the_exit_follow_the_vehicle_at_its_sub_step():
     # of its peak (measured 1.5e-4 under; the free deck's step read 3.2e-2 under it)
     peak_after = np.abs(ref.body_acc[ref.time > s.crossing_time]).max()
     assert 1 - 1e-2 < np.abs(acc).max() / peak_after <= 1 + 1e-4
+
+
+def test_a_fuzzy_force_on_a_rough_road_stays_under_the_surface_top_after_the_exit():
+    s = scenario_from_config({
+        "bridge": {"length": 25.0, "n_modes": 2}, "vehicle": {"speed": 20.0},
+        "controller": {"kind": "fuzzy"},
+        "road": {"kind": "iso8608", "class": "C", "seed": 2, "band": [0.011, 1.0],
+                 "approach": 20.0},
+        "solver": {"free_vibration": 0.5}})
+    law = s.controller
+    top = law.force_scale * np.abs(tabulate(law.membership).table).max()
+    ref = reference_solve(s, samples_per_second=4000.0, rtol=1e-9, atol=1e-13).peaks
+    got = run_batch([s]).peaks
+    # the reference reaches the flat top (so the case tests it), the kernel must not pass it
+    assert ref["actuator_force_max"] == pytest.approx(top, rel=1e-9)
+    assert got["actuator_force_max"][0] <= top * (1.0 + 1e-12)
+    for name in ("actuator_force_max", "body_acc_max", "body_disp_max"):
+        assert got[name][0] == pytest.approx(ref[name], rel=1e-3), name

@@ -1532,6 +1532,8 @@ def integrate_batch(lay, deck, car, ctrl, convective, mid, st, fr, out):
     rms = np.zeros((2, lay.nbody))
     # fuzzy runs: the body accelerations and the forces have corners (_dense_peaks)
     fuzzy = ctrl.kind == FUZZY and lay.s > 0
+    # the surface's largest |S|: a fuzzy force never exceeds force_scale times it
+    surface_max = np.max(np.abs(ctrl.table)) if fuzzy else np.inf
     channels = _dense_channels(lay, ints)
     nc = channels.shape[0]
     dense = Dense(np.zeros(ns), np.zeros(ns), np.zeros(ns), np.zeros(ns), np.zeros(ns),
@@ -1560,11 +1562,15 @@ def integrate_batch(lay, deck, car, ctrl, convective, mid, st, fr, out):
         else:
             _free_rk4(x, t, b, model, st, fr, out, row, stages, rigid, tr)
         limit = model.row[lay.row.ctrl + C_LIMIT]
+        if fuzzy:
+            limit = min(limit, abs(model.row[lay.row.ctrl + FZ_FORCE_SCALE]) * surface_max)
         for ch in range(nch):
             out.peaks[b, ch] = tr.peak[ch]
         if ctrl.kind != PASSIVE:
             for s in range(lay.s):
-                # the parabola overshoots the flat top of a saturated force
+                # the parabola overshoots the flat top of a saturated force (the law's
+                # limit, or the fuzzy surface's own extreme: in the free phase, where the
+                # force is tracked by the parabola, a vehicle riding a rough road reaches it)
                 if out.peaks[b, lay.c_force + s] > limit:
                     out.peaks[b, lay.c_force + s] = limit
         for k in range(lay.nbody):
