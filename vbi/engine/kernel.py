@@ -837,6 +837,9 @@ class Dense(NamedTuple):
         mode shapes (1, 2, a, n) and scratch (WorkOffsets) of the search
     wanted, best_t, best_v : ndarray
         per dense channel: searched channel (-1: none), best time [s] and value
+    cap : ndarray
+        per dense channel: the largest value it can take (the forces' cap, inf for the
+        accelerations); a channel whose running peak has reached it is not searched
     """
 
     xa: np.ndarray  # the sample before last: state and derivative
@@ -850,6 +853,7 @@ class Dense(NamedTuple):
     wanted: np.ndarray  # (channels,) int: the channels with a candidate peak
     best_t: np.ndarray
     best_v: np.ndarray
+    cap: np.ndarray
 
 
 @njit(**_BORROWING)
@@ -950,8 +954,11 @@ def _dense_track(x, dx, t, h, on, at_end, channels, dense, model, work, tr):
     for j in range(channels.shape[0]):
         ch = channels[j]
         wanted[j] = -1
-        if ch >= 0 and _dense_candidate(ch, _dense_value(j, dx, work, lay, ints), at_end, peak,
-                                        prev_s, count):
+        # a force whose peak has reached its cap cannot end above it (the peak is capped
+        # there at the end): on a rough road the fuzzy force rides the surface's flat top
+        # and every wiggle of it was a candidate, a search at a third of the steps
+        if ch >= 0 and peak[ch] < dense.cap[j] and _dense_candidate(
+                ch, _dense_value(j, dx, work, lay, ints), at_end, peak, prev_s, count):
             wanted[j] = ch  # only the channels with a candidate are searched
             search = True
     if search:
@@ -1538,7 +1545,8 @@ def integrate_batch(lay, deck, car, ctrl, convective, mid, st, fr, out):
     nc = channels.shape[0]
     dense = Dense(np.zeros(ns), np.zeros(ns), np.zeros(ns), np.zeros(ns), np.zeros(ns),
                   np.zeros(ns), np.zeros((1, 2, na, n)), np.zeros(lay.work.size),
-                  np.zeros(nc, dtype=np.int64), np.zeros(nc), np.zeros(nc))
+                  np.zeros(nc, dtype=np.int64), np.zeros(nc), np.zeros(nc),
+                  np.full(nc, np.inf))
     cw = CrossWork(stages, work, shapes, dense, channels, rms, ints)
     for b in range(nb):
         model = Model(lay, rows[b], ints, ctrl.table, ctrl.kind, convective, mid,
@@ -1555,27 +1563,44 @@ def integrate_batch(lay, deck, car, ctrl, convective, mid, st, fr, out):
         tr.peak[:] = 0.0  # peaks and samples from the entry on
         tr.count[:] = 0
         rms[:, :] = 0.0
+        limit = _force_cap(model, surface_max, fuzzy)
+        for s in range(lay.s):
+            dense.cap[2 * lay.nbody + s] = limit
         t, row, crossing = _crossing(b, x, model, st, fuzzy, cw, tr, out)
         # the free phase: every axle off the span
         if fr.exact[fr.index[b]]:
             _free_exact(b, x, t, row, model, st, fr, out, tr, rigid)
         else:
             _free_rk4(x, t, b, model, st, fr, out, row, stages, rigid, tr)
-        limit = model.row[lay.row.ctrl + C_LIMIT]
-        if fuzzy:
-            limit = min(limit, abs(model.row[lay.row.ctrl + FZ_FORCE_SCALE]) * surface_max)
-        for ch in range(nch):
-            out.peaks[b, ch] = tr.peak[ch]
-        if ctrl.kind != PASSIVE:
-            for s in range(lay.s):
-                # the parabola overshoots the flat top of a saturated force (the law's
-                # limit, or the fuzzy surface's own extreme: in the free phase, where the
-                # force is tracked by the parabola, a vehicle riding a rough road reaches it)
-                if out.peaks[b, lay.c_force + s] > limit:
-                    out.peaks[b, lay.c_force + s] = limit
+        _peaks_out(b, lay, ctrl.kind, limit, tr, out)
         for k in range(lay.nbody):
             out.body_acc_rms[b, k] = np.sqrt(rms[0, k] / crossing)
         out.final_state[b, :] = x
+
+
+@njit(**_BORROWING)
+def _force_cap(model, surface_max, fuzzy):
+    """The largest force peak [N] of a scenario: the law's limit and, under the fuzzy law,
+    force_scale times the surface's largest |S| (``surface_max``), which no force exceeds."""
+    lay = model.lay
+    limit = model.row[lay.row.ctrl + C_LIMIT]
+    if fuzzy:
+        limit = min(limit, abs(model.row[lay.row.ctrl + FZ_FORCE_SCALE]) * surface_max)
+    return limit
+
+
+@njit(**_BORROWING)
+def _peaks_out(b, lay, kind, limit, tr, out):
+    """Scenario b's running peaks into ``out``, a force's capped at ``limit``: the parabola
+    overshoots a saturated force's flat top (the law's limit, or the fuzzy surface's own
+    extreme: after the exit the force is tracked by the parabola, and a vehicle riding a
+    rough road reaches that top there)."""
+    for ch in range(lay.n_channels):
+        out.peaks[b, ch] = tr.peak[ch]
+    if kind != PASSIVE:
+        for s in range(lay.s):
+            if out.peaks[b, lay.c_force + s] > limit:
+                out.peaks[b, lay.c_force + s] = limit
 
 
 @njit(**_BORROWING)
