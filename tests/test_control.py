@@ -1,8 +1,9 @@
 """Actuator force laws in the engine: passive / skyhook / PD / fuzzy, on either feedback
 signal, with saturation and first-order lag. Validates: the kernel's fuzzy table lookup
 against FuzzySurface.evaluate, NaN inputs included (NaN out, where int(NaN) used to index
-outside the table: a diverged fuzzy scenario crashed its process); a law's command at one point (the plain-float path the
-reference right-hand sides take at every step) equals its command over arrays bit for bit,
+outside the table: a diverged fuzzy scenario crashed its process); a law's command at one
+point (the plain-float path the reference right-hand sides take at every step) equals its
+command over arrays bit for bit,
 clipped and saturated inputs included; force_limit 0 == passive; across 10-200 m/s (20 speeds)
 every law stays finite, within its force limit, leaves the deck within 1e-3 of passive
 (measured <= 7e-4), acts in its own direction (a law on the body lowers the body's peak

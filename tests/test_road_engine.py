@@ -33,7 +33,6 @@ from test_road_ride import stiff_short_bridge
 
 from vbi import simulate
 from vbi.config import scenario_from_config
-from vbi.control.fuzzy import tabulate
 from vbi.engine import run_batch
 from vbi.engine.batch import run_kernel
 from vbi.engine.reference import reference_solve
@@ -155,7 +154,7 @@ def test_a_fuzzy_force_on_a_rough_road_stays_under_the_surface_top_after_the_exi
                  "approach": 20.0},
         "solver": {"free_vibration": 0.5}})
     law = s.controller
-    top = law.force_scale * np.abs(tabulate(law.membership).table).max()
+    top = law.force_scale * np.abs(law.surface_table()).max()  # the engine's table
     ref = reference_solve(s, samples_per_second=4000.0, rtol=1e-9, atol=1e-13).peaks
     got = run_batch([s]).peaks
     # the reference reaches the flat top (so the case tests it), the kernel must not pass it

@@ -527,8 +527,8 @@ class FuzzySurface:
         e : normalised error (clipped to [-1, 1])
         de : normalised rate (clipped to [-1, 1])
 
-        NaN in either gives NaN there. The reference for the numba engine: i = min(int((x + 1) / h), n - 2),
-        t = (x + 1) / h - i, per axis.
+        NaN in either gives NaN there. The reference for the numba engine:
+        i = min(int((x + 1) / h), n - 2), t = (x + 1) / h - i, per axis.
         """
         if (type(e) is type(de) is np.float64 or type(e) is type(de) is float) and \
                 math.isfinite(e) and math.isfinite(de):
