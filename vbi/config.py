@@ -15,6 +15,7 @@ import numpy as np
 
 from vbi.control import LAWS, Controller, controller_defaults
 from vbi.defaults import option, paper_case
+from vbi.engine.batch import check_vehicle_window
 from vbi.engine.moving_force import band_setting
 from vbi.engine.scenario import Scenario, Solver
 from vbi.errors import ConfigError, check_keys, check_number
@@ -137,6 +138,7 @@ def resolve(config: Mapping | None = None) -> dict[str, Any]:
     merged["output"]["points"] = check_points(merged["output"]["points"])
     merged["output"]["acceleration_band"] = band_setting(
         merged["output"]["acceleration_band"], "output.acceleration_band")
+    check_vehicle_window(merged["output"]["vehicle_window"])
     return merged
 
 

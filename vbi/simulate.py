@@ -44,9 +44,11 @@ def simulate(config: Mapping | None = None) -> xr.Dataset:
     notify("vbi.simulate")
     band = resolved["output"]["acceleration_band"]
     result = run_batch([scenario], histories=resolved["output"]["histories"],
-                       points=resolved["output"]["points"], acceleration_band=band)
+                       points=resolved["output"]["points"], acceleration_band=band,
+                       vehicle_window=resolved["output"]["vehicle_window"])
     ds = scenario_dataset(scenario, result, 0, resolved)
     ds.attrs["acceleration_band"] = band_label(band)  # the modes deck_acc_max sums
+    ds.attrs["vehicle_window"] = resolved["output"]["vehicle_window"]  # of the vehicle's peaks
     if scenario.road.kind != "smooth" and "time" in ds.dims:
         # the road under the first axle (issue 10), on the histories' time axis
         x_first = scenario.vehicle.speed * ds["time"].values - scenario.vehicle.offsets[0]

@@ -40,6 +40,8 @@ output:
   points: [0.5]              # span fractions x / L of deck_disp_max / deck_acc_max (point dim)
   acceleration_band: null    # modes summed in deck_acc_max: null = every mode; en1990 =
                              #   f_j <= max(30 Hz, 1.5 f_1, f_3) (EN 1990 A2.4.4.2.1(4)P); or [Hz]
+  vehicle_window: run        # the vehicle's peaks (body_*_max, actuator_force_max) over the
+                             #   run (crossing + free phase) | crossing (to the last exit)
 
 sweep:
   chunk_size: 2000           # scenarios per chunk = per Dask task (structural dims get 1)

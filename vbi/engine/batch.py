@@ -24,6 +24,10 @@ from vbi.errors import ConfigError
 
 #: the config key of the acceleration band (its errors name it)
 BAND_KEY = "output.acceleration_band"
+WINDOW_KEY = "output.vehicle_window"
+#: the windows of the vehicle's peaks: the whole run (crossing and free phase), or the
+#: crossing up to and including the last axle's exit
+VEHICLE_WINDOWS = ("run", "crossing")
 
 PEAK_NAMES = (
     "midspan_disp_max",
@@ -88,7 +92,8 @@ class BatchResult:
 
 def run_batch(scenarios: Sequence[Scenario], histories: bool = False,
               points: Sequence[float] = (0.5,),
-              acceleration_band: float | str | None = None) -> BatchResult:
+              acceleration_band: float | str | None = None,
+              vehicle_window: str = "run") -> BatchResult:
     """Integrate scenarios sharing one structure (Scenario.structure()) in one call.
 
     Vehicles without degrees of freedom (moving forces, HSLM-A trains, any axle list
@@ -105,16 +110,33 @@ def run_batch(scenarios: Sequence[Scenario], histories: bool = False,
     acceleration_band : the modes ``deck_acc_max`` sums (``output.acceleration_band``):
         None every mode, ``"en1990"`` or a band edge [Hz]; the RK4 kernel sums every mode,
         so for a vehicle with degrees of freedom a band that leaves a mode out is refused
+    vehicle_window : the window of the vehicle's peaks (``output.vehicle_window``):
+        ``"run"`` the crossing and the free phase, ``"crossing"`` up to the last exit
+        (:data:`VEHICLE_WINDOWS`); the deck's peaks always cover the run
     """
+    check_vehicle_window(vehicle_window)
     if scenarios and is_force_train(scenarios[0]):
         return run_forces(scenarios, histories, points, acceleration_band)
     check_kernel_band(scenarios, acceleration_band)
     if scenarios and not histories and superposable(scenarios[0]):
         # a passive vehicle on a rough road: smooth run + road response (vbi.engine.rough)
-        result = run_rough(scenarios, points)
+        result = run_rough(scenarios, points, vehicle_window)
         if result is not None:
             return result
-    return run_kernel(scenarios, histories, points)
+    return run_kernel(scenarios, histories, points, vehicle_window)
+
+
+def check_vehicle_window(window: object, key: str = WINDOW_KEY) -> str:
+    """``window`` if it is one of :data:`VEHICLE_WINDOWS`, else a ConfigError naming ``key``.
+
+    Parameters
+    ----------
+    window : the setting
+    key : the config key the error names
+    """
+    if not isinstance(window, str) or window not in VEHICLE_WINDOWS:
+        raise ConfigError(key, window, "must be one of " + ", ".join(VEHICLE_WINDOWS))
+    return window
 
 
 def check_kernel_band(scenarios: Sequence[Scenario], band: float | str | None) -> None:
@@ -141,7 +163,7 @@ def check_kernel_band(scenarios: Sequence[Scenario], band: float | str | None) -
 
 
 def run_kernel(scenarios: Sequence[Scenario], histories: bool = False,
-               points: Sequence[float] = (0.5,)) -> BatchResult:
+               points: Sequence[float] = (0.5,), vehicle_window: str = "run") -> BatchResult:
     """Integrate scenarios sharing one structure in the RK4 kernel (any vehicle).
 
     :func:`run_batch` sends vehicles with degrees of freedom here; tests call it to
@@ -152,6 +174,7 @@ def run_kernel(scenarios: Sequence[Scenario], histories: bool = False,
     scenarios : the batch, sharing one structure
     histories : also keep each scenario's time histories
     points : span fractions x / L of the deck output points
+    vehicle_window : the window of the vehicle's peaks (:func:`run_batch`)
     """
     asm = assemble(scenarios, points)
     lay, st = asm.layout, asm.steps
@@ -159,11 +182,12 @@ def run_kernel(scenarios: Sequence[Scenario], histories: bool = False,
     free = free_propagators(asm.arrays, lay.n, lay.m, st.dt_free, st.n_sub)
     kernel.integrate_batch(lay, asm.deck, asm.car, asm.control, asm.convective, asm.mid,
                            st.kernel(), free, out)
-    return kernel_result(scenarios, asm, out, points, histories)
+    return kernel_result(scenarios, asm, out, points, histories, vehicle_window)
 
 
 def kernel_result(scenarios: Sequence[Scenario], asm, out: kernel.Out,
-                  points: Sequence[float], histories: bool) -> BatchResult:
+                  points: Sequence[float], histories: bool,
+                  vehicle_window: str = "run") -> BatchResult:
     """The :class:`BatchResult` of a batch from the kernel's outputs (peak channels, rms,
     final states and, with ``histories``, the history arrays), whoever filled them.
 
@@ -174,10 +198,15 @@ def kernel_result(scenarios: Sequence[Scenario], asm, out: kernel.Out,
     out : the filled outputs (kernel.Out)
     points : span fractions x / L of the asked deck output points
     histories : whether ``out`` holds histories to return
+    vehicle_window : ``"crossing"``: the vehicle's channels from ``out.peaks_crossing``
     """
     lay = asm.layout
     nb = len(scenarios)
     peaks, final = out.peaks, out.final_state
+    if vehicle_window == "crossing":  # the bodies, strokes and forces up to the last exit
+        peaks = peaks.copy()
+        vehicle = slice(lay.c_body, lay.c_tmd)
+        peaks[:, vehicle] = out.peaks_crossing[:, vehicle]
     rms = out.body_acc_rms[:, 0] if lay.nbody else np.zeros(nb)
     ok = (np.isfinite(peaks).all(axis=1) & np.isfinite(final).all(axis=1)
           & np.isfinite(out.body_acc_rms).all(axis=1))
@@ -210,8 +239,9 @@ def _kernel_outputs(lay: kernel.Layout, st, nb: int, histories: bool) -> kernel.
     n_rows = int(st.history_rows(lay.d).max()) if histories else 1
     rows = nb if histories else 1
     return kernel.Out(
-        peaks=np.zeros((nb, lay.n_channels)), body_acc_rms=np.zeros((nb, lay.nbody)),
-        final_state=np.zeros((nb, lay.size)), record=bool(histories),
+        peaks=np.zeros((nb, lay.n_channels)), peaks_crossing=np.zeros((nb, lay.n_channels)),
+        body_acc_rms=np.zeros((nb, lay.nbody)), final_state=np.zeros((nb, lay.size)),
+        record=bool(histories),
         hist_t=np.full((rows, n_rows), np.nan), hist=np.full((rows, n_rows, kernel.N_HIST), np.nan),
         hist_tmd=np.full((rows, n_rows, lay.m), np.nan),
         hist_vehicle=np.full((rows, n_rows, lay.n_hist_vehicle), np.nan),

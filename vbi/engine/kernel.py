@@ -463,6 +463,9 @@ class Out(NamedTuple):
     ----------
     peaks : ndarray
         (B, n_channels)
+    peaks_crossing : ndarray
+        (B, n_channels) the same peaks up to the last exit, both limits there (the
+        crossing alone: ``output.vehicle_window=crossing`` reads the vehicle's channels)
     body_acc_rms : ndarray
         (B, nbody) rms bounce acceleration over the crossing [m/s^2]
     final_state : ndarray
@@ -479,6 +482,7 @@ class Out(NamedTuple):
     """
 
     peaks: np.ndarray  # (B, n_channels)
+    peaks_crossing: np.ndarray  # (B, n_channels) the peaks up to the last exit
     body_acc_rms: np.ndarray  # (B, nbody) each body's bounce acceleration, rms over the crossing
     final_state: np.ndarray  # (B, size)
     record: bool
@@ -1214,6 +1218,7 @@ def _free_exact(b, x, t0, row0, model, st, fr, out, tr, rigid):
                           count)
         if step == 0:
             _track_vehicle(x, rigid.k1, t, model, rigid.work, tr)
+            _copy_row(peak, out.peaks_crossing, b)  # up to the exit, both limits
         if out.record:
             _record_free(out, b, row0 + step * rows, t, x, q, nk, fi, gain, model, rigid)
         if step == n_free:
@@ -1452,6 +1457,8 @@ def _free_rk4(x, t_exit, b, model, st, fr, out, row0, stages, rigid, tr):
         if step == 0 or n_sub == 1:
             # (a sub-stepped vehicle is tracked at its sub-steps, below)
             _track_vehicle(x, k1, t, model, work, tr)
+        if step == 0:
+            _copy_row(tr.peak, out.peaks_crossing, b)  # up to the exit, both limits
         if out.record:
             _record(out, b, row0 + step, t, x, k1, model, work)
         if step == n_free:
@@ -1572,7 +1579,9 @@ def integrate_batch(lay, deck, car, ctrl, convective, mid, st, fr, out):
             _free_exact(b, x, t, row, model, st, fr, out, tr, rigid)
         else:
             _free_rk4(x, t, b, model, st, fr, out, row, stages, rigid, tr)
-        _peaks_out(b, lay, ctrl.kind, limit, tr, out)
+        _copy_row(tr.peak, out.peaks, b)
+        _cap_forces(b, lay, ctrl.kind, limit, out.peaks)
+        _cap_forces(b, lay, ctrl.kind, limit, out.peaks_crossing)
         for k in range(lay.nbody):
             out.body_acc_rms[b, k] = np.sqrt(rms[0, k] / crossing)
         out.final_state[b, :] = x
@@ -1589,18 +1598,23 @@ def _force_cap(model, surface_max, fuzzy):
     return limit
 
 
+@njit(cache=True, inline="always")
+def _copy_row(values, into, b):
+    """``values`` into row b of ``into`` (a loop: a slice copy would need numba's runtime)."""
+    for i in range(values.shape[0]):
+        into[b, i] = values[i]
+
+
 @njit(**_BORROWING)
-def _peaks_out(b, lay, kind, limit, tr, out):
-    """Scenario b's running peaks into ``out``, a force's capped at ``limit``: the parabola
+def _cap_forces(b, lay, kind, limit, peaks):
+    """Scenario b's force peaks in row b of ``peaks`` capped at ``limit``: the parabola
     overshoots a saturated force's flat top (the law's limit, or the fuzzy surface's own
     extreme: after the exit the force is tracked by the parabola, and a vehicle riding a
     rough road reaches that top there)."""
-    for ch in range(lay.n_channels):
-        out.peaks[b, ch] = tr.peak[ch]
     if kind != PASSIVE:
         for s in range(lay.s):
-            if out.peaks[b, lay.c_force + s] > limit:
-                out.peaks[b, lay.c_force + s] = limit
+            if peaks[b, lay.c_force + s] > limit:
+                peaks[b, lay.c_force + s] = limit
 
 
 @njit(**_BORROWING)

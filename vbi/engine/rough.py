@@ -73,7 +73,8 @@ def superposable(scenario: Scenario) -> bool:
             and not scenario.controller.active)
 
 
-def run_rough(scenarios: Sequence[Scenario], points: Sequence[float] = (0.5,)):
+def run_rough(scenarios: Sequence[Scenario], points: Sequence[float] = (0.5,),
+              vehicle_window: str = "run"):
     """Peaks of passive vehicles on rough roads by superposition (module docstring).
 
     Returns the :class:`vbi.engine.batch.BatchResult` of :func:`vbi.engine.batch.run_kernel`
@@ -84,6 +85,7 @@ def run_rough(scenarios: Sequence[Scenario], points: Sequence[float] = (0.5,)):
     ----------
     scenarios : the batch, sharing one structure, every one :func:`superposable`
     points : span fractions x / L of the deck output points
+    vehicle_window : the window of the vehicle's peaks (vbi.engine.batch.run_batch)
     """
     from vbi.engine.batch import kernel_result  # batch dispatches here
 
@@ -100,7 +102,7 @@ def run_rough(scenarios: Sequence[Scenario], points: Sequence[float] = (0.5,)):
             warnings.warn(f"vbi: the unrolled fine grid is unavailable ({error}); running "
                           "the generic one", stacklevel=2)
     run(*args)
-    return kernel_result(scenarios, asm, out, points, False)
+    return kernel_result(scenarios, asm, out, points, False, vehicle_window)
 
 
 def superpose_inputs(scenarios: Sequence[Scenario], points: Sequence[float] = (0.5,)):
@@ -137,7 +139,8 @@ def superpose_inputs(scenarios: Sequence[Scenario], points: Sequence[float] = (0
     modes = Modes(index, n_keep, lam, gmat, *(gains[name] for name in Modes._fields[4:11]), q_exit)
     args = (lay, asm.deck, asm.car, asm.convective, Coarse(out.hist_t, out.hist_state, n_on, row),
             Fine(*grid, st.dt_free), Ride(*ride_arrays), Roads(roads, values, slopes), modes,
-            Outputs(out.peaks, out.body_acc_rms, out.final_state), scratch(lay, k))
+            Outputs(out.peaks, out.body_acc_rms, out.final_state, out.peaks_crossing),
+            scratch(lay, k))
     return asm, out, args
 
 
@@ -158,8 +161,9 @@ def _smooth_runs(smooth: list[Scenario], asm, points: Sequence[float]):
     nu = len(first)
     n_rows = int(ks.n_on.max()) + 1
     out = kernel.Out(
-        peaks=np.zeros((nu, lay.n_channels)), body_acc_rms=np.zeros((nu, lay.nbody)),
-        final_state=np.zeros((nu, lay.size)), record=True,
+        peaks=np.zeros((nu, lay.n_channels)), peaks_crossing=np.zeros((nu, lay.n_channels)),
+        body_acc_rms=np.zeros((nu, lay.nbody)), final_state=np.zeros((nu, lay.size)),
+        record=True,
         hist_t=np.full((nu, n_rows), np.nan), hist=np.full((nu, n_rows, kernel.N_HIST), np.nan),
         hist_tmd=np.full((nu, n_rows, lay.m), np.nan),
         hist_vehicle=np.full((nu, n_rows, lay.n_hist_vehicle), np.nan),
@@ -170,6 +174,7 @@ def _smooth_runs(smooth: list[Scenario], asm, points: Sequence[float]):
     kernel.integrate_batch(lay, kasm.deck, kasm.car, kasm.control, kasm.convective, kasm.mid,
                            ks.kernel()._replace(n_free=no_free), free, out)
     out = out._replace(peaks=np.zeros((nb, lay.n_channels)),
+                       peaks_crossing=np.zeros((nb, lay.n_channels)),
                        body_acc_rms=np.zeros((nb, lay.nbody)),
                        final_state=np.zeros((nb, lay.size)))
     return out, row
@@ -330,11 +335,13 @@ class Outputs(NamedTuple):
     peaks : (B, channels) in the kernel's channel order
     rms : (B, bodies) rms bounce acceleration over the crossing [m/s^2]
     final : (B, size) the final state
+    peaks_crossing : (B, channels) the peaks at the last exit (kernel.Out.peaks_crossing)
     """
 
     peaks: np.ndarray
     rms: np.ndarray
     final: np.ndarray
+    peaks_crossing: np.ndarray
 
 
 class Scratch(NamedTuple):
@@ -836,6 +843,8 @@ def superpose(lay, deck, car, convective, coarse, fine, ride, roads, modes, out,
         w.count[:] = 0
         w.rms[:, :] = 0.0
         _crossing(b, lay, deck, car, convective, coarse, fine, ride, roads, modes, w)
+        for c in range(lay.n_channels):
+            out.peaks_crossing[b, c] = w.peak[c]
         _free_phase(b, lay, deck, car, fine, ride, roads, modes, w)
         for c in range(lay.n_channels):
             out.peaks[b, c] = w.peak[c]

@@ -102,7 +102,8 @@ def chunk_arrays(grid: Grid, region: tuple[slice, ...]) -> tuple[dict[str, np.nd
     shape = tuple(s.stop - s.start for s in region)
     scenarios = grid.scenarios(region)
     result = run_batch(scenarios, histories=grid.histories, points=grid.points,
-                       acceleration_band=grid.base["output"].get("acceleration_band"))
+                       acceleration_band=grid.base["output"].get("acceleration_band"),
+                       vehicle_window=grid.base["output"].get("vehicle_window", "run"))
     arrays = {name: np.asarray(result.peaks[name], dtype=float).reshape(shape)
               for name in (*PEAKS, *ENVELOPES)}
     for name, values in (("deck_disp_max", result.deck_disp_max),

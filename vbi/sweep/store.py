@@ -130,6 +130,9 @@ def sweep_spec(grid: Grid, history_dt: float | None = None) -> dict[str, Any]:
         # every mode, the definition before the key existed: older stores keep their
         # fingerprint
         physics["output"].pop("acceleration_band", None)
+    if physics["output"].get("vehicle_window") == "run":
+        # the vehicle's peaks over the run, as before the key existed
+        physics["output"].pop("vehicle_window", None)
     for key in SOLVER_LIMITS:  # they bound the work, not the results
         physics["solver"].pop(key, None)
     axes = {}
@@ -353,6 +356,8 @@ def root_attributes(config: Mapping[str, Any], spec: Mapping[str, Any]) -> dict[
         "integrity": INTEGRITY,
         # the modes deck_acc_max sums (output.acceleration_band)
         "acceleration_band": band_label((config.get("output") or {}).get("acceleration_band")),
+        # the window of the vehicle's peaks (output.vehicle_window)
+        "vehicle_window": (config.get("output") or {}).get("vehicle_window") or "run",
     }
     rev = git_revision()
     if rev:

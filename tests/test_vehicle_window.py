@@ -1,0 +1,177 @@
+"""``output.vehicle_window``: the window of the vehicle's peaks, the whole run (default) or
+the crossing up to and including the last axle's exit.
+
+Validates:
+- ``crossing`` reads the vehicle's peaks up to the last exit, as the DOP853 reference
+  (vbi.engine.reference) sampled up to that instant: on a smooth road through the RK4
+  kernel (the paper's car at 32 m/s, whose body acceleration peaks in the free phase at
+  twice its crossing value), on a class C road by superposition (the quarter car and a
+  half car with wheels on a 25 m bridge) and through the kernel with the road in its step
+  (skyhook); displacements within 5e-4, accelerations within 2e-3, the tolerances of
+  tests/test_road_superposition.py; each case is chosen so that the run's peak differs
+  from the crossing's by more than that;
+- the crossing's vehicle peaks do not depend on ``solver.free_vibration`` (0, one period,
+  5 s: bit-identical), while the run's grow with it on a rough road; the deck's peaks and
+  ``body_acc_rms`` are those of the run whatever the window;
+- ``run`` is today's result (every peak bit-identical to a call without the key), and a
+  store without the key keeps its fingerprint; the window is recorded (Dataset and store
+  attribute) and a sweep store holds what ``run_batch`` gives;
+- bad values are refused naming the key and the value; on the command line in one line on
+  stderr, exit 2, nothing written.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import xarray as xr
+from distributed import Client
+from test_road_superposition import REFERENCE, half_car_case, quarter_car_case
+
+import vbi
+from vbi.config import scenario_from_config
+from vbi.engine import run_batch
+from vbi.engine.reference import reference_solve
+from vbi.errors import ConfigError
+from vbi.sweep import build_plan, resolved_config, run
+from vbi.sweep.plan import file_option_loader
+
+VEHICLE = ("body_disp_max", "body_acc_max", "suspension_stroke_max", "actuator_force_max")
+
+
+def smooth_case():
+    return scenario_from_config({"vehicle": {"speed": 32.0}})
+
+
+def skyhook_case():
+    """quarter_car_case's bridge and road (another seed) under skyhook."""
+    return scenario_from_config({
+        "bridge": {"length": 25.0, "youngs_modulus": 3.5e10, "second_moment": 1.3901,
+                   "mass_per_length": 18358.0, "damping": None, "damping_ratio": 0.03,
+                   "n_modes": 3},
+        "vehicle": {"speed": 30.0}, "controller": {"kind": "skyhook"},
+        "road": {"kind": "iso8608", "class": "C", "seed": 4, "band": [0.011, 1.0],
+                 "approach": 20.0},
+        "solver": {"free_vibration": 0.3}})
+
+
+def _up_to_exit(ref, s):
+    """The reference's body peaks over the samples up to the last axle's exit."""
+    exit_time = (s.bridge.length + float(np.max(s.vehicle.offsets))) / s.vehicle.speed
+    keep = ref.time <= exit_time * (1.0 + 1e-12)
+    return (float(np.abs(ref.body_disp[keep]).max()), float(np.abs(ref.body_acc[keep]).max()))
+
+
+@pytest.mark.parametrize("case, samples", [(smooth_case, 2000.0), (quarter_car_case, None),
+                                           (half_car_case, None), (skyhook_case, None)])
+def test_the_crossing_window_is_the_reference_up_to_the_last_exit(case, samples):
+    s = case()
+    options = dict(REFERENCE, samples_per_second=samples or REFERENCE["samples_per_second"])
+    ref = reference_solve(s, **options)
+    disp_want, acc_want = _up_to_exit(ref, s)
+    got = run_batch([s], vehicle_window="crossing").peaks
+    assert got["body_disp_max"][0] == pytest.approx(disp_want, rel=5e-4)
+    assert got["body_acc_max"][0] == pytest.approx(acc_want, rel=2e-3)
+    # the run's window holds more, so the comparison above tells the windows apart
+    whole = run_batch([s]).peaks
+    assert whole["body_acc_max"][0] == pytest.approx(ref.peaks["body_acc_max"], rel=2e-3)
+    assert (whole["body_acc_max"][0] > 1.005 * got["body_acc_max"][0]
+            or whole["body_disp_max"][0] > 1.005 * got["body_disp_max"][0])
+
+
+def _batch(free_vibration, road, controller="passive"):
+    return [scenario_from_config({"vehicle": {"speed": v}, "road": road(i),
+                                  "controller": {"kind": controller},
+                                  "solver": {"free_vibration": free_vibration}})
+            for i, v in enumerate((20.0, 45.0, 90.0))]
+
+
+def _rough(i):
+    return {"kind": "iso8608", "class": "C", "seed": i, "band": [0.011, 1.0]}
+
+
+@pytest.mark.parametrize("road, controller", [(lambda i: {"kind": "smooth"}, "passive"),
+                                              (_rough, "passive"), (_rough, "skyhook")])
+def test_the_crossing_does_not_depend_on_the_free_phase(road, controller):
+    crossing = [run_batch(_batch(fv, road, controller), vehicle_window="crossing").peaks
+                for fv in (0.0, None, 5.0)]
+    for name in (*VEHICLE, "body_acc_rms"):
+        for other in crossing[1:]:
+            assert np.array_equal(crossing[0][name], other[name]), name
+    whole = run_batch(_batch(5.0, road, controller)).peaks
+    for name in VEHICLE:
+        assert np.all(whole[name] >= crossing[2][name]), name
+    for name in ("midspan_disp_max", "midspan_acc_max", "daf", "body_acc_rms"):
+        assert np.array_equal(whole[name], crossing[2][name]), name
+    if road is _rough:  # five seconds riding the road after the bridge
+        assert np.any(whole["body_acc_max"] > 1.01 * crossing[2]["body_acc_max"])
+
+
+def test_the_default_window_is_the_run_and_is_recorded():
+    plain = vbi.simulate({"vehicle": {"speed": 32.0}})
+    explicit = vbi.simulate({"vehicle": {"speed": 32.0}, "output": {"vehicle_window": "run"}})
+    crossing = vbi.simulate({"vehicle": {"speed": 32.0},
+                             "output": {"vehicle_window": "crossing"}})
+    for name in plain.data_vars:
+        assert np.array_equal(plain[name].values, explicit[name].values, equal_nan=True), name
+    assert plain.attrs["vehicle_window"] == "run"
+    assert crossing.attrs["vehicle_window"] == "crossing"
+    assert float(crossing["body_acc_max"]) < 0.6 * float(plain["body_acc_max"])
+
+
+def _sweep_config(path, window):
+    output = {} if window is None else {"vehicle_window": window}
+    return {"output": output, "road": {"kind": "iso8608", "class": "C", "band": [0.011, 1.0]},
+            "sweep": {"axes": {"vehicle": {"speed": [30.0, 70.0]},
+                               "road": {"seed": [0, 1]}, "bridge": {"n_modes": [2]},
+                               "tmd": ["none"], "controller": ["passive"]},
+                      "progress": False},
+            "store": {"path": str(path)}}
+
+
+def test_a_sweep_store_holds_the_window_and_its_peaks(tmp_path):
+    config = _sweep_config(tmp_path / "w.zarr", "crossing")
+    with Client(processes=False, n_workers=1, threads_per_worker=1,
+                dashboard_address="127.0.0.1:0") as client:
+        assert run(build_plan(config, file_option_loader()), client,
+                   resolved_config(config)).pending == 0
+    ds = xr.open_zarr(tmp_path / "w.zarr")
+    assert ds.attrs["vehicle_window"] == "crossing"
+    for seed in (0, 1):
+        want = run_batch([scenario_from_config({"vehicle": {"speed": v}, "road": {
+            **_rough(seed)}}) for v in (30.0, 70.0)], vehicle_window="crossing").peaks
+        got = ds["body_acc_max"].sel(seed=seed).values.reshape(-1)
+        np.testing.assert_array_equal(got, want["body_acc_max"])
+
+
+def test_a_store_without_the_key_keeps_its_fingerprint(tmp_path):
+    plain = build_plan(_sweep_config(tmp_path / "x.zarr", None), file_option_loader()).spec()
+    run_ = build_plan(_sweep_config(tmp_path / "x.zarr", "run"), file_option_loader()).spec()
+    crossing = build_plan(_sweep_config(tmp_path / "x.zarr", "crossing"),
+                          file_option_loader()).spec()
+    assert "vehicle_window" not in plain["physics"]["output"]
+    assert run_ == plain
+    assert crossing["physics"]["output"]["vehicle_window"] == "crossing"
+
+
+@pytest.mark.parametrize("bad", ["span", "Crossing", "", 1, True, None, ["run"]])
+def test_bad_values_are_refused_naming_the_key(bad):
+    with pytest.raises(ConfigError) as err:
+        vbi.simulate({"output": {"vehicle_window": bad}})
+    assert err.value.key == "output.vehicle_window"
+    assert str(bad) in str(err.value)
+    with pytest.raises(ConfigError):
+        run_batch([smooth_case()], vehicle_window=bad)
+
+
+def test_the_command_line_refuses_in_one_line(tmp_path, monkeypatch, capsys):
+    from vbi.cli.sweep import main
+
+    monkeypatch.chdir(tmp_path)
+    with pytest.raises(SystemExit) as exit_:
+        main(["sweep=smoke", "output.vehicle_window=span", f"store.path={tmp_path}/s.zarr"])
+    err = capsys.readouterr().err
+    assert exit_.value.code == 2
+    assert err.startswith("vbi-sweep: error: output.vehicle_window="), err
+    assert "must be one of run, crossing" in err and err.count("\n") == 1, err
+    assert list(tmp_path.iterdir()) == []
