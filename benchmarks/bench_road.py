@@ -124,8 +124,9 @@ def engine_ratio(quick: bool, n_modes: int = 2, vehicle: str = "quarter_car",
     0..24 in turn), default band and band to 0.5 cycle/m; with the default band also the
     superposition without its fine grid (its fixed part), a Monte Carlo batch (MC_SEEDS
     seeds at each of MC_SPEEDS speeds, sharing per speed what does not depend on the road)
-    and, for the quarter car, the cheapest sampling loop (:func:`sampling_floor`);
-    interleaved, best of N."""
+    and, for the quarter car, the cheapest sampling loop (:func:`sampling_floor`); with
+    ``output.vehicle_window=crossing`` the default band's batch and the Monte Carlo batch
+    (the deck alone after the exit); interleaved, best of N."""
     speeds = np.linspace(20.0, 100.0, 20 if quick else 50)
     repeat = 2 if quick else 3
     assert 2 * ENGINE_SEEDS <= TABLE_CACHE
@@ -166,6 +167,11 @@ def engine_ratio(quick: bool, n_modes: int = 2, vehicle: str = "quarter_car",
                                          "solver": solver})
                    for i in range(MC_SEEDS) for v in np.linspace(20.0, 100.0, MC_SPEEDS)]
     runs[f"C, 2.83, {MC_SPEEDS} x {MC_SEEDS} seeds"] = lambda: run_batch(monte_carlo)
+    # output.vehicle_window=crossing: after the exit the deck alone (no ride of the vehicle)
+    runs["C, 2.83, crossing"] = lambda s=cases["C, band to 2.83"]: run_batch(
+        s, vehicle_window="crossing")
+    runs[f"C, 2.83, {MC_SPEEDS} x {MC_SEEDS}, crossing"] = lambda: run_batch(
+        monte_carlo, vehicle_window="crossing")
     # the superposition with its fine grid free: what any path that keeps its smooth run
     # and its stationary starts costs before a single road sample
     runs["C, 2.83, no fine grid"] = fixed_part
@@ -180,6 +186,7 @@ def engine_ratio(quick: bool, n_modes: int = 2, vehicle: str = "quarter_car",
     times = {name: [] for name in runs}
     size = {name: len(speeds) for name in runs}
     size[f"C, 2.83, {MC_SPEEDS} x {MC_SEEDS} seeds"] = len(monte_carlo)
+    size[f"C, 2.83, {MC_SPEEDS} x {MC_SEEDS}, crossing"] = len(monte_carlo)
     run_batch(monte_carlo)  # its roads' tables and components, cached like the others'
     for _ in range(repeat):  # interleaved
         for name, run in runs.items():
@@ -190,7 +197,7 @@ def engine_ratio(quick: bool, n_modes: int = 2, vehicle: str = "quarter_car",
           f"{len(speeds)} speeds 20..100 m/s, free phase {free}, "
           f"interleaved, best of {repeat}:")
     for name, values in times.items():
-        print(f"  {name:22s} {min(values) * 1e3:8.3f} ms  {min(values) / smooth:7.2f}x smooth")
+        print(f"  {name:28s} {min(values) * 1e3:8.3f} ms  {min(values) / smooth:7.2f}x smooth")
 
 
 @numba.njit(cache=True)

@@ -2,7 +2,7 @@
 one (vbi.engine.rough.superpose) operation for operation: peaks (over the run and up to the
 last exit), rms and final states are bit-identical (np.array_equal), on the paper's
 quarter car and bridge with a TMD, over ISO 8608 and harmonic roads and with no free
-phase; with VBI_SLOW=1 also the two-axle half car with pitch on a 3-mode bridge. run_batch takes the unrolled path from
+phase, and with ``output.vehicle_window=crossing`` (the deck alone after the exit); with VBI_SLOW=1 also the two-axle half car with pitch on a 3-mode bridge. run_batch takes the unrolled path from
 unrolled.BATCH scenarios on and returns the same bits. Generated modules are named by the
 sources' digest: a module built from other sources is never loaded, and removed once
 older than unrolled.STALE_DAYS.
@@ -34,9 +34,9 @@ def _scenarios() -> list:
     return cases
 
 
-def _both(scenarios: list) -> tuple:
+def _both(scenarios: list, vehicle_window: str = "run") -> tuple:
     """rough.superpose's and the unrolled module's outputs on the same inputs."""
-    _, _, args = rough.superpose_inputs(scenarios)
+    _, _, args = rough.superpose_inputs(scenarios, vehicle_window=vehicle_window)
     key = unrolled.key_of(args)
     assert key is not None
     outputs = []
@@ -54,6 +54,10 @@ def test_unrolled_is_bit_identical_and_run_batch_takes_it(monkeypatch):
     assert np.array_equal(generic.rms, fast.rms)
     assert np.array_equal(generic.final, fast.final)
     assert np.all(generic.peaks[:, :4] > 0.0)  # outputs were written, not left at zero
+    # the crossing's window: after the exit the deck alone, in both
+    generic, fast = _both(_scenarios(), "crossing")
+    assert np.array_equal(generic.peaks, fast.peaks)
+    assert np.array_equal(generic.final, fast.final)
     # run_batch: the generic path below BATCH, the unrolled one from BATCH on, same bits
     calls = []
     module_for = unrolled.module_for

@@ -11,8 +11,10 @@ Validates:
   tests/test_road_superposition.py; each case is chosen so that the run's peak differs
   from the crossing's by more than that;
 - the crossing's vehicle peaks do not depend on ``solver.free_vibration`` (0, one period,
-  5 s: bit-identical), while the run's grow with it on a rough road; the deck's peaks and
-  ``body_acc_rms`` are those of the run whatever the window;
+  5 s: bit-identical), while the run's grow with it on a rough road; the deck's peaks
+  (mid-span, output points, TMD strokes, DAF) and ``body_acc_rms`` are those of the run
+  whatever the window, bit for bit, also where the superposition skips the vehicle's ride
+  after the exit (the paper's TMDs on the deck);
 - ``run`` is today's result (every peak bit-identical to a call without the key), and a
   store without the key keeps its fingerprint; the window is recorded (Dataset and store
   attribute) and a sweep store holds what ``run_batch`` gives;
@@ -29,7 +31,7 @@ from distributed import Client
 from test_road_superposition import REFERENCE, half_car_case, quarter_car_case
 
 import vbi
-from vbi.config import scenario_from_config
+from vbi.config import PAPER_TMD_DEVICES, scenario_from_config
 from vbi.engine import run_batch
 from vbi.engine.reference import reference_solve
 from vbi.errors import ConfigError
@@ -82,6 +84,7 @@ def test_the_crossing_window_is_the_reference_up_to_the_last_exit(case, samples)
 def _batch(free_vibration, road, controller="passive"):
     return [scenario_from_config({"vehicle": {"speed": v}, "road": road(i),
                                   "controller": {"kind": controller},
+                                  "tmd": {"devices": PAPER_TMD_DEVICES},
                                   "solver": {"free_vibration": free_vibration}})
             for i, v in enumerate((20.0, 45.0, 90.0))]
 
@@ -103,6 +106,11 @@ def test_the_crossing_does_not_depend_on_the_free_phase(road, controller):
         assert np.all(whole[name] >= crossing[2][name]), name
     for name in ("midspan_disp_max", "midspan_acc_max", "daf", "body_acc_rms"):
         assert np.array_equal(whole[name], crossing[2][name]), name
+    # the deck's peaks are the run's (the superposition's deck-only free phase included)
+    run_all, crossing_all = (run_batch(_batch(5.0, road, controller), vehicle_window=window)
+                             for window in ("run", "crossing"))
+    for name in ("tmd_stroke_max", "deck_disp_max", "deck_acc_max"):
+        assert np.array_equal(getattr(run_all, name), getattr(crossing_all, name)), name
     if road is _rough:  # five seconds riding the road after the bridge
         assert np.any(whole["body_acc_max"] > 1.01 * crossing[2]["body_acc_max"])
 

@@ -89,7 +89,7 @@ def run_rough(scenarios: Sequence[Scenario], points: Sequence[float] = (0.5,),
     """
     from vbi.engine.batch import kernel_result  # batch dispatches here
 
-    prepared = superpose_inputs(scenarios, points)
+    prepared = superpose_inputs(scenarios, points, vehicle_window)
     if prepared is None:
         return None
     asm, out, args = prepared
@@ -105,7 +105,8 @@ def run_rough(scenarios: Sequence[Scenario], points: Sequence[float] = (0.5,),
     return kernel_result(scenarios, asm, out, points, False, vehicle_window)
 
 
-def superpose_inputs(scenarios: Sequence[Scenario], points: Sequence[float] = (0.5,)):
+def superpose_inputs(scenarios: Sequence[Scenario], points: Sequence[float] = (0.5,),
+                     vehicle_window: str = "run"):
     """Step 1 of the module docstring and the inputs of :func:`superpose` (steps 2-4).
 
     Returns (the smooth batch's vbi.engine.assemble.Assembled, the kernel.Out that
@@ -117,6 +118,7 @@ def superpose_inputs(scenarios: Sequence[Scenario], points: Sequence[float] = (0
     ----------
     scenarios : the batch, sharing one structure, every one :func:`superposable`
     points : span fractions x / L of the deck output points
+    vehicle_window : ``"crossing"``: after the last exit the deck alone (Fine.ride_after)
     """
     smooth = [replace(s, road=Smooth()) for s in scenarios]
     asm = assemble(smooth, points)
@@ -138,7 +140,8 @@ def superpose_inputs(scenarios: Sequence[Scenario], points: Sequence[float] = (0
     q_exit = np.ascontiguousarray(re_im[:, :k] + 1j * re_im[:, k:])
     modes = Modes(index, n_keep, lam, gmat, *(gains[name] for name in Modes._fields[4:11]), q_exit)
     args = (lay, asm.deck, asm.car, asm.convective, Coarse(out.hist_t, out.hist_state, n_on, row),
-            Fine(*grid, st.dt_free), Ride(*ride_arrays), Roads(roads, values, slopes), modes,
+            Fine(*grid, st.dt_free, np.full(len(scenarios), vehicle_window == "run")),
+            Ride(*ride_arrays), Roads(roads, values, slopes), modes,
             Outputs(out.peaks, out.body_acc_rms, out.final_state, out.peaks_crossing),
             scratch(lay, k))
     return asm, out, args
@@ -258,6 +261,9 @@ class Fine(NamedTuple):
     to_exit, n_total : (B,) steps to the last exit, in all
     h_free : (B,) step after the last exit [s] (<= h)
     dt_free : (B,) the kernel's free step [s]: the deck's outputs after the exit
+    ride_after : (B,) bool, whether the vehicle rides on after the last exit (its peaks
+        over the run); False (``output.vehicle_window=crossing``): the deck alone, the
+        vehicle's final state is its state at the exit
     """
 
     h: np.ndarray
@@ -265,6 +271,7 @@ class Fine(NamedTuple):
     n_total: np.ndarray
     h_free: np.ndarray
     dt_free: np.ndarray
+    ride_after: np.ndarray
 
 
 class Ride(NamedTuple):
@@ -802,6 +809,30 @@ def _free_phase(b, lay, deck, car, fine, ride, roads, modes, w):
 
 
 @njit(cache=True, _nrt=False)
+def _free_deck(b, lay, deck, fine, modes, w):
+    """After the last exit, the deck alone: :func:`_free_phase`'s deck samples (same times,
+    same arithmetic) without the vehicle's ride, whose peaks the crossing's window leaves
+    out; the vehicle's state stays the joined exit state."""
+    u = modes.index[b]
+    nk = modes.n_keep[u]
+    hb = fine.h_free[b]
+    kx = fine.to_exit[b]
+    t_exit = kx * fine.h[b]
+    for i in range(2 * lay.d):
+        w.xr[i] += w.xc[i]
+    stride = max(1, int(fine.dt_free[b] / hb))
+    since = 0
+    for step in range(kx + 1, fine.n_total[b] + 1):
+        since += 1
+        if since == stride or step == fine.n_total[b]:
+            t = t_exit + (step - kx) * hb
+            for k in range(nk):
+                w.q[k] *= np.exp(modes.lam[u, k] * (since * hb))
+            since = 0
+            _deck_outputs(b, u, t, lay, deck, modes, w, False)
+
+
+@njit(cache=True, _nrt=False)
 def superpose(lay, deck, car, convective, coarse, fine, ride, roads, modes, out, w):
     """Steps 2-4 of the module docstring for every scenario of a batch (numba).
 
@@ -845,7 +876,10 @@ def superpose(lay, deck, car, convective, coarse, fine, ride, roads, modes, out,
         _crossing(b, lay, deck, car, convective, coarse, fine, ride, roads, modes, w)
         for c in range(lay.n_channels):
             out.peaks_crossing[b, c] = w.peak[c]
-        _free_phase(b, lay, deck, car, fine, ride, roads, modes, w)
+        if fine.ride_after[b]:
+            _free_phase(b, lay, deck, car, fine, ride, roads, modes, w)
+        else:  # the crossing's window: the deck alone after the exit
+            _free_deck(b, lay, deck, fine, modes, w)
         for c in range(lay.n_channels):
             out.peaks[b, c] = w.peak[c]
         for kb in range(lay.nbody):

@@ -173,7 +173,7 @@ from numba import njit
 from vbi.engine.kernel import _track, _track_smooth
 from vbi.engine.moving_force import _re as _re_dot
 from vbi.engine.moving_force import linear_hold
-from vbi.engine.rough import _cell_at, _deck_outputs, _smooth_at, _track_even
+from vbi.engine.rough import _cell_at, _deck_outputs, _free_deck, _smooth_at, _track_even
 from vbi.road import hermite_cell
 '''
 
