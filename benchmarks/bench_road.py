@@ -147,6 +147,7 @@ def engine_ratio(quick: bool, n_modes: int = 2, vehicle: str = "quarter_car",
                                            "seed": i % ENGINE_SEEDS, "band": [0.011, 0.5]}),
     }
     runs = {name: (lambda s=scenarios: run_batch(s)) for name, scenarios in cases.items()}
+    runs["smooth, crossing"] = lambda s=cases["smooth"]: run_batch(s, vehicle_window="crossing")
 
     def fixed_part(s=cases["C, band to 2.83"]):
         with mock.patch.object(rough, "superpose", lambda *args: None):
@@ -298,7 +299,8 @@ def accuracy() -> None:
 
 def active() -> None:
     """Active controllers on a rough road (the road in the RK4 step): their cost against
-    their own smooth run (10 speeds 20..100 m/s, paper's case, class C, best of 3), then the
+    their own smooth run (10 speeds 20..100 m/s, paper's case, class C, best of 3; the
+    vehicle's window over the run and the crossing: output.vehicle_window), then the
     peaks against the DOP853 reference path with and without the approach the kernel now
     rides (25 m bridge, 2 modes, class C to 1 cycle/m, 60 m approach)."""
     from vbi.engine.reference import reference_solve
@@ -314,13 +316,15 @@ def active() -> None:
         rough = batch(lambda i: {"kind": "iso8608", "class": "C", "seed": i})
         run_batch(smooth[:2])
         run_batch(rough[:2])
-        times = {"smooth": [], "rough": []}
-        for _ in range(3):
-            for name, scenarios in (("smooth", smooth), ("rough", rough)):
-                times[name].append(best_of(lambda s=scenarios: run_batch(s), 1) / len(speeds))
-        print(f"{kind:8s} smooth {min(times['smooth']) * 1e3:7.3f} ms  rough "
-              f"{min(times['rough']) * 1e3:7.3f} ms  "
-              f"{min(times['rough']) / min(times['smooth']):6.1f}x", flush=True)
+        for window in ("run", "crossing"):  # output.vehicle_window
+            times = {"smooth": [], "rough": []}
+            for _ in range(3):
+                for name, scenarios in (("smooth", smooth), ("rough", rough)):
+                    times[name].append(best_of(lambda s=scenarios, w=window: run_batch(
+                        s, vehicle_window=w), 1) / len(speeds))
+            print(f"{kind:8s} {window:8s} smooth {min(times['smooth']) * 1e3:7.3f} ms  rough "
+                  f"{min(times['rough']) * 1e3:7.3f} ms  "
+                  f"{min(times['rough']) / min(times['smooth']):6.1f}x", flush=True)
     names = ("midspan_acc_max", "body_disp_max", "body_acc_max", "actuator_force_max")
     print("kernel peak / reference - 1 (reference with the 60 m approach; in brackets "
           "the reference's own peak without it / with it - 1):")

@@ -180,8 +180,12 @@ def run_kernel(scenarios: Sequence[Scenario], histories: bool = False,
     lay, st = asm.layout, asm.steps
     out = _kernel_outputs(lay, st, len(scenarios), histories)
     free = free_propagators(asm.arrays, lay.n, lay.m, st.dt_free, st.n_sub)
+    steps = st.kernel()
+    if vehicle_window == "crossing" and not histories:
+        # the vehicle's peaks end at the exit: it need not ride on (the deck's do not change)
+        steps = steps._replace(n_sub=np.zeros_like(steps.n_sub))
     kernel.integrate_batch(lay, asm.deck, asm.car, asm.control, asm.convective, asm.mid,
-                           st.kernel(), free, out)
+                           steps, free, out)
     return kernel_result(scenarios, asm, out, points, histories, vehicle_window)
 
 

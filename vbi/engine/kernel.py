@@ -355,7 +355,9 @@ class Steps(NamedTuple):
     dt_free : ndarray
         (B,) free step [s]
     n_free, n_sub : ndarray
-        (B,) int free steps, vehicle sub-steps per free step
+        (B,) int free steps, vehicle sub-steps per free step (0: the vehicle is not
+        advanced after the exit, its peaks the crossing's: ``output.vehicle_window``
+        without histories; the structure's free phase is unchanged)
     dt_approach, n_approach : ndarray
         (B,) the vehicle's RK4 sub-step on the road's approach before the entry [s] and
         their count (0: the run starts at the entry from the initial state)
@@ -1198,7 +1200,7 @@ def _free_exact(b, x, t0, row0, model, st, fr, out, tr, rigid):
     dt = st.dt_free[b]
     n_sub = st.n_sub[b]
     n_free = st.n_free[b]
-    h = dt / n_sub
+    h = dt / max(n_sub, 1)  # n_sub 0: the vehicle stays at its exit state (Steps)
     rows = n_sub if out.record and lay.d else 1  # history rows per free step
     q_sub = np.empty(nk, dtype=np.complex128)
     # the exact propagator has no road input: RK4 sub-steps ride a profile
@@ -1466,10 +1468,12 @@ def _free_rk4(x, t_exit, b, model, st, fr, out, row0, stages, rigid, tr):
         for i in range(x.shape[0]):
             start[i] = x[i]
         _rk4_step(x, t, dt, rigid.off, shapes, model, stages, work)
-        if n_sub > 1 and lay.d:
-            # the uncoupled vehicle: redo its part of the step with n_sub RK4 sub-steps
-            _vehicle_at(t, start, rigid.k1, rigid, model)
-            _vehicle_substeps(start, t, dt / n_sub, n_sub, False, prop, model, tr, rigid)
+        if n_sub != 1 and lay.d:
+            # the uncoupled vehicle: redo its part of the step with n_sub RK4 sub-steps,
+            # or with none (n_sub 0) keep it at its exit state
+            if n_sub > 1:
+                _vehicle_at(t, start, rigid.k1, rigid, model)
+                _vehicle_substeps(start, t, dt / n_sub, n_sub, False, prop, model, tr, rigid)
             for i in range(lay.q, lay.z):
                 x[i] = start[i]
             for i in range(lay.ua, lay.size):
