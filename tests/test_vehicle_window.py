@@ -19,7 +19,10 @@ Validates:
   store without the key keeps its fingerprint; the window is recorded (Dataset and store
   attribute) and a sweep store holds what ``run_batch`` gives;
 - bad values are refused naming the key and the value; on the command line in one line on
-  stderr, exit 2, nothing written.
+  stderr, exit 2, nothing written;
+- the TMD designer's envelope (``vbi.design.EngineEnvelope``, ``vbi-tune``) with a vehicle
+  target takes the config's window, as ``run_batch`` does (bit-identical), records it, and
+  refuses a case that sets another.
 """
 
 from __future__ import annotations
@@ -183,3 +186,23 @@ def test_the_command_line_refuses_in_one_line(tmp_path, monkeypatch, capsys):
     assert err.startswith("vbi-sweep: error: output.vehicle_window="), err
     assert "must be one of run, crossing" in err and err.count("\n") == 1, err
     assert list(tmp_path.iterdir()) == []
+
+
+def test_the_tmd_envelope_takes_the_configured_window():
+    """vbi.design's envelope (vbi-tune) with a vehicle target runs the engine with the
+    config's window and records it; a case with another window is refused."""
+    from vbi.design import EngineEnvelope
+
+    speeds = (32.0, 60.0)
+    envelopes = {window: EngineEnvelope({"output": {"vehicle_window": window}}, speeds,
+                                        target="body_acc_max")
+                 for window in ("run", "crossing")}
+    for window, envelope in envelopes.items():
+        want = run_batch([scenario_from_config({"vehicle": {"speed": v}}) for v in speeds],
+                         vehicle_window=window).peaks["body_acc_max"]
+        np.testing.assert_array_equal(envelope([])[0], want)
+        assert envelope.dataset({"none": []}).attrs["vehicle_window"] == window
+    assert envelopes["run"]([])[0, 0] > 1.5 * envelopes["crossing"]([])[0, 0]  # 32 m/s
+    with pytest.raises(ConfigError) as err:
+        EngineEnvelope({}, speeds, [{}, {"output": {"vehicle_window": "crossing"}}])
+    assert err.value.key == "output.vehicle_window"

@@ -96,7 +96,8 @@ class EngineEnvelope:
     target : a peak variable of :data:`vbi.results.PEAKS`
 
     The base config's ``output.acceleration_band`` (the modes the deck accelerations sum)
-    holds for every case; a case that sets another is refused.
+    and ``output.vehicle_window`` (the window of the vehicle's peaks, for a vehicle
+    ``target``) hold for every case; a case that sets another is refused.
 
     Calling the envelope with a list of device mappings (as in ``tmd.devices``) returns
     the peaks, shape (len(cases), len(speeds)); NaN where a run failed.
@@ -128,6 +129,12 @@ class EngineEnvelope:
                 raise ConfigError("output.acceleration_band", r["output"]["acceleration_band"],
                                   f"a case sets another band than the base config's "
                                   f"{self.acceleration_band!r}: give it in the base config")
+        self.vehicle_window = self.resolved[0]["output"]["vehicle_window"]
+        for r in self.resolved:
+            if r["output"]["vehicle_window"] != self.vehicle_window:
+                raise ConfigError("output.vehicle_window", r["output"]["vehicle_window"],
+                                  f"a case sets another window than the base config's "
+                                  f"{self.vehicle_window!r}: give it in the base config")
         # the RK4 kernel refuses a band leaving out a mode: now, not in the optimiser's loop
         check_kernel_band([s for s in self.scenarios if not is_force_train(s)],
                           self.acceleration_band)
@@ -159,7 +166,8 @@ class EngineEnvelope:
         out = np.full(len(scenarios), np.nan)
         for members in groups.values():
             result = run_batch([scenarios[i] for i in members],
-                               acceleration_band=self.acceleration_band)
+                               acceleration_band=self.acceleration_band,
+                               vehicle_window=self.vehicle_window)
             out[members] = result.peaks[self.target]
         self.evaluations += 1
         return out.reshape(self.shape)
@@ -180,6 +188,7 @@ class EngineEnvelope:
                     "case": ("case", np.arange(len(self.cases)), {"long_name": "case number"}),
                     "speed": ("speed", self.speeds, {"units": "m/s", "long_name": "vehicle speed"})})
         ds.attrs["acceleration_band"] = band_label(self.acceleration_band)
+        ds.attrs["vehicle_window"] = self.vehicle_window
         return ds
 
 
