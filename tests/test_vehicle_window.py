@@ -17,7 +17,7 @@ Validates:
   after the exit (the paper's TMDs on the deck);
 - ``run`` is today's result (every peak bit-identical to a call without the key), and a
   store without the key keeps its fingerprint; the window is recorded (Dataset and store
-  attribute) and a sweep store holds what ``run_batch`` gives;
+  attribute, and vbi-report's summary) and a sweep store holds what ``run_batch`` gives;
 - bad values are refused naming the key and the value; on the command line in one line on
   stderr, exit 2, nothing written;
 - the TMD designer's envelope (``vbi.design.EngineEnvelope``, ``vbi-tune``) with a vehicle
@@ -153,6 +153,12 @@ def test_a_sweep_store_holds_the_window_and_its_peaks(tmp_path):
             **_rough(seed)}}) for v in (30.0, 70.0)], vehicle_window="crossing").peaks
         got = ds["body_acc_max"].sel(seed=seed).values.reshape(-1)
         np.testing.assert_array_equal(got, want["body_acc_max"])
+    # vbi-report's summary says which window the vehicle's peaks are over
+    from vbi.cli.report import main
+
+    assert main([str(tmp_path / "w.zarr"), "--out", str(tmp_path / "report")]) == 0
+    summary = (tmp_path / "report" / "summary.md").read_text()
+    assert "- vehicle peaks: up to the last axle's exit" in summary
 
 
 def test_a_store_without_the_key_keeps_its_fingerprint(tmp_path):

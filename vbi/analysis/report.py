@@ -559,7 +559,17 @@ def facts(ds: xr.Dataset, store: Path, plan: ReportPlan) -> list[str]:
     ]
     if plan.sel:
         lines.append("- selection: " + ", ".join(f"{k}={v}" for k, v in plan.sel.items()))
+    if "body_acc_max" in ds:  # output.vehicle_window; a store from before the key: the run
+        window = ds.attrs.get("vehicle_window", "run")
+        lines.append("- vehicle peaks: " + VEHICLE_WINDOW_TEXT.get(window, str(window)))
     return lines
+
+
+#: what the store attribute ``vehicle_window`` means, for the summary
+VEHICLE_WINDOW_TEXT = {
+    "run": "over the run, the free phase after the exit included (output.vehicle_window=run)",
+    "crossing": "up to the last axle's exit (output.vehicle_window=crossing)",
+}
 
 
 def _coverage_section(ds: xr.Dataset, plan: ReportPlan) -> list[str]:
