@@ -1,12 +1,12 @@
 """The superposition's fine grid unrolled per layout (vbi.engine.unrolled) is the generic
-one (vbi.engine.rough.superpose) operation for operation: peaks (over the run and up to the
-last exit), rms and final states are bit-identical (np.array_equal), on the paper's
+one (vbi.engine.rough.superpose) operation for operation: peaks (over the run and up to
+the last exit), rms and final states are bit-identical (np.array_equal), on the paper's
 quarter car and bridge with a TMD, over ISO 8608 and harmonic roads and with no free
-phase, and with ``output.vehicle_window=crossing`` (the deck alone after the exit); with VBI_SLOW=1 also the two-axle half car with pitch on a 3-mode bridge. run_batch takes the unrolled path from
-unrolled.BATCH scenarios on and returns the same bits. Generated modules are named by the
-sources' digest: a module built from other sources is never loaded, and removed once
-older than unrolled.STALE_DAYS.
-"""
+phase, and with ``output.vehicle_window=crossing`` (the deck alone after the exit); with
+VBI_SLOW=1 also the two-axle half car with pitch on a 3-mode bridge. run_batch takes the
+unrolled path from unrolled.BATCH scenarios on and returns the same bits. Generated
+modules are named by the sources' digest: a module built from other sources is never
+loaded, and removed once older than unrolled.STALE_DAYS."""
 
 from __future__ import annotations
 
@@ -57,6 +57,8 @@ def test_unrolled_is_bit_identical_and_run_batch_takes_it(monkeypatch):
     # the crossing's window: after the exit the deck alone, in both
     generic, fast = _both(_scenarios(), "crossing")
     assert np.array_equal(generic.peaks, fast.peaks)
+    assert np.array_equal(generic.peaks_crossing, fast.peaks_crossing)
+    assert np.array_equal(generic.rms, fast.rms)
     assert np.array_equal(generic.final, fast.final)
     # run_batch: the generic path below BATCH, the unrolled one from BATCH on, same bits
     calls = []

@@ -10,6 +10,8 @@ Validates:
   (skyhook); displacements within 5e-4, accelerations within 2e-3, the tolerances of
   tests/test_road_superposition.py; each case is chosen so that the run's peak differs
   from the crossing's by more than that;
+- the crossing's vehicle peaks are the same through the kernel's RK4 free phase (an
+  ill-conditioned eigenbasis) and with histories (the vehicle then rides on), bit for bit;
 - the crossing's vehicle peaks do not depend on ``solver.free_vibration`` (0, one period,
   5 s: bit-identical), while the run's grow with it on a rough road; the deck's peaks
   (mid-span, output points, TMD strokes, DAF) and ``body_acc_rms`` are those of the run
@@ -17,7 +19,8 @@ Validates:
   after the exit (the paper's TMDs on the deck);
 - ``run`` is today's result (every peak bit-identical to a call without the key), and a
   store without the key keeps its fingerprint; the window is recorded (Dataset and store
-  attribute, and vbi-report's summary) and a sweep store holds what ``run_batch`` gives;
+  attribute, the vehicle's long_names, vbi-report's summary) and a sweep store holds what
+  ``run_batch`` gives;
 - bad values are refused naming the key and the value; on the command line in one line on
   stderr, exit 2, nothing written;
 - the TMD designer's envelope (``vbi.design.EngineEnvelope``, ``vbi-tune``) with a vehicle
@@ -35,11 +38,12 @@ from test_road_superposition import REFERENCE, half_car_case, quarter_car_case
 
 import vbi
 from vbi.config import PAPER_TMD_DEVICES, scenario_from_config
-from vbi.engine import run_batch
+from vbi.engine import free, run_batch
 from vbi.engine.reference import reference_solve
 from vbi.errors import ConfigError
 from vbi.sweep import build_plan, resolved_config, run
 from vbi.sweep.plan import file_option_loader
+from vbi.sweep.store import fingerprint
 
 VEHICLE = ("body_disp_max", "body_acc_max", "suspension_stroke_max", "actuator_force_max")
 
@@ -60,10 +64,14 @@ def skyhook_case():
         "solver": {"free_vibration": 0.3}})
 
 
+def exit_time(s):
+    """The last axle's exit [s]."""
+    return (s.bridge.length + float(np.max(s.vehicle.offsets))) / s.vehicle.speed
+
+
 def _up_to_exit(ref, s):
     """The reference's body peaks over the samples up to the last axle's exit."""
-    exit_time = (s.bridge.length + float(np.max(s.vehicle.offsets))) / s.vehicle.speed
-    keep = ref.time <= exit_time * (1.0 + 1e-12)
+    keep = ref.time <= exit_time(s) * (1.0 + 1e-12)
     return (float(np.abs(ref.body_disp[keep]).max()), float(np.abs(ref.body_acc[keep]).max()))
 
 
@@ -77,6 +85,9 @@ def test_the_crossing_window_is_the_reference_up_to_the_last_exit(case, samples)
     got = run_batch([s], vehicle_window="crossing").peaks
     assert got["body_disp_max"][0] == pytest.approx(disp_want, rel=5e-4)
     assert got["body_acc_max"][0] == pytest.approx(acc_want, rel=2e-3)
+    if s.controller.kind != "passive":  # the force up to the exit too
+        force = float(np.abs(ref.actuator_force[ref.time <= exit_time(s) * (1.0 + 1e-12)]).max())
+        assert got["actuator_force_max"][0] == pytest.approx(force, rel=2e-3)
     # the run's window holds more, so the comparison above tells the windows apart
     whole = run_batch([s]).peaks
     assert whole["body_acc_max"][0] == pytest.approx(ref.peaks["body_acc_max"], rel=2e-3)
@@ -118,6 +129,25 @@ def test_the_crossing_does_not_depend_on_the_free_phase(road, controller):
         assert np.any(whole["body_acc_max"] > 1.01 * crossing[2]["body_acc_max"])
 
 
+def test_the_rk4_free_phase_and_histories_keep_the_crossing(monkeypatch):
+    """The kernel's RK4 free phase (an ill-conditioned eigenbasis) and a run with histories
+    (where the vehicle rides on) give the crossing's peaks of the exact free phase without
+    histories, bit for bit: the crossing is the same integration."""
+    batches = (_batch(None, _rough, "skyhook"), _batch(None, lambda i: {"kind": "smooth"}))
+    wants = [run_batch(s, vehicle_window="crossing").peaks for s in batches]
+    kept = [run_batch(s, histories=True, vehicle_window="crossing") for s in batches]
+    monkeypatch.setattr(free, "COND_LIMIT", 0.0)  # every eigenbasis "ill-conditioned"
+    rk4 = [run_batch(s, vehicle_window="crossing").peaks for s in batches]
+    for want, with_histories, fallback in zip(wants, kept, rk4, strict=True):
+        assert with_histories.time is not None
+        for name in VEHICLE:
+            assert np.array_equal(with_histories.peaks[name], want[name]), name
+            assert np.array_equal(fallback[name], want[name]), name
+    # the RK4 free phase still rides for the run's window
+    whole = run_batch(batches[0]).peaks
+    assert np.any(whole["body_acc_max"] > 1.01 * rk4[0]["body_acc_max"])
+
+
 def test_the_default_window_is_the_run_and_is_recorded():
     plain = vbi.simulate({"vehicle": {"speed": 32.0}})
     explicit = vbi.simulate({"vehicle": {"speed": 32.0}, "output": {"vehicle_window": "run"}})
@@ -127,6 +157,8 @@ def test_the_default_window_is_the_run_and_is_recorded():
         assert np.array_equal(plain[name].values, explicit[name].values, equal_nan=True), name
     assert plain.attrs["vehicle_window"] == "run"
     assert crossing.attrs["vehicle_window"] == "crossing"
+    assert plain["body_acc_max"].attrs["long_name"].endswith("over the run")
+    assert crossing["body_acc_max"].attrs["long_name"].endswith("up to the last exit")
     assert float(crossing["body_acc_max"]) < 0.6 * float(plain["body_acc_max"])
 
 
@@ -148,6 +180,8 @@ def test_a_sweep_store_holds_the_window_and_its_peaks(tmp_path):
                    resolved_config(config)).pending == 0
     ds = xr.open_zarr(tmp_path / "w.zarr")
     assert ds.attrs["vehicle_window"] == "crossing"
+    assert ds["body_acc_max"].attrs["long_name"].endswith("up to the last exit")
+    assert ds["midspan_acc_max"].attrs["long_name"].endswith("over the run")
     for seed in (0, 1):
         want = run_batch([scenario_from_config({"vehicle": {"speed": v}, "road": {
             **_rough(seed)}}) for v in (30.0, 70.0)], vehicle_window="crossing").peaks
@@ -168,6 +202,8 @@ def test_a_store_without_the_key_keeps_its_fingerprint(tmp_path):
                           file_option_loader()).spec()
     assert "vehicle_window" not in plain["physics"]["output"]
     assert run_ == plain
+    # what the code before the key (304b61e) computed for this grid
+    assert fingerprint(plain) == "546f834f6f0c33d3"
     assert crossing["physics"]["output"]["vehicle_window"] == "crossing"
 
 
@@ -176,7 +212,7 @@ def test_bad_values_are_refused_naming_the_key(bad):
     with pytest.raises(ConfigError) as err:
         vbi.simulate({"output": {"vehicle_window": bad}})
     assert err.value.key == "output.vehicle_window"
-    assert str(bad) in str(err.value)
+    assert f"={bad!r}:" in str(err.value)
     with pytest.raises(ConfigError):
         run_batch([smooth_case()], vehicle_window=bad)
 

@@ -97,14 +97,25 @@ ALL_VARIABLES = {**PEAKS, **POINT_PEAKS, **ENVELOPES, **BODY_PEAKS, **BODY_RMS, 
                  **{k: v[1:] for k, v in VEHICLE_HISTORIES.items()}, **MODAL, **COORDS}
 
 
-def attrs(name: str) -> dict[str, str]:
+#: the vehicle's peaks, whose window ``output.vehicle_window`` sets
+VEHICLE_WINDOWED = ("body_disp_max", "body_acc_max", "actuator_force_max", *BODY_PEAKS)
+
+
+def attrs(name: str, vehicle_window: str = "run") -> dict[str, str]:
     """``units`` and ``long_name`` of a contract variable.
 
     Parameters
     ----------
     name : a variable of the contract
+    vehicle_window : ``output.vehicle_window``; ``"crossing"`` names the window of the
+        vehicle's peaks (:data:`VEHICLE_WINDOWED`) in their long_name
     """
     units, long_name = ALL_VARIABLES[name]
+    if vehicle_window == "crossing" and name in VEHICLE_WINDOWED:
+        if long_name.endswith(" over the run"):
+            long_name = long_name.removesuffix(" over the run") + " up to the last exit"
+        else:
+            long_name += "; up to the last exit"
     return {"units": units, "long_name": long_name}
 
 
@@ -186,8 +197,9 @@ def scenario_dataset(scenario: Scenario, result: BatchResult, index: int,
     import xarray as xr
 
     ds = modal_dataset(scenario)
+    window = (resolved or {}).get("output", {}).get("vehicle_window", "run")
     for name in PEAKS:
-        ds[name] = xr.DataArray(result.peaks[name][index], attrs=attrs(name))
+        ds[name] = xr.DataArray(result.peaks[name][index], attrs=attrs(name, window))
     m = len(scenario.tmds)
     ds = ds.assign_coords(tmd_index=("tmd_index", np.arange(m), attrs("tmd_index")))
     ds["tmd_stroke_max"] = ("tmd_index", result.tmd_stroke_max[index], attrs("tmd_stroke_max"))
@@ -202,7 +214,7 @@ def scenario_dataset(scenario: Scenario, result: BatchResult, index: int,
         nbody = len(scenario.vehicle.bodies)
         ds = ds.assign_coords(body=("body", np.arange(nbody), attrs("body")))
         for k, name in enumerate(BODY_PEAKS):
-            ds[name] = ("body", result.body_peaks[index, :, k], attrs(name))
+            ds[name] = ("body", result.body_peaks[index, :, k], attrs(name, window))
         if result.body_bounce_acc_rms is not None:
             ds["body_bounce_acc_rms"] = ("body", result.body_bounce_acc_rms[index],
                                          attrs("body_bounce_acc_rms"))

@@ -96,8 +96,8 @@ class EngineEnvelope:
     target : a peak variable of :data:`vbi.results.PEAKS`
 
     The base config's ``output.acceleration_band`` (the modes the deck accelerations sum)
-    and ``output.vehicle_window`` (the window of the vehicle's peaks, for a vehicle
-    ``target``) hold for every case; a case that sets another is refused.
+    and ``output.vehicle_window`` (the window of the vehicle's peaks, which a vehicle
+    ``target`` reads) hold for every case; a case that sets another is refused.
 
     Calling the envelope with a list of device mappings (as in ``tmd.devices``) returns
     the peaks, shape (len(cases), len(speeds)); NaN where a run failed.

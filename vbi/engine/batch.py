@@ -66,7 +66,8 @@ class BatchResult:
     Parameters
     ----------
     peaks, tmd_stroke_max, ok, final_state : dict, ndarray
-        the peaks as above, TMD strokes [m], success flags, final states
+        the peaks as above, TMD strokes [m], success flags, final states (the vehicle's
+        part at the last exit under ``vehicle_window="crossing"`` without histories)
     time, histories, tmd_disp, vehicle_histories : list, dict or None
         histories as above (None unless asked for)
     deck_disp_max, deck_acc_max, points : ndarray or None
@@ -204,6 +205,7 @@ def kernel_result(scenarios: Sequence[Scenario], asm, out: kernel.Out,
     histories : whether ``out`` holds histories to return
     vehicle_window : ``"crossing"``: the vehicle's channels from ``out.peaks_crossing``
     """
+    check_vehicle_window(vehicle_window)
     lay = asm.layout
     nb = len(scenarios)
     peaks, final = out.peaks, out.final_state
@@ -356,7 +358,7 @@ def run_forces(scenarios: Sequence[Scenario], histories: bool = False,
             check_kernel_band(sub, acceleration_band)
         except ConfigError:  # the kernel sums every mode: those stay NaN, ok False
             return BatchResult(**result)
-        _splice(result, defective, run_kernel(sub, histories, points))
+        _splice(result, defective, run_kernel(sub, histories, points))  # no vehicle channels
     return BatchResult(**result)
 
 
