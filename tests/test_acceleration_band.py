@@ -15,8 +15,9 @@ Validates:
 - bad values (a word, zero, a negative number, a boolean, a list) are refused naming the
   key and the value; on the command line in one line on stderr, exit 2, nothing written;
 - the TMD designer's envelope (``vbi.design.EngineEnvelope``, ``vbi-tune``) sums the
-  config's band, as the Python call does (1e-12), records it, and ``vbi-tune`` refuses a
-  band the RK4 kernel cannot keep before it optimises (one line, exit 2, nothing written).
+  config's band, as the Python call does (1e-12), records it, refuses a case with another
+  band, and ``vbi-tune`` refuses a band the RK4 kernel cannot keep before it optimises
+  (one line, exit 2, nothing written).
 """
 
 from __future__ import annotations
@@ -162,6 +163,10 @@ def test_the_tmd_envelope_sums_the_configured_band():
         assert envelope.dataset({"none": []}).attrs["acceleration_band"] == (
             "every mode" if band is None else band)
     assert envelopes[None]([])[0, 0] > 1.05 * envelopes["en1990"]([])[0, 0]
+    with pytest.raises(ConfigError) as err:  # one band for every case
+        EngineEnvelope({"bridge": RAIL}, SPEEDS, [{"vehicle": option("vehicle", "hslm_a1")}, {
+            "vehicle": option("vehicle", "hslm_a1"), "output": {"acceleration_band": 50.0}}])
+    assert err.value.key == "output.acceleration_band" and "another band" in str(err.value)
 
 
 def test_vbi_tune_refuses_a_band_the_kernel_cannot_keep(tmp_path, capsys):

@@ -82,6 +82,18 @@ def resolve_layout(devices: Devices) -> list[dict[str, Any]]:
     return [resolve_device(i, dev) for i, dev in enumerate(devices)]
 
 
+def _one_output(resolved: Sequence[Mapping[str, Any]], key: str, what: str) -> Any:
+    """The ``output.<key>`` setting every resolved case shares (the first one's), or a
+    ConfigError naming a case that sets another (``what`` names it in the message)."""
+    first = resolved[0]["output"][key]
+    for r in resolved:
+        if r["output"][key] != first:
+            raise ConfigError(f"output.{key}", r["output"][key],
+                              f"a case sets another {what} than the base config's "
+                              f"{first!r}: give it in the base config")
+    return first
+
+
 class EngineEnvelope:
     """Peak ``target`` over cases x speeds for a TMD layout, by the batched engine.
 
@@ -123,18 +135,8 @@ class EngineEnvelope:
                 point = copy.deepcopy(r)
                 point["vehicle"]["speed"] = float(v)
                 self.scenarios.append(scenario_from_resolved(point))
-        self.acceleration_band = self.resolved[0]["output"]["acceleration_band"]
-        for r in self.resolved:
-            if r["output"]["acceleration_band"] != self.acceleration_band:
-                raise ConfigError("output.acceleration_band", r["output"]["acceleration_band"],
-                                  f"a case sets another band than the base config's "
-                                  f"{self.acceleration_band!r}: give it in the base config")
-        self.vehicle_window = self.resolved[0]["output"]["vehicle_window"]
-        for r in self.resolved:
-            if r["output"]["vehicle_window"] != self.vehicle_window:
-                raise ConfigError("output.vehicle_window", r["output"]["vehicle_window"],
-                                  f"a case sets another window than the base config's "
-                                  f"{self.vehicle_window!r}: give it in the base config")
+        self.acceleration_band = _one_output(self.resolved, "acceleration_band", "band")
+        self.vehicle_window = _one_output(self.resolved, "vehicle_window", "window")
         # the RK4 kernel refuses a band leaving out a mode: now, not in the optimiser's loop
         check_kernel_band([s for s in self.scenarios if not is_force_train(s)],
                           self.acceleration_band)
