@@ -173,6 +173,13 @@ def engine_ratio(quick: bool, n_modes: int = 2, vehicle: str = "quarter_car",
         s, vehicle_window="crossing")
     runs[f"C, 2.83, {MC_SPEEDS} x {MC_SEEDS}, crossing"] = lambda: run_batch(
         monte_carlo, vehicle_window="crossing")
+
+    def monte_carlo_fixed():  # the same without its fine grid: its part before any sample
+        with mock.patch.object(rough, "superpose", lambda *args: None), \
+                mock.patch.object(unrolled, "BATCH", 10**9):  # the generic path, mocked
+            run_batch(monte_carlo, vehicle_window="crossing")
+
+    runs[f"C, 2.83, {MC_SPEEDS} x {MC_SEEDS}, crossing, fixed"] = monte_carlo_fixed
     # the superposition with its fine grid free: what any path that keeps its smooth run
     # and its stationary starts costs before a single road sample
     runs["C, 2.83, no fine grid"] = fixed_part
@@ -188,6 +195,7 @@ def engine_ratio(quick: bool, n_modes: int = 2, vehicle: str = "quarter_car",
     size = {name: len(speeds) for name in runs}
     size[f"C, 2.83, {MC_SPEEDS} x {MC_SEEDS} seeds"] = len(monte_carlo)
     size[f"C, 2.83, {MC_SPEEDS} x {MC_SEEDS}, crossing"] = len(monte_carlo)
+    size[f"C, 2.83, {MC_SPEEDS} x {MC_SEEDS}, crossing, fixed"] = len(monte_carlo)
     run_batch(monte_carlo)  # its roads' tables and components, cached like the others'
     for _ in range(repeat):  # interleaved
         for name, run in runs.items():
@@ -198,7 +206,7 @@ def engine_ratio(quick: bool, n_modes: int = 2, vehicle: str = "quarter_car",
           f"{len(speeds)} speeds 20..100 m/s, free phase {free}, "
           f"interleaved, best of {repeat}:")
     for name, values in times.items():
-        print(f"  {name:28s} {min(values) * 1e3:8.3f} ms  {min(values) / smooth:7.2f}x smooth")
+        print(f"  {name:35s} {min(values) * 1e3:8.3f} ms  {min(values) / smooth:7.2f}x smooth")
 
 
 @numba.njit(cache=True)
