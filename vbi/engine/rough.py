@@ -45,7 +45,7 @@ from numba import njit
 from vbi.engine import kernel, unrolled
 from vbi.engine.assemble import assemble, stationary_starts
 from vbi.engine.free import free_propagators
-from vbi.engine.kernel import _track, _track_smooth
+from vbi.engine.kernel import _copy_row, _track, _track_smooth
 from vbi.engine.moving_force import _re as _re_dot
 from vbi.engine.moving_force import held_force_structures, linear_hold
 from vbi.engine.ride import (
@@ -772,7 +772,6 @@ def _free_phase(b, lay, deck, car, fine, ride, roads, modes, w):
     """After the last exit: the vehicle (both rides now one) rides the road on the fine
     grid; the deck is free, its outputs at the kernel's free step, as a smooth run's."""
     u = modes.index[b]
-    nk = modes.n_keep[u]
     hb = fine.h_free[b]
     t_exit = fine.to_exit[b] * fine.h[b]
     v = car.speed[b]
@@ -802,10 +801,17 @@ def _free_phase(b, lay, deck, car, fine, ride, roads, modes, w):
         _track_bodies(lay, car.body_dofs, w, t, step > fine.to_exit[b] + 1)
         since += 1
         if since == stride or step == fine.n_total[b]:
-            for k in range(nk):
-                w.q[k] *= np.exp(modes.lam[u, k] * (since * hb))
+            _free_deck_sample(b, u, t, since * hb, lay, deck, modes, w)
             since = 0
-            _deck_outputs(b, u, t, lay, deck, modes, w, False)
+
+
+@njit(cache=True, inline="always")
+def _free_deck_sample(b, u, t, elapsed, lay, deck, modes, w):
+    """The free deck ``elapsed`` [s] on from its last sample (w.q times exp(lambda
+    elapsed)), and its outputs at t: a sample of the deck after the last exit."""
+    for k in range(modes.n_keep[u]):
+        w.q[k] *= np.exp(modes.lam[u, k] * elapsed)
+    _deck_outputs(b, u, t, lay, deck, modes, w, False)
 
 
 @njit(cache=True, _nrt=False)
@@ -814,7 +820,6 @@ def _free_deck(b, lay, deck, fine, modes, w):
     same arithmetic) without the vehicle's ride, whose peaks the crossing's window leaves
     out; the vehicle's state stays the joined exit state."""
     u = modes.index[b]
-    nk = modes.n_keep[u]
     hb = fine.h_free[b]
     kx = fine.to_exit[b]
     t_exit = kx * fine.h[b]
@@ -825,11 +830,8 @@ def _free_deck(b, lay, deck, fine, modes, w):
     for step in range(kx + 1, fine.n_total[b] + 1):
         since += 1
         if since == stride or step == fine.n_total[b]:
-            t = t_exit + (step - kx) * hb
-            for k in range(nk):
-                w.q[k] *= np.exp(modes.lam[u, k] * (since * hb))
+            _free_deck_sample(b, u, t_exit + (step - kx) * hb, since * hb, lay, deck, modes, w)
             since = 0
-            _deck_outputs(b, u, t, lay, deck, modes, w, False)
 
 
 @njit(cache=True, _nrt=False)
@@ -874,14 +876,12 @@ def superpose(lay, deck, car, convective, coarse, fine, ride, roads, modes, out,
         w.count[:] = 0
         w.rms[:, :] = 0.0
         _crossing(b, lay, deck, car, convective, coarse, fine, ride, roads, modes, w)
-        for c in range(lay.n_channels):
-            out.peaks_crossing[b, c] = w.peak[c]
+        _copy_row(w.peak, out.peaks_crossing, b)
         if fine.ride_after[b]:
             _free_phase(b, lay, deck, car, fine, ride, roads, modes, w)
         else:  # the crossing's window: the deck alone after the exit
             _free_deck(b, lay, deck, fine, modes, w)
-        for c in range(lay.n_channels):
-            out.peaks[b, c] = w.peak[c]
+        _copy_row(w.peak, out.peaks, b)
         for kb in range(lay.nbody):
             out.rms[b, kb] = math.sqrt(w.rms[0, kb] / (fine.to_exit[b] * fine.h[b]))
         for i in range(2 * lay.n + 2 * lay.m):

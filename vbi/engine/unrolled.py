@@ -170,10 +170,10 @@ import math
 import numpy as np
 from numba import njit
 
-from vbi.engine.kernel import _track, _track_smooth
+from vbi.engine.kernel import _copy_row, _track, _track_smooth
 from vbi.engine.moving_force import _re as _re_dot
 from vbi.engine.moving_force import linear_hold
-from vbi.engine.rough import _cell_at, _deck_outputs, _free_deck, _smooth_at, _track_even
+from vbi.engine.rough import _cell_at, _free_deck, _free_deck_sample, _smooth_at, _track_even
 from vbi.road import hermite_cell
 '''
 
@@ -575,10 +575,8 @@ def _free_source(key: Key) -> str:
         e(f"_track({channel + 1}, xd_{lay.d + dof}, t, peak, prev_s, prev_t, count)", 3)
     e("since += 1", 2)
     e("if since == stride or step == last:", 2)
-    e("for kk in range(modes.n_keep[u]):", 3)
-    e("w.q[kk] *= np.exp(modes.lam[u, kk] * (since * hb))", 4)
+    e("_free_deck_sample(b, u, t, since * hb, lay, deck, modes, w)", 3)
     e("since = 0", 3)
-    e("_deck_outputs(b, u, t, lay, deck, modes, w, False)", 3)
     for i in range(2 * lay.d):
         e(f"w.xr[{i}] = xr_{i}")
     return e.text()

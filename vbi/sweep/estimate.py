@@ -159,16 +159,15 @@ def time_sample(grid: Grid, n: int = SAMPLE) -> tuple[float, float]:
     for s in scenarios:
         groups.setdefault(s.structure(), []).append(s)
     band = grid.base["output"].get("acceleration_band")  # it sets a force train's step
-    window = grid.base["output"].get("vehicle_window", "run")
     start = time.perf_counter()
     for group in groups.values():  # loads (or compiles) each structure's kernel
         run_batch(group[:1], histories=grid.histories, points=grid.points,
-                  acceleration_band=band, vehicle_window=window)
+                  acceleration_band=band, vehicle_window=grid.vehicle_window)
     warmup = time.perf_counter() - start
     start = time.perf_counter()
     for group in groups.values():
         run_batch(group, histories=grid.histories, points=grid.points, acceleration_band=band,
-                  vehicle_window=window)
+                  vehicle_window=grid.vehicle_window)
     return (time.perf_counter() - start) / len(scenarios), warmup
 
 

@@ -209,6 +209,11 @@ class Grid:
         return math.prod(self.shape)
 
     @property
+    def vehicle_window(self) -> str:
+        """``output.vehicle_window`` of the base config (the window of the vehicle's peaks)."""
+        return self.base["output"].get("vehicle_window", "run")
+
+    @property
     def chunk_grid(self) -> tuple[int, ...]:
         """Number of chunks along each dim."""
         return tuple(-(-n // c) for n, c in zip(self.shape, self.chunks, strict=True))

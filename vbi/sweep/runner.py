@@ -103,7 +103,7 @@ def chunk_arrays(grid: Grid, region: tuple[slice, ...]) -> tuple[dict[str, np.nd
     scenarios = grid.scenarios(region)
     result = run_batch(scenarios, histories=grid.histories, points=grid.points,
                        acceleration_band=grid.base["output"].get("acceleration_band"),
-                       vehicle_window=grid.base["output"].get("vehicle_window", "run"))
+                       vehicle_window=grid.vehicle_window)
     arrays = {name: np.asarray(result.peaks[name], dtype=float).reshape(shape)
               for name in (*PEAKS, *ENVELOPES)}
     for name, values in (("deck_disp_max", result.deck_disp_max),

@@ -295,7 +295,6 @@ def template(grid: Grid, root_attrs: Mapping[str, Any]) -> tuple[xr.Dataset, dic
     import xarray as xr
 
     dims, chunks, shape = grid.dims, grid.chunks, grid.shape
-    window = grid.base["output"].get("vehicle_window", "run")  # in the vehicle's long_names
     ds = xr.Dataset(coords=_sweep_coords(grid))
     ds = ds.assign_coords(_tmd_span_fraction(grid))
     for name, var in _modal_variables(grid).items():
@@ -308,7 +307,7 @@ def template(grid: Grid, root_attrs: Mapping[str, Any]) -> tuple[xr.Dataset, dic
         task_chunks = (*chunks, *(n for _, n in extra))
         data = da.full(full_shape, fill, dtype=dtype, chunks=task_chunks)
         ds[name] = ((*dims, *(d for d, _ in extra)), data,
-                    STATUS_ATTRS if name == "status" else attrs(name, window))
+                    STATUS_ATTRS if name == "status" else attrs(name, grid.vehicle_window))
         enc: dict[str, Any] = {"chunks": tuple(inner) if inner else task_chunks}
         if inner:
             enc["shards"] = task_chunks
