@@ -500,10 +500,11 @@ def _lane_crossing(b0, ng, lay, deck, car, convective, coarse, fine, ride, roads
 
 @njit(cache=CACHE, _nrt=False)
 def lane_superpose(groups, starts, lay, deck, car, convective, coarse, fine, ride, roads,
-                   modes, out, w, lw):
+                   modes, out, w, lw, fused=False):
     """rough.superpose under the crossing's window (Fine.ride_after False), the scenarios
     of each group (``groups[starts[i]:starts[i + 1]]``, one speed, at most G of them) as
-    lanes; ``w`` the scalar rough.Scratch for the deck alone after the exit."""
+    lanes; ``w`` the scalar rough.Scratch for the deck alone after the exit; ``fused``:
+    :func:`_fused_crossing` (plain trackers, the paper's layout) for the span."""
     for grp in range(starts.shape[0] - 1):
         lo, hi = starts[grp], starts[grp + 1]
         ng = hi - lo
@@ -548,8 +549,12 @@ def lane_superpose(groups, starts, lay, deck, car, convective, coarse, fine, rid
             for g in range(ng):
                 lw.rms[0, kb, g] = 0.0
                 lw.rms[1, kb, g] = 0.0
-        _lane_crossing(b0, ng, lay, deck, car, convective, coarse, fine, ride, roads, modes,
-                       lw)
+        if fused:
+            _fused_crossing(b0, ng, lay, deck, car, convective, coarse, fine, ride, roads,
+                            modes, lw)
+        else:
+            _lane_crossing(b0, ng, lay, deck, car, convective, coarse, fine, ride, roads,
+                           modes, lw)
         for g in range(ng):  # each lane's deck alone after the exit, as superpose
             b = lw.lane_b[g]
             for c in range(lay.n_channels):
@@ -599,3 +604,200 @@ def plan_groups(args, g_max: int) -> tuple[np.ndarray, np.ndarray]:
             order.extend(part)
             starts.append(starts[-1] + len(part))
     return np.array(order, dtype=np.int64), np.array(starts, dtype=np.int64)
+
+
+@njit(cache=CACHE, _nrt=False)
+def _fused_crossing(b0, ng, lay, deck, car, convective, coarse, fine, ride, roads, modes, w):
+    """:func:`_lane_crossing` with each lane's whole step in one loop over the lanes and
+    every tracker a plain max (a bound: what a lane body generated per layout could cost),
+    written out for the paper's layout only: 2 modes, 5 kept eigen-coordinates, a 1-DOF
+    car on one axle, one output point, 3 TMDs; every lane at the same road cell."""
+    u = modes.index[b0]
+    hb = fine.h[b0]
+    kx = fine.to_exit[b0]
+    last = coarse.n_on[b0]
+    v = car.speed[b0]
+    beta = deck.beta[b0]
+    span = math.pi / beta
+    off = car.offset[b0, 0]
+    tr, hd = ride.transition[b0], ride.hold[b0]
+    am, bd, br = ride.a[b0], ride.b_disp[b0], ride.b_rate[b0]
+    kc, cc, ct = car.kc[b0, 0], car.cc[b0, 0], car.contact[b0, 0, 0]
+    up = car.upper[b0, 0, 0]
+    gs = modes.state[u]
+    phi, phi_t = deck.phi_pts[b0], deck.phi_t[b0]
+    gd, gr, ga, gf = modes.disp[u], modes.rate[u], modes.acc[u], modes.force_acc[u]
+    gst, gsr = modes.stroke[u], modes.stroke_rate[u]
+    row0 = roads.rows[w.lane_b[0]]
+    dx, n_cells = row0[2], row0[5]
+    cell0 = rough._cell_at(row0, 0.0 - off)
+    wrap = 0.0
+    for g in range(ng):
+        w.first[g] = int(roads.rows[w.lane_b[g], 4])
+    rate = v * hb / dx
+    i_coarse = 0
+    cd, ca, cb, cs, ct0 = lay.c_disp, lay.c_acc, lay.c_body, lay.c_stroke, lay.c_tmd
+    n = 2
+    for step in range(kx + 1):
+        t = step * hb
+        p = cell0 + step * rate - wrap
+        while p >= n_cells:
+            wrap += n_cells
+            p -= n_cells
+        j = int(p)
+        j1 = j + 1 if j + 1 < int(n_cells) else 0
+        tt = p - j
+        t2 = tt * tt
+        t3 = t2 * tt
+        c0, c1, c2, c3 = 2 * t3 - 3 * t2 + 1, t3 - 2 * t2 + tt, -2 * t3 + 3 * t2, t3 - t2
+        d0, d1, d2, d3 = 6 * t2 - 6 * tt, 3 * t2 - 4 * tt + 1, -6 * t2 + 6 * tt, 3 * t2 - 2 * tt
+        xa = v * t - off
+        on = step <= kx and 0.0 <= xa <= span
+        sh0 = sh1 = vs0 = vs1 = 0.0
+        if on:
+            s1 = math.sin(beta * xa)
+            cs1 = math.cos(beta * xa)
+            sh0 = s1
+            sh1 = 2.0 * cs1 * s1 - 0.0
+            vs0 = v * ((0 + 1) * beta * cs1)
+            vs1 = v * ((1 + 1) * beta * (2.0 * cs1 * cs1 - 1.0))
+        loaded = on and kc != 0.0
+        exit_ = step == kx
+        if step < kx:
+            i_coarse = rough._smooth_at(b0, t, i_coarse, coarse, w)
+        else:
+            for k in range(lay.size):
+                w.sm[k] = 0.0
+                w.smd[k] = 0.0
+        sm, smd = w.sm, w.smd
+        for g in range(ng):
+            f = w.first[g]
+            p0, p1 = roads.values[f + j], roads.values[f + j1]
+            m0, m1 = roads.slopes[f + j] * dx, roads.slopes[f + j1] * dx
+            r1 = c0 * p0 + c1 * m0 + c2 * p1 + c3 * m1
+            v1 = (d0 * p0 + d1 * m0 + d2 * p1 + d3 * m1) / dx * v
+            r0, v0 = w.r0[0, g], w.v0[0, g]
+            xr0, xr1 = w.xr[0, g], w.xr[1, g]
+            if step > 0:
+                n0 = 0.0 + tr[0, 0] * xr0 + tr[0, 1] * xr1 + (
+                    hd[0, 0, 0] * r0 + hd[1, 0, 0] * v0 + hd[2, 0, 0] * r1 + hd[3, 0, 0] * v1)
+                n1 = 0.0 + tr[1, 0] * xr0 + tr[1, 1] * xr1 + (
+                    hd[0, 1, 0] * r0 + hd[1, 1, 0] * v0 + hd[2, 1, 0] * r1 + hd[3, 1, 0] * v1)
+                xr0, xr1 = n0, n1
+            fr0 = fr1 = 0.0
+            if loaded:
+                fa = kc * (0.0 + ct * xr0 - r1) + cc * (0.0 + ct * xr1 - v1)
+                fr0 = 0.0 + sh0 * fa
+                fr1 = 0.0 + sh1 * fa
+            er0 = er1 = erd0 = erd1 = 0.0
+            for k in range(5):
+                pr = 0.0 + w.h1_re[k, 0] * fr0 + w.h1_re[k, 1] * fr1
+                pi = 0.0 + w.h1_im[k, 0] * fr0 + w.h1_im[k, 1] * fr1
+                qre, qim = w.qr_re[k, g], w.qr_im[k, g]
+                if step > 0:
+                    er, ei = w.el_re[k], w.el_im[k]
+                    qre, qim = (er * qre - ei * qim + w.cr_re[k, g] + pr,
+                                er * qim + ei * qre + w.cr_im[k, g] + pi)
+                    w.qr_re[k, g] = qre
+                    w.qr_im[k, g] = qim
+                w.cr_re[k, g] = 0.0 + w.h0_re[k, 0] * fr0 + w.h0_re[k, 1] * fr1
+                w.cr_im[k, g] = 0.0 + w.h0_im[k, 0] * fr0 + w.h0_im[k, 1] * fr1
+                er0 += gs[0, k].real * qre - gs[0, k].imag * qim
+                er1 += gs[1, k].real * qre - gs[1, k].imag * qim
+                erd0 += gs[n, k].real * qre - gs[n, k].imag * qim
+                erd1 += gs[n + 1, k].real * qre - gs[n + 1, k].imag * qim
+            e1 = ev1 = 0.0
+            if on:
+                e1 += sh0 * er0
+                ev1 += sh0 * erd0
+                if convective:
+                    ev1 += vs0 * er0
+                e1 += sh1 * er1
+                ev1 += sh1 * erd1
+                if convective:
+                    ev1 += vs1 * er1
+            e0, ev0 = w.e0[0, g], w.ev0[0, g]
+            xc0, xc1 = w.xc[0, g], w.xc[1, g]
+            if step > 0:
+                n0 = 0.0 + tr[0, 0] * xc0 + tr[0, 1] * xc1 + (
+                    hd[0, 0, 0] * e0 + hd[1, 0, 0] * ev0 + hd[2, 0, 0] * e1 + hd[3, 0, 0] * ev1)
+                n1 = 0.0 + tr[1, 0] * xc0 + tr[1, 1] * xc1 + (
+                    hd[0, 1, 0] * e0 + hd[1, 1, 0] * ev0 + hd[2, 1, 0] * e1 + hd[3, 1, 0] * ev1)
+                xc0, xc1 = n0, n1
+            fc0 = fc1 = 0.0
+            if loaded:
+                fa = kc * (0.0 + ct * xc0 - e1) + cc * (0.0 + ct * xc1 - ev1)
+                fc0 = 0.0 + sh0 * fa
+                fc1 = 0.0 + sh1 * fa
+            disp = rt = acc = eta0 = eta1 = 0.0
+            st0 = st1 = st2 = sr0 = sr1 = sr2 = 0.0
+            for k in range(5):
+                pr = 0.0 + w.h1_re[k, 0] * fc0 + w.h1_re[k, 1] * fc1
+                pi = 0.0 + w.h1_im[k, 0] * fc0 + w.h1_im[k, 1] * fc1
+                qre, qim = w.qc_re[k, g], w.qc_im[k, g]
+                if step > 0:
+                    er, ei = w.el_re[k], w.el_im[k]
+                    qre, qim = (er * qre - ei * qim + w.cc_re[k, g] + pr,
+                                er * qim + ei * qre + w.cc_im[k, g] + pi)
+                w.cc_re[k, g] = 0.0 + w.h0_re[k, 0] * fc0 + w.h0_re[k, 1] * fc1
+                w.cc_im[k, g] = 0.0 + w.h0_im[k, 0] * fc0 + w.h0_im[k, 1] * fc1
+                if exit_:
+                    qe = modes.q_exit[w.lane_b[g], k]
+                    qre += qe.real
+                    qim += qe.imag
+                w.qc_re[k, g] = qre
+                w.qc_im[k, g] = qim
+                are = w.qr_re[k, g] + qre
+                aim = w.qr_im[k, g] + qim
+                w.q_re[k, g] = are
+                w.q_im[k, g] = aim
+                disp += gd[0, k].real * are - gd[0, k].imag * aim
+                rt += gr[0, k].real * are - gr[0, k].imag * aim
+                acc += ga[0, k].real * are - ga[0, k].imag * aim
+                st0 += gst[0, k].real * are - gst[0, k].imag * aim
+                st1 += gst[1, k].real * are - gst[1, k].imag * aim
+                st2 += gst[2, k].real * are - gst[2, k].imag * aim
+                sr0 += gsr[0, k].real * are - gsr[0, k].imag * aim
+                sr1 += gsr[1, k].real * are - gsr[1, k].imag * aim
+                sr2 += gsr[2, k].real * are - gsr[2, k].imag * aim
+                eta0 += gs[0, k].real * are - gs[0, k].imag * aim
+                eta1 += gs[1, k].real * are - gs[1, k].imag * aim
+            if exit_:
+                xr0 += coarse.state[coarse.row[w.lane_b[g]], last, lay.q]
+                xr1 += coarse.state[coarse.row[w.lane_b[g]], last, lay.q + 1]
+            acc += gf[0, 0] * (fr0 + fc0)
+            disp += phi[0, 0] * sm[0]
+            rt += phi[0, 0] * sm[n]
+            acc += phi[0, 0] * smd[n]
+            acc += gf[0, 1] * (fr1 + fc1)
+            disp += phi[0, 1] * sm[1]
+            rt += phi[0, 1] * sm[n + 1]
+            acc += phi[0, 1] * smd[n + 1]
+            w.peak[cd, g] = max(w.peak[cd, g], abs(disp))
+            w.peak[ca, g] = max(w.peak[ca, g], abs(acc))
+            st0 = st0 + sm[lay.z] - phi_t[0, 0] * sm[0] - phi_t[0, 1] * sm[1]
+            st1 = st1 + sm[lay.z + 1] - phi_t[1, 0] * sm[0] - phi_t[1, 1] * sm[1]
+            st2 = st2 + sm[lay.z + 2] - phi_t[2, 0] * sm[0] - phi_t[2, 1] * sm[1]
+            w.peak[ct0, g] = max(w.peak[ct0, g], abs(st0))
+            w.peak[ct0 + 1, g] = max(w.peak[ct0 + 1, g], abs(st1))
+            w.peak[ct0 + 2, g] = max(w.peak[ct0 + 2, g], abs(st2))
+            xdr = 0.0 + am[1, 0] * xr0 + am[1, 1] * xr1 + (bd[1, 0] * r1 + br[1, 0] * v1)
+            xdc = 0.0 + am[1, 0] * xc0 + am[1, 1] * xc1 + (bd[1, 0] * e1 + br[1, 0] * ev1)
+            veh0 = xr0 + xc0 + sm[lay.q]
+            vacc = xdr + xdc + smd[lay.qd]
+            w.peak[cb, g] = max(w.peak[cb, g], abs(veh0))
+            w.peak[cb + 1, g] = max(w.peak[cb + 1, g], abs(vacc))
+            eta0 = sm[0] + eta0
+            eta1 = sm[1] + eta1
+            y = 0.0 + up * veh0
+            lo = r1
+            if on:
+                lo += sh0 * eta0
+                lo += sh1 * eta1
+            w.peak[cs, g] = max(w.peak[cs, g], abs(y - lo))
+            sq = vacc ** 2
+            if step > 0:
+                w.rms[0, 0, g] += 0.5 * (w.rms[1, 0, g] + sq) * hb
+            w.rms[1, 0, g] = sq
+            w.xr[0, g], w.xr[1, g], w.xc[0, g], w.xc[1, g] = xr0, xr1, xc0, xc1
+            w.r0[0, g], w.v0[0, g], w.e0[0, g], w.ev0[0, g] = r1, v1, e1, ev1
