@@ -1,19 +1,18 @@
-"""Can the seeds of one speed as SIMD lanes (``lanes.py``) meet issue 10's 1.5x?
+"""The seeds of one speed as lanes (vbi.engine.lanes) against the scalar superposition.
 
 A Monte Carlo batch (``--speeds`` speeds x ``--seeds`` seeds of class C, the paper's car
 and bridge with its TMDs, default band, ``output.vehicle_window=crossing``) through
-``run_batch`` with ``rough.superpose`` as it is (generic and unrolled) and replaced by the
-lane prototype at several lane counts, against the smooth crossing scenario of the same
-speeds, interleaved in one run, best of N. First it checks that the lanes' outputs are
-``array_equal`` to ``rough.superpose``'s.
+``run_batch``: the lanes at several lane counts (``lanes.MAX_LANES``), and the scalar
+``rough.superpose`` (generic and unrolled, with ``lanes.MIN_LANES`` out of reach), against
+the smooth crossing scenario of 50 speeds, interleaved in one run, best of N. First it
+checks that the lanes' outputs are ``array_equal`` to the scalar path's.
 
     python benchmarks/bench_lanes.py                      # 10 speeds x 64 seeds
-    python benchmarks/bench_lanes.py --speeds 20 --seeds 25 --lanes 1 8 25
-    VBI_LANES_PLAIN=1 python benchmarks/bench_lanes.py   # plain-max trackers: a bound
+    python benchmarks/bench_lanes.py --speeds 20 --seeds 25 --lanes 8 25
 
-With VBI_LANES_PLAIN=1 every lane tracker is a plain max of |s| (wrong peaks, timed only)
-and the rows "fused lanes" time ``lanes._fused_crossing`` (each lane's whole step in one
-loop, the paper's layout only), first checked ``array_equal`` to the per-field lanes.
+The two forms measured as bounds in session 18 (every lane tracker a plain max; each
+lane's whole step in one loop) are in ``git show 4467f8d:benchmarks/lanes.py``
+(docs/roughness.md, What is left).
 
 One core: set NUMBA_NUM_THREADS=1 OMP_NUM_THREADS=1 to be sure.
 """
@@ -21,17 +20,18 @@ One core: set NUMBA_NUM_THREADS=1 OMP_NUM_THREADS=1 to be sure.
 from __future__ import annotations
 
 import argparse
+import contextlib
 from unittest import mock
 
 import numpy as np
 from _timing import best_of
-from lanes import PLAIN, lane_superpose, lanes, plan_groups
 
 from vbi.config import PAPER_TMD_DEVICES, scenario_from_config
-from vbi.engine import rough, run_batch, unrolled
+from vbi.engine import lanes, run_batch, unrolled
 
 
-def batch(speeds, seeds, road=True):
+def batch(speeds, seeds: int, road: bool = True) -> list:
+    """The paper's case with TMDs at ``speeds`` for ``seeds`` class C seeds (seeds slowest)."""
     return [scenario_from_config({"vehicle": {"speed": float(v)},
                                   "road": ({"kind": "iso8608", "class": "C", "seed": i}
                                            if road else {"kind": "smooth"}),
@@ -39,41 +39,33 @@ def batch(speeds, seeds, road=True):
             for i in range(seeds) for v in speeds]
 
 
-def lane_run(g_max: int, fused: bool = False):
-    """A stand-in for rough.superpose that steps each speed's seeds as lanes."""
-    def run(*args):
-        order, starts = plan_groups(args, g_max)
-        lay, modes, w = args[0], args[8], args[10]
-        lane_superpose(order, starts, *args[:10], w, lanes(lay, modes.lam.shape[1], g_max),
-                       fused)
-    return run
+def scalar(generic: bool):
+    """rough.superpose instead of the lanes (``generic``: not the unrolled one either)."""
+    stack = contextlib.ExitStack()
+    stack.enter_context(mock.patch.object(lanes, "MIN_LANES", 10**9))
+    if generic:
+        stack.enter_context(mock.patch.object(unrolled, "BATCH", 10**9))
+    return stack
 
 
-def check(scenarios, g_max: int) -> None:
-    """The lanes' outputs array_equal to rough.superpose's (the generic path); with
-    plain trackers, the fused lanes' to the per-field lanes'."""
-    results = []
-    for run in ((lane_run(g_max), lane_run(g_max, True)) if PLAIN else (None, lane_run(g_max))):
-        with mock.patch.object(unrolled, "BATCH", 10**9):
-            if run is None:
-                res = run_batch(scenarios, vehicle_window="crossing")
-            else:
-                with mock.patch.object(rough, "superpose", run):
-                    res = run_batch(scenarios, vehicle_window="crossing")
-        results.append(res)
-    ref, new = results
+def check(scenarios, most: int) -> None:
+    """The lanes' outputs array_equal to the generic scalar path's."""
+    with scalar(True):
+        ref = run_batch(scenarios, vehicle_window="crossing")
+    with mock.patch.object(lanes, "MAX_LANES", most), mock.patch.object(lanes, "MIN_LANES", 1):
+        new = run_batch(scenarios, vehicle_window="crossing")
     for name in ref.peaks:
         assert np.array_equal(ref.peaks[name], new.peaks[name], equal_nan=True), name
     assert np.array_equal(ref.final_state, new.final_state)
-    print(f"lanes of {g_max}: {len(ref.peaks)} peak arrays and the final states array_equal "
-          f"to {'the per-field lanes (plain trackers)' if PLAIN else 'rough.superpose'}")
+    print(f"lanes of {most}: {len(ref.peaks)} peak arrays and the final states array_equal "
+          "to rough.superpose")
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--speeds", type=int, default=10)
     parser.add_argument("--seeds", type=int, default=64)
-    parser.add_argument("--lanes", type=int, nargs="+", default=[1, 16, 64])
+    parser.add_argument("--lanes", type=int, nargs="+", default=[16, 64])
     parser.add_argument("--repeat", type=int, default=3)
     args = parser.parse_args()
     speeds = np.linspace(20.0, 100.0, args.speeds)
@@ -82,32 +74,24 @@ def main() -> None:
     check(rough_batch[: 3 * args.speeds], max(args.lanes))
     check(rough_batch, max(args.lanes))
 
-    def generic():
-        with mock.patch.object(unrolled, "BATCH", 10**9):
+    def path(generic):
+        with scalar(generic):
             run_batch(rough_batch, vehicle_window="crossing")
 
-    def fixed():
-        with mock.patch.object(rough, "superpose", lambda *a: None), \
-                mock.patch.object(unrolled, "BATCH", 10**9):
+    def fixed():  # everything before the first road sample
+        with scalar(True), mock.patch("vbi.engine.rough.superpose", lambda *a: None):
             run_batch(rough_batch, vehicle_window="crossing")
 
     runs = {"smooth, crossing (50 speeds)": lambda: run_batch(smooth, vehicle_window="crossing"),
-            "rough, generic superpose": generic,
-            "rough, unrolled superpose": lambda: run_batch(rough_batch,
-                                                           vehicle_window="crossing"),
+            "rough, generic superpose": lambda: path(True),
+            "rough, unrolled superpose": lambda: path(False),
             "rough, before any road sample": fixed}
-    for g in args.lanes:
-        def with_lanes(g=g):
-            with mock.patch.object(rough, "superpose", lane_run(g)), \
-                    mock.patch.object(unrolled, "BATCH", 10**9):
+    for most in args.lanes:
+        def with_lanes(most=most):
+            with mock.patch.object(lanes, "MAX_LANES", most), \
+                    mock.patch.object(lanes, "MIN_LANES", 1):
                 run_batch(rough_batch, vehicle_window="crossing")
-        runs[f"rough, lanes of {g}"] = with_lanes
-        if PLAIN:
-            def fused(g=g):
-                with mock.patch.object(rough, "superpose", lane_run(g, True)), \
-                        mock.patch.object(unrolled, "BATCH", 10**9):
-                    run_batch(rough_batch, vehicle_window="crossing")
-            runs[f"rough, fused lanes of {g}"] = fused
+        runs[f"rough, lanes of {most}"] = with_lanes
     size = {name: len(rough_batch) for name in runs}
     size["smooth, crossing (50 speeds)"] = len(smooth)
     for run in runs.values():
@@ -119,7 +103,7 @@ def main() -> None:
     base = min(times["smooth, crossing (50 speeds)"])
     print(f"run_batch per scenario, paper's case with TMDs, class C, default band, "
           f"{args.speeds} speeds x {args.seeds} seeds, output.vehicle_window=crossing, "
-          f"interleaved, best of {args.repeat}{', lane trackers plain' if PLAIN else ''}:")
+          f"interleaved, best of {args.repeat}:")
     for name, values in times.items():
         print(f"  {name:32s} {min(values) * 1e3:8.3f} ms  {min(values) / base:6.2f}x smooth")
 

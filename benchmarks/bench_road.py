@@ -31,7 +31,7 @@ import yaml
 from _timing import best_of
 
 from vbi.config import PAPER_TMD_DEVICES, scenario_from_config
-from vbi.engine import rough, run_batch, unrolled
+from vbi.engine import lanes, rough, run_batch, unrolled
 from vbi.engine.batch import run_kernel
 from vbi.engine.ride import (
     ride,
@@ -126,7 +126,8 @@ def engine_ratio(quick: bool, n_modes: int = 2, vehicle: str = "quarter_car",
     seeds at each of MC_SPEEDS speeds, sharing per speed what does not depend on the road)
     and, for the quarter car, the cheapest sampling loop (:func:`sampling_floor`); with
     ``output.vehicle_window=crossing`` the default band's batch and the Monte Carlo batch
-    (the deck alone after the exit); interleaved, best of N."""
+    (the deck alone after the exit; its seeds as lanes, vbi.engine.lanes, and on the
+    scalar path); interleaved, best of N."""
     speeds = np.linspace(20.0, 100.0, 20 if quick else 50)
     repeat = 2 if quick else 3
     assert 2 * ENGINE_SEEDS <= TABLE_CACHE
@@ -174,8 +175,15 @@ def engine_ratio(quick: bool, n_modes: int = 2, vehicle: str = "quarter_car",
     runs[f"C, 2.83, {MC_SPEEDS} x {MC_SEEDS}, crossing"] = lambda: run_batch(
         monte_carlo, vehicle_window="crossing")
 
+    def monte_carlo_scalar():  # the same on the scalar path (unrolled), not as lanes
+        with mock.patch.object(lanes, "MIN_LANES", 10**9):
+            run_batch(monte_carlo, vehicle_window="crossing")
+
+    runs[f"C, 2.83, {MC_SPEEDS} x {MC_SEEDS}, crossing, scalar"] = monte_carlo_scalar
+
     def monte_carlo_fixed():  # the same without its fine grid: its part before any sample
         with mock.patch.object(rough, "superpose", lambda *args: None), \
+                mock.patch.object(lanes, "MIN_LANES", 10**9), \
                 mock.patch.object(unrolled, "BATCH", 10**9):  # the generic path, mocked
             run_batch(monte_carlo, vehicle_window="crossing")
 
@@ -196,6 +204,7 @@ def engine_ratio(quick: bool, n_modes: int = 2, vehicle: str = "quarter_car",
     size[f"C, 2.83, {MC_SPEEDS} x {MC_SEEDS} seeds"] = len(monte_carlo)
     size[f"C, 2.83, {MC_SPEEDS} x {MC_SEEDS}, crossing"] = len(monte_carlo)
     size[f"C, 2.83, {MC_SPEEDS} x {MC_SEEDS}, crossing, fixed"] = len(monte_carlo)
+    size[f"C, 2.83, {MC_SPEEDS} x {MC_SEEDS}, crossing, scalar"] = len(monte_carlo)
     run_batch(monte_carlo)  # its roads' tables and components, cached like the others'
     for _ in range(repeat):  # interleaved
         for name, run in runs.items():

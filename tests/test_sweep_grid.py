@@ -114,6 +114,25 @@ def test_plan_chunks():
     assert plan_chunks((5, 7), (False, False), 1) == (1, 1)
 
 
+def test_plan_chunks_fills_the_first_dims_first():
+    assert plan_chunks((1000, 100), (False, False), 2000, {1: 64}) == (40, 50)
+    assert plan_chunks((96, 4, 2, 100), (False, True, True, False), 2000, {3: 64}) == \
+        (32, 1, 1, 50)
+    assert plan_chunks((1000, 10), (False, False), 2000, {1: 64}) == (200, 10)
+    assert plan_chunks((1000, 100), (False, False), 30, {1: 64}) == (1, 25)
+    assert plan_chunks((96, 50), (False, False), 2000, {}) == (96, 17)
+
+
+def test_a_monte_carlo_plan_keeps_the_seeds_of_a_speed_together():
+    """Chunks hold up to a lane group of seeds (vbi.engine.lanes.MAX_LANES) of each speed."""
+    plan = plan_of({"vehicle": {"speed": "linspace(10,100,200)"},
+                    "road": {"seed": "range(0,100)"}},
+                   road={"kind": "iso8608", "class": "C"})
+    dims = [a.dim for a in plan.grid.axes]
+    chunks = dict(zip(dims, plan.grid.chunks, strict=True))
+    assert chunks["seed"] == 50 and chunks["speed"] == 40
+
+
 def test_chunks_tile_the_grid_once():
     grid = plan_of({"vehicle": {"speed": "linspace(10,200,23)", "mass": [2000.0, 2500.0, 3000.0]},
                     "bridge": {"n_modes": [1, 2]}}, chunk_size=10).grid

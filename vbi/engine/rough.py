@@ -87,12 +87,15 @@ def run_rough(scenarios: Sequence[Scenario], points: Sequence[float] = (0.5,),
     points : span fractions x / L of the deck output points
     vehicle_window : the window of the vehicle's peaks (vbi.engine.batch.run_batch)
     """
-    from vbi.engine.batch import kernel_result  # batch dispatches here
+    from vbi.engine import lanes  # lanes builds on this module, batch dispatches here
+    from vbi.engine.batch import kernel_result
 
     prepared = superpose_inputs(scenarios, points, vehicle_window)
     if prepared is None:
         return None
     asm, out, args = prepared
+    if lanes.run(args):  # the crossing's window, many seeds a speed: bit-identical, faster
+        return kernel_result(scenarios, asm, out, points, False, vehicle_window)
     run = superpose
     key = unrolled.key_of(args) if len(scenarios) >= unrolled.BATCH else None
     if key is not None and unrolled.fits(key):  # bit-identical, faster, a compile per layout

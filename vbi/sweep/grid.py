@@ -458,24 +458,38 @@ def _make_axis(path: Path, raw: Any, resolved: Mapping, load_option: OptionLoade
     return Axis(path, values if isinstance(values, AxisValues) else tuple(values), raw)
 
 
-def plan_chunks(shape: Sequence[int], structural: Sequence[bool], target: int) -> tuple[int, ...]:
+def plan_chunks(shape: Sequence[int], structural: Sequence[bool], target: int,
+                first: Mapping[int, int] | None = None) -> tuple[int, ...]:
     """Chunk sizes: 1 along structural dims, about ``target`` scenarios per chunk.
 
-    The non-structural dims are filled in axis order (the first gets as much as it can),
-    and a dim that must be split is split into equal pieces.
+    The dims of ``first`` (dim -> the most it may take) are filled first, then the other
+    non-structural dims in axis order (the first gets as much as it can); a dim that must
+    be split is split into equal pieces.
+
+    Parameters
+    ----------
+    shape : the grid's shape
+    structural : per dim, whether its values change the structure
+    target : scenarios per chunk
+    first : dims filled before the others, each at most its value (a Monte Carlo grid's
+        seeds, so that a chunk holds many seeds of a speed: vbi.engine.lanes)
     """
-    chunks = []
+    first = dict(first or {})
+    chunks = [1] * len(shape)
     remaining = max(1, int(target))
-    for n, fixed in zip(shape, structural, strict=True):
-        if fixed or remaining <= 1:
+    order = [k for k in first if not structural[k]]
+    order += [k for k in range(len(shape)) if k not in first]
+    for k in order:
+        n = min(shape[k], first.get(k, shape[k]))
+        if structural[k] or remaining <= 1:
             c = 1
-        elif n <= remaining:
-            c = n
+        elif shape[k] <= remaining and n == shape[k]:
+            c = shape[k]
         else:
-            pieces = -(-n // remaining)
-            c = -(-n // pieces)
-        chunks.append(int(c))
-        if not fixed:
+            pieces = -(-shape[k] // min(n, remaining))
+            c = -(-shape[k] // pieces)
+        chunks[k] = int(c)
+        if not structural[k]:
             remaining = max(1, remaining // c)
     return tuple(chunks)
 

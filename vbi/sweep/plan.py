@@ -36,7 +36,7 @@ import numpy as np
 
 from vbi import limits
 from vbi.config import resolve, to_plain
-from vbi.engine import Scenario
+from vbi.engine import Scenario, lanes
 from vbi.engine.batch import check_kernel_band, is_force_train
 from vbi.errors import ConfigError, check_keys, check_number
 from vbi.results import per_body, per_part_histories
@@ -432,7 +432,10 @@ def _shaped(grid: Grid, scenarios: Sequence[Scenario], steps: Mapping[int, tuple
         per_scenario = 8 * n_time * (7 + n_tmd + 2 * parts["n_body"] + parts["n_axle"]
                                      + parts["n_suspension"])
         target = max(1, min(target, HISTORY_TASK_BYTES // per_scenario))
-    chunks = plan_chunks(grid.shape, [a.structural for a in grid.axes], target)
+    # a Monte Carlo grid's seeds first, up to a lane group: a chunk holds many seeds of a
+    # speed, which share their smooth run and fine grid (vbi.engine.lanes)
+    seeds = {k: lanes.MAX_LANES for k, a in enumerate(grid.axes) if a.path == ("road", "seed")}
+    chunks = plan_chunks(grid.shape, [a.structural for a in grid.axes], target, seeds)
     return replace(grid, chunks=chunks, time_step=float(time_step), n_time=n_time,
                    n_tmd=n_tmd, n_modes=n_modes, explicit_dt=explicit_dt,
                    points=tuple(grid.base["output"]["points"]), **parts)

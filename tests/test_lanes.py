@@ -1,0 +1,120 @@
+"""The seeds of one speed as lanes (vbi.engine.lanes): bit-identical to the scalar
+superposition (rough.superpose), so a seed's peaks do not depend on the path or the batch.
+
+Validated: every peak array, the rms and the final states ``array_equal`` to
+rough.superpose under ``output.vehicle_window=crossing`` for the paper's car with its TMDs
+on class C, a half car on two axles with three modes and two output points, no free
+phase, groups split into parts and groups of different sizes, and roads whose lanes sit
+at different table cells; a seed run alone equals the same seed among 20 at its speed; the
+dispatch: lanes only under the crossing's window with enough seeds a speed.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from unittest import mock
+
+import numpy as np
+import pytest
+import yaml
+
+from vbi.config import PAPER_TMD_DEVICES, scenario_from_config
+from vbi.engine import lanes, rough, run_batch, unrolled
+
+CROSSING = "crossing"
+HALF_CAR = yaml.safe_load((Path(__file__).resolve().parents[1] / "vbi" / "conf" / "vehicle"
+                           / "half_car.yaml").read_text())
+
+
+def scenarios(speeds, seeds, **extra):
+    """Class C seeds (slowest) at each speed, the paper's car and TMDs unless ``extra``."""
+    base = {"tmd": {"devices": PAPER_TMD_DEVICES}, **extra}
+    return [scenario_from_config({**base, "vehicle": {**base.get("vehicle", {}),
+                                                      "speed": float(v)},
+                                  "road": {"kind": "iso8608", "class": "C", "seed": i}})
+            for i in seeds for v in speeds]
+
+
+def scalar(batch, points=(0.5,)):
+    """rough.superpose, generic (no lanes, no unrolled module)."""
+    with mock.patch.object(lanes, "MIN_LANES", 10**9), \
+            mock.patch.object(unrolled, "BATCH", 10**9):
+        return run_batch(batch, points=points, vehicle_window=CROSSING)
+
+
+def as_lanes(batch, points=(0.5,), most=None):
+    """The lanes, with any group size."""
+    with mock.patch.object(lanes, "MIN_LANES", 1), \
+            mock.patch.object(lanes, "MAX_LANES", most or lanes.MAX_LANES), \
+            mock.patch.object(unrolled, "BATCH", 10**9), \
+            mock.patch.object(rough, "superpose", side_effect=AssertionError("scalar path")):
+        return run_batch(batch, points=points, vehicle_window=CROSSING)
+
+
+def assert_identical(a, b):
+    assert a.peaks.keys() == b.peaks.keys()
+    for name in a.peaks:
+        assert np.array_equal(a.peaks[name], b.peaks[name], equal_nan=True), name
+    assert np.array_equal(a.final_state, b.final_state)
+
+
+def test_lanes_equal_the_scalar_superposition_on_the_papers_case():
+    batch = scenarios([30.0, 70.0], range(6))
+    new = as_lanes(batch)
+    assert_identical(scalar(batch), new)
+    assert np.all(new.peaks["body_acc_max"] > 0.0)
+
+
+def test_lanes_equal_the_scalar_superposition_on_a_half_car_with_two_points():
+    batch = scenarios([25.0], range(5), vehicle=HALF_CAR, tmd={"devices": []},
+                      bridge={"length": 30.0, "n_modes": 3}, solver={"free_vibration": 0.0})
+    assert_identical(scalar(batch, (0.25, 0.5)), as_lanes(batch, (0.25, 0.5)))
+
+
+def test_groups_split_and_of_different_sizes():
+    # 7 seeds at one speed (split 4 + 3 with at most 4 lanes), 2 at another
+    batch = scenarios([40.0], range(7)) + scenarios([55.0], range(2))
+    args = rough.superpose_inputs(batch, (0.5,), CROSSING)[2]
+    groups, starts = lanes.plan(args, most=4)
+    assert sorted(np.diff(starts).tolist()) == [2, 3, 4]
+    assert sorted(groups.tolist()) == list(range(len(batch)))
+    assert_identical(scalar(batch), as_lanes(batch, most=4))
+
+
+def test_lanes_at_different_table_cells():
+    """Roads shifted by different amounts (x0): each lane interpolates its own cell."""
+    batch = scenarios([35.0], range(4))
+    results = []
+    for path in ("scalar", "lanes"):
+        args = rough.superpose_inputs(batch, (0.5,), CROSSING)[2]
+        args[7].rows[:, 1] = [0.0, 0.013, -0.4, 2.5]  # the tables' x0 [m]
+        if path == "scalar":
+            rough.superpose(*args)
+        else:
+            groups, starts = lanes.plan(args)
+            assert len(starts) == 2  # one group: the cells are not part of its key
+            lanes.superpose(*args, lanes.lanes(args[0], args[8].lam.shape[1], groups, starts))
+        results.append(args[9])  # rough.Outputs
+    for a, b in zip(*results, strict=True):
+        assert np.array_equal(a, b)
+    assert not np.array_equal(results[0].peaks[0], results[0].peaks[1])
+
+
+def test_a_seed_alone_equals_the_seed_among_its_speeds_seeds():
+    batch = scenarios([45.0], range(20))
+    with mock.patch.object(unrolled, "BATCH", 10**9):
+        many = run_batch(batch, vehicle_window=CROSSING)  # 20 seeds: MIN_LANES is 16
+        one = run_batch(batch[7:8], vehicle_window=CROSSING)
+    for name in many.peaks:
+        assert np.array_equal(many.peaks[name][7:8], one.peaks[name], equal_nan=True), name
+
+
+@pytest.mark.parametrize(("window", "seeds", "taken"), [
+    (CROSSING, lanes.MIN_LANES, True), (CROSSING, lanes.MIN_LANES - 1, False),
+    ("run", lanes.MIN_LANES, False)])
+def test_the_dispatch(window, seeds, taken):
+    batch = scenarios([50.0], range(seeds))
+    args = rough.superpose_inputs(batch, (0.5,), window)[2]
+    with mock.patch.object(lanes, "superpose") as run:
+        assert lanes.run(args) is taken
+    assert run.called is taken

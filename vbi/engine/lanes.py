@@ -1,0 +1,730 @@
+"""The seeds of one speed as lanes: rough.superpose for Monte Carlo batches under the
+crossing's window (``output.vehicle_window=crossing``), bit-identical, faster.
+
+A Monte Carlo batch's seeds of one speed share everything but the road: the fine grid, the
+ride propagators, the hold weights, the mode shapes under the axles at each fine time and
+the smooth run. :func:`superpose` steps them together, the lane (seed) index innermost:
+the shared coefficients are scalars and each helper is a loop over the lanes that LLVM
+vectorises (AVX2, without ``fastmath``). Each lane's arithmetic is rough.superpose's in its
+order, complex coordinates held as real and imaginary arrays with numba's own product
+(ac - bd) + i(ad + bc), so the outputs are **bit-identical** to it (``tests/test_lanes.py``):
+a seed's peaks do not depend on which path or which chunk ran it.
+
+:func:`vbi.engine.rough.run_rough` takes this path under the crossing's window when every
+group of scenarios that can share lanes (:func:`plan`) has at least :data:`MIN_LANES`
+members; with one or a few seeds a speed a lane is slower than a scenario of the scalar
+path (docs/roughness.md, Cost). After the last exit each lane's deck runs alone, as in
+rough.superpose (``rough._free_deck``): the run's window, whose vehicle rides the road on
+after the exit, keeps the scalar path.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+import numpy as np
+from numba import njit
+
+from vbi.engine import rough
+from vbi.engine.kernel import _copy_row, _hermite_at
+from vbi.engine.moving_force import linear_hold
+
+#: the fewest scenarios a lane group may hold for a batch to take this path: 16 lanes read
+#: 3.5x-3.7x a smooth scenario, 64 lanes 2.6x-2.7x, the unrolled scalar path 4.1x-4.2x and
+#: the generic one 7.7x-8.4x (benchmarks/bench_lanes.py)
+MIN_LANES = 16
+#: the most lanes stepped together (a larger group is split into near-equal parts)
+MAX_LANES = 64
+
+
+class Lanes(NamedTuple):
+    """Scratch of :func:`superpose` for G lanes: rough.Scratch's fields with the lane index
+    last, complex ones split into real and imaginary parts, then what the lanes share.
+
+    Parameters
+    ----------
+    xr, xc, tmp, xdot, xcdot, vehicle : (2D, G) the ride, the feedback ride, scratch, their
+        rates, the whole vehicle state [m, m/s]
+    vehicle_acc : (D, G) its accelerations
+    r0, v0, r1, v1, e0, ev0, e1, ev1 : (A, G) road and deck motion under the axles [m, m/s]
+    cell0, wrap : (A, G) the axles' road table cells at the entry, periods passed since
+    force_r, force_c, eta_r, eta_rd, eta : (n, G) modal forces, deck modes and rates
+    qr_re, qr_im, qc_re, qc_im, q_re, q_im : (K, G) the decks driven by the ride, by the
+        feedback ride, their sum
+    cr_re, cr_im, cc_re, cc_im : (K, G) the two decks' carries, w0 G F of the step's start
+    acc0, acc1, acc2, acc3 : (G,) per-lane sums
+    peak, prev_s, prev_t, count : (channels, [2,] G) the trackers (kernel.Trackers)
+    rms : (2, bodies, G) the rms integrals and the previous squares
+    lane_b, first : (G,) the lanes' scenarios, their road tables' starts
+    order, starts : the batch's lane groups (:func:`plan`)
+    el_re, el_im : (K,) e^{lambda h}, shared
+    h0_re, h0_im, h1_re, h1_im : (K, n) the linear hold's weights times the modal force
+        weights, w0 G and w1 G, shared
+    shape, slope : (A, n) mode shapes and slopes under the axles, shared
+    on : (A,) bool, the axle on the span
+    sm, smd : (size,) the smooth state and its rate at a fine time, shared
+    """
+
+    xr: np.ndarray
+    xc: np.ndarray
+    tmp: np.ndarray
+    xdot: np.ndarray
+    xcdot: np.ndarray
+    vehicle: np.ndarray
+    vehicle_acc: np.ndarray
+    r0: np.ndarray
+    v0: np.ndarray
+    r1: np.ndarray
+    v1: np.ndarray
+    e0: np.ndarray
+    ev0: np.ndarray
+    e1: np.ndarray
+    ev1: np.ndarray
+    cell0: np.ndarray
+    wrap: np.ndarray
+    force_r: np.ndarray
+    force_c: np.ndarray
+    eta_r: np.ndarray
+    eta_rd: np.ndarray
+    eta: np.ndarray
+    qr_re: np.ndarray
+    qr_im: np.ndarray
+    qc_re: np.ndarray
+    qc_im: np.ndarray
+    q_re: np.ndarray
+    q_im: np.ndarray
+    cr_re: np.ndarray
+    cr_im: np.ndarray
+    cc_re: np.ndarray
+    cc_im: np.ndarray
+    acc0: np.ndarray
+    acc1: np.ndarray
+    acc2: np.ndarray
+    acc3: np.ndarray
+    peak: np.ndarray
+    prev_s: np.ndarray
+    prev_t: np.ndarray
+    count: np.ndarray
+    rms: np.ndarray
+    lane_b: np.ndarray
+    first: np.ndarray
+    order: np.ndarray
+    starts: np.ndarray
+    # shared by the lanes
+    el_re: np.ndarray
+    el_im: np.ndarray
+    h0_re: np.ndarray
+    h0_im: np.ndarray
+    h1_re: np.ndarray
+    h1_im: np.ndarray
+    shape: np.ndarray
+    slope: np.ndarray
+    on: np.ndarray
+    sm: np.ndarray
+    smd: np.ndarray
+
+
+def lanes(lay, kmax: int, order: np.ndarray, starts: np.ndarray) -> Lanes:
+    """The :class:`Lanes` of a batch's lane groups.
+
+    Parameters
+    ----------
+    lay : the batch's kernel.Layout
+    kmax : eigen-coordinates per deck
+    order, starts : :func:`plan`'s groups
+    """
+    g = int(np.diff(starts).max())
+    n, d2, na, nch = lay.n, 2 * lay.d, lay.a, lay.n_channels
+
+    def z(*shape, dtype=float):
+        return np.zeros((*shape, g), dtype=dtype)
+
+    return Lanes(z(d2), z(d2), z(d2), z(d2), z(d2), z(d2), z(lay.d),
+                 *(z(na) for _ in range(10)), *(z(n) for _ in range(5)),
+                 *(z(kmax) for _ in range(10)), z(), z(), z(), z(),
+                 z(nch), z(nch, 2), z(nch, 2), z(nch, dtype=np.int64), z(2, lay.nbody),
+                 np.zeros(g, dtype=np.int64), np.zeros(g, dtype=np.int64),
+                 np.ascontiguousarray(order, dtype=np.int64),
+                 np.ascontiguousarray(starts, dtype=np.int64),
+                 np.zeros(kmax), np.zeros(kmax), *(np.zeros((kmax, n)) for _ in range(4)),
+                 np.zeros((na, n)), np.zeros((na, n)), np.zeros(na, dtype=np.bool_),
+                 np.zeros(lay.size), np.zeros(lay.size))
+
+
+@njit(cache=True, inline="always")
+def _track_l(c, g, s, t, peak, prev_s, prev_t, count):
+    """kernel._track for lane g."""
+    if count[c, g] >= 2:
+        y0 = prev_s[c, 0, g]
+        y1 = prev_s[c, 1, g]
+        if abs(y1) >= abs(y0) and abs(y1) >= abs(s):
+            h1 = prev_t[c, 1, g] - prev_t[c, 0, g]
+            h2 = t - prev_t[c, 1, g]
+            d1 = (y1 - y0) / h1
+            d2 = (s - y1) / h2
+            curv = (d2 - d1) / (h1 + h2)
+            if curv != 0.0:
+                b = d1 + curv * h1
+                sv = -b / (2.0 * curv)
+                if -h1 <= sv <= h2:
+                    val = abs(y1 + b * sv + curv * sv * sv)
+                    if val > peak[c, g]:
+                        peak[c, g] = val
+    a = abs(s)
+    if a > peak[c, g]:
+        peak[c, g] = a
+    prev_s[c, 0, g] = prev_s[c, 1, g]
+    prev_t[c, 0, g] = prev_t[c, 1, g]
+    prev_s[c, 1, g] = s
+    prev_t[c, 1, g] = t
+    count[c, g] += 1
+
+
+@njit(cache=True, inline="always")
+def _track_smooth_l(c, g, s, ds, t, peak, prev_s, prev_t, count):
+    """kernel._track_smooth for lane g."""
+    a = abs(s)
+    if a > peak[c, g]:
+        peak[c, g] = a
+    if count[c, g] >= 1:
+        p0 = prev_s[c, 1, g]
+        m0 = prev_t[c, 0, g]
+        h = t - prev_t[c, 1, g]
+        if m0 * ds <= 0.0 and h > 0.0:
+            qa = 6.0 * p0 + 3.0 * h * m0 - 6.0 * s + 3.0 * h * ds
+            qb = -6.0 * p0 - 4.0 * h * m0 + 6.0 * s - 2.0 * h * ds
+            qc = h * m0
+            if qa == 0.0:
+                if qb != 0.0:
+                    u = -qc / qb
+                    if 0.0 < u < 1.0:
+                        val = abs(_hermite_at(p0, m0, s, ds, h, u))
+                        if val > peak[c, g]:
+                            peak[c, g] = val
+            else:
+                disc = qb * qb - 4.0 * qa * qc
+                if disc >= 0.0:
+                    sq = np.sqrt(disc)
+                    for u in ((-qb + sq) / (2.0 * qa), (-qb - sq) / (2.0 * qa)):
+                        if 0.0 < u < 1.0:
+                            val = abs(_hermite_at(p0, m0, s, ds, h, u))
+                            if val > peak[c, g]:
+                                peak[c, g] = val
+    prev_s[c, 1, g] = s
+    prev_t[c, 1, g] = t
+    prev_t[c, 0, g] = ds
+    count[c, g] += 1
+
+
+@njit(cache=True, inline="always")
+def _ride_step_l(tr, hd, x, tmp, u0, du0, u1, du1, ng):
+    """rough._ride_step on every lane."""
+    d2 = x.shape[0]
+    for i in range(d2):
+        for g in range(ng):
+            tmp[i, g] = 0.0
+        for j in range(d2):
+            c = tr[i, j]
+            for g in range(ng):
+                tmp[i, g] += c * x[j, g]
+        for a in range(u0.shape[0]):
+            c0, c1, c2, c3 = hd[0, i, a], hd[1, i, a], hd[2, i, a], hd[3, i, a]
+            for g in range(ng):
+                tmp[i, g] += c0 * u0[a, g] + c1 * du0[a, g] + c2 * u1[a, g] + c3 * du1[a, g]
+    for i in range(d2):
+        for g in range(ng):
+            x[i, g] = tmp[i, g]
+
+
+@njit(cache=True, inline="always")
+def _deck_forces_l(kc, cc, contact, x, u, du, on, shape, force, fa, ng):
+    """rough._deck_forces on every lane (``fa`` (G,) scratch)."""
+    d = contact.shape[1]
+    n = force.shape[0]
+    for j in range(n):
+        for g in range(ng):
+            force[j, g] = 0.0
+    for a in range(on.shape[0]):
+        if on[a] and kc[a] != 0.0:
+            k_a, c_a = kc[a], cc[a]
+            for g in range(ng):
+                p = 0.0
+                pd = 0.0
+                for i in range(d):
+                    p += contact[a, i] * x[i, g]
+                    pd += contact[a, i] * x[d + i, g]
+                fa[g] = k_a * (p - u[a, g]) + c_a * (pd - du[a, g])
+            for j in range(n):
+                sh = shape[a, j]
+                for g in range(ng):
+                    force[j, g] += sh * fa[g]
+
+
+@njit(cache=True, inline="always")
+def _deck_step_l(q_re, q_im, w, cr_re, cr_im, force, nk, step, ng):
+    """rough._deck_step on every lane: numba's complex product written out."""
+    n = force.shape[0]
+    p_re, p_im, c_re, c_im = w.acc0, w.acc1, w.acc2, w.acc3
+    for k in range(nk):
+        for g in range(ng):
+            p_re[g] = 0.0
+            p_im[g] = 0.0
+            c_re[g] = 0.0
+            c_im[g] = 0.0
+        for j in range(n):
+            a1, b1, a0, b0 = w.h1_re[k, j], w.h1_im[k, j], w.h0_re[k, j], w.h0_im[k, j]
+            for g in range(ng):
+                f = force[j, g]
+                p_re[g] += a1 * f
+                p_im[g] += b1 * f
+                c_re[g] += a0 * f
+                c_im[g] += b0 * f
+        if step > 0:
+            er, ei = w.el_re[k], w.el_im[k]
+            for g in range(ng):
+                qr = q_re[k, g]
+                qi = q_im[k, g]
+                q_re[k, g] = er * qr - ei * qi + cr_re[k, g] + p_re[g]
+                q_im[k, g] = er * qi + ei * qr + cr_im[k, g] + p_im[g]
+        for g in range(ng):
+            cr_re[k, g] = c_re[g]
+            cr_im[k, g] = c_im[g]
+
+
+@njit(cache=True, inline="always")
+def _re_dot_l(gain, r, q_re, q_im, nk, out, ng):
+    """out[g] = moving_force._re(gain, r, q of lane g, nk)."""
+    for g in range(ng):
+        out[g] = 0.0
+    for k in range(nk):
+        a, b = gain[r, k].real, gain[r, k].imag
+        for g in range(ng):
+            out[g] += a * q_re[k, g] - b * q_im[k, g]
+
+
+@njit(cache=True, inline="always")
+def _rate_l(am, bd, br, x, u, du, out, ng):
+    """rough._rate on every lane."""
+    d2 = x.shape[0]
+    for i in range(d2):
+        for g in range(ng):
+            out[i, g] = 0.0
+        for j in range(d2):
+            c = am[i, j]
+            for g in range(ng):
+                out[i, g] += c * x[j, g]
+        for a in range(u.shape[0]):
+            c0, c1 = bd[i, a], br[i, a]
+            for g in range(ng):
+                out[i, g] += c0 * u[a, g] + c1 * du[a, g]
+
+
+@njit(cache=True, inline="always")
+def _anchor(b0, car, roads, w, ng):
+    """rough._anchor_cells for every lane, and each lane's table start (w.first); returns
+    whether every lane sits at the same cell of tables of one spacing and length."""
+    off = car.offset[b0]
+    row0 = roads.rows[w.lane_b[0]]
+    shared = True
+    for g in range(ng):
+        row = roads.rows[w.lane_b[g]]
+        w.first[g] = int(row[4])
+        shared &= row[2] == row0[2] and row[5] == row0[5]
+        for a in range(w.on.shape[0]):
+            w.cell0[a, g] = rough._cell_at(row, 0.0 - off[a])
+            w.wrap[a, g] = 0.0
+            shared &= w.cell0[a, g] == w.cell0[a, 0]
+    return shared
+
+
+@njit(cache=True, inline="always")
+def _road_at(a, step, rate, v, shared, roads, w, ng):
+    """rough._road_cells for axle a on every lane (w.r1, w.v1): with ``shared`` one cell
+    and one set of vbi.road.hermite_unit's weights for all lanes, the same sums per lane."""
+    if shared:
+        row = roads.rows[w.lane_b[0]]
+        dx, n_cells = row[2], row[5]
+        p = w.cell0[a, 0] + step * rate - w.wrap[a, 0]
+        while p >= n_cells:
+            w.wrap[a, 0] += n_cells
+            p -= n_cells
+        j = int(p)
+        j1 = j + 1 if j + 1 < int(n_cells) else 0
+        t = p - j
+        t2 = t * t
+        t3 = t2 * t
+        c0, c1, c2, c3 = 2 * t3 - 3 * t2 + 1, t3 - 2 * t2 + t, -2 * t3 + 3 * t2, t3 - t2
+        e0, e1, e2, e3 = 6 * t2 - 6 * t, 3 * t2 - 4 * t + 1, -6 * t2 + 6 * t, 3 * t2 - 2 * t
+        for g in range(ng):
+            f = w.first[g]
+            p0, p1 = roads.values[f + j], roads.values[f + j1]
+            m0, m1 = roads.slopes[f + j] * dx, roads.slopes[f + j1] * dx
+            w.r1[a, g] = c0 * p0 + c1 * m0 + c2 * p1 + c3 * m1
+            w.v1[a, g] = (e0 * p0 + e1 * m0 + e2 * p1 + e3 * m1) / dx * v
+        return
+    for g in range(ng):
+        row = roads.rows[w.lane_b[g]]
+        p = w.cell0[a, g] + step * rate - w.wrap[a, g]
+        while p >= row[5]:
+            w.wrap[a, g] += row[5]
+            p -= row[5]
+        r, dr = rough._road_in_cell(row, roads.values, roads.slopes, p)
+        w.r1[a, g] = r
+        w.v1[a, g] = dr * v
+
+
+@njit(cache=True, inline="always")
+def _road_inputs(b0, t, step, rate, shared, kx, deck, car, roads, w, ng):
+    """rough._road_inputs for every lane: the road under each axle at t, ``step`` fine
+    steps of ``rate`` cells on, which axles are on the span, their mode shapes and slopes."""
+    v = car.speed[b0]
+    beta = deck.beta[b0]
+    span = math.pi / beta
+    for a in range(w.on.shape[0]):
+        _road_at(a, step, rate, v, shared, roads, w, ng)
+        xa = v * t - car.offset[b0, a]
+        w.on[a] = step <= kx and 0.0 <= xa <= span
+        if w.on[a]:  # sin(j theta), cos(j theta) by the Chebyshev recurrence (kernel)
+            s1 = math.sin(beta * xa)
+            c1 = math.cos(beta * xa)
+            s_prev, c_prev, s_j, c_j = 0.0, 1.0, s1, c1
+            for j in range(w.shape.shape[1]):
+                w.shape[a, j] = s_j
+                w.slope[a, j] = (j + 1) * beta * c_j
+                s_prev, s_j = s_j, 2.0 * c1 * s_j - s_prev
+                c_prev, c_j = c_j, 2.0 * c1 * c_j - c_prev
+
+
+@njit(cache=True, inline="always")
+def _road_part(b0, u, step, convective, car, ride, modes, w, ng):
+    """rough._road_part for every lane: the ride (w.xr) and the deck it drives (w.qr), the
+    ride of that deck's motion under the axles (w.xc) and the deck it drives (w.qc)."""
+    nk = modes.n_keep[u]
+    n = w.force_r.shape[0]
+    v = car.speed[b0]
+    tr, hd = ride.transition[b0], ride.hold[b0]
+    kc, cc, contact = car.kc[b0], car.cc[b0], car.contact[b0]
+    if step > 0:
+        _ride_step_l(tr, hd, w.xr, w.tmp, w.r0, w.v0, w.r1, w.v1, ng)
+    _deck_forces_l(kc, cc, contact, w.xr, w.r1, w.v1, w.on, w.shape, w.force_r, w.acc3, ng)
+    _deck_step_l(w.qr_re, w.qr_im, w, w.cr_re, w.cr_im, w.force_r, nk, step, ng)
+    gs = modes.state[u]
+    for j in range(n):
+        _re_dot_l(gs, j, w.qr_re, w.qr_im, nk, w.eta_r[j], ng)
+        _re_dot_l(gs, n + j, w.qr_re, w.qr_im, nk, w.eta_rd[j], ng)
+    for a in range(w.on.shape[0]):
+        for g in range(ng):
+            w.e1[a, g] = 0.0
+            w.ev1[a, g] = 0.0
+        if w.on[a]:
+            for j in range(n):
+                sh = w.shape[a, j]
+                vs = v * w.slope[a, j]
+                for g in range(ng):
+                    w.e1[a, g] += sh * w.eta_r[j, g]
+                    w.ev1[a, g] += sh * w.eta_rd[j, g]
+                    if convective:
+                        w.ev1[a, g] += vs * w.eta_r[j, g]
+    if step > 0:
+        _ride_step_l(tr, hd, w.xc, w.tmp, w.e0, w.ev0, w.e1, w.ev1, ng)
+    _deck_forces_l(kc, cc, contact, w.xc, w.e1, w.ev1, w.on, w.shape, w.force_c, w.acc3, ng)
+    _deck_step_l(w.qc_re, w.qc_im, w, w.cc_re, w.cc_im, w.force_c, nk, step, ng)
+    for a in range(w.on.shape[0]):
+        for g in range(ng):
+            w.r0[a, g] = w.r1[a, g]
+            w.v0[a, g] = w.v1[a, g]
+            w.e0[a, g] = w.e1[a, g]
+            w.ev0[a, g] = w.ev1[a, g]
+
+
+@njit(cache=True, inline="always")
+def _join_exit(b0, lay, coarse, modes, w, ng):
+    """At the last exit each lane's smooth exit state joins its road part (rough._crossing)."""
+    for k in range(modes.n_keep[modes.index[b0]]):
+        for g in range(ng):
+            qe = modes.q_exit[w.lane_b[g], k]
+            w.qc_re[k, g] += qe.real
+            w.qc_im[k, g] += qe.imag
+    for i in range(2 * lay.d):
+        for g in range(ng):
+            w.xr[i, g] += coarse.state[coarse.row[w.lane_b[g]], coarse.n_on[b0], lay.q + i]
+    for k in range(lay.size):
+        w.sm[k] = 0.0
+        w.smd[k] = 0.0
+
+
+@njit(cache=True, inline="always")
+def _deck_outputs(b0, u, t, lay, deck, modes, w, ng):
+    """rough._deck_outputs (forced) for every lane: deck point and TMD stroke peaks at t."""
+    nk = modes.n_keep[u]
+    n = lay.n
+    phi, phi_t = deck.phi_pts[b0], deck.phi_t[b0]
+    gd, gr, ga, gf = modes.disp[u], modes.rate[u], modes.acc[u], modes.force_acc[u]
+    disp, rate, acc = w.acc0, w.acc1, w.acc2
+    for pt in range(lay.p):
+        _re_dot_l(gd, pt, w.q_re, w.q_im, nk, disp, ng)
+        _re_dot_l(gr, pt, w.q_re, w.q_im, nk, rate, ng)
+        _re_dot_l(ga, pt, w.q_re, w.q_im, nk, acc, ng)
+        for j in range(n):
+            cf, cp, s0, s1, s2 = gf[pt, j], phi[pt, j], w.sm[j], w.sm[n + j], w.smd[n + j]
+            for g in range(ng):
+                acc[g] += cf * (w.force_r[j, g] + w.force_c[j, g])
+                disp[g] += cp * s0
+                rate[g] += cp * s1
+                acc[g] += cp * s2
+        for g in range(ng):
+            _track_smooth_l(lay.c_disp + pt, g, disp[g], rate[g], t, w.peak, w.prev_s,
+                            w.prev_t, w.count)
+            _track_l(lay.c_acc + pt, g, acc[g], t, w.peak, w.prev_s, w.prev_t, w.count)
+    for i in range(lay.m):
+        _re_dot_l(modes.stroke[u], i, w.q_re, w.q_im, nk, disp, ng)
+        _re_dot_l(modes.stroke_rate[u], i, w.q_re, w.q_im, nk, rate, ng)
+        sz, szd = w.sm[lay.z + i], w.sm[lay.zd + i]
+        for g in range(ng):
+            disp[g] += sz
+            rate[g] += szd
+        for j in range(n):
+            cp, s0, s1 = phi_t[i, j], w.sm[j], w.sm[n + j]
+            for g in range(ng):
+                disp[g] -= cp * s0
+                rate[g] -= cp * s1
+        for g in range(ng):
+            _track_smooth_l(lay.c_tmd + i, g, disp[g], rate[g], t, w.peak, w.prev_s, w.prev_t,
+                            w.count)
+
+
+@njit(cache=True, inline="always")
+def _vehicle_outputs(b0, u, t, lay, car, ride, modes, w, ng):
+    """rough._vehicle_outputs for every lane: body peaks and suspension stroke peaks at t."""
+    d = lay.d
+    n = lay.n
+    am, bd, br = ride.a[b0], ride.b_disp[b0], ride.b_rate[b0]
+    _rate_l(am, bd, br, w.xr, w.r1, w.v1, w.xdot, ng)
+    _rate_l(am, bd, br, w.xc, w.e1, w.ev1, w.xcdot, ng)
+    for i in range(d):
+        a0, a1, a2 = w.sm[lay.q + i], w.sm[lay.qd + i], w.smd[lay.qd + i]
+        for g in range(ng):
+            w.vehicle[i, g] = w.xr[i, g] + w.xc[i, g] + a0
+            w.vehicle[d + i, g] = w.xr[d + i, g] + w.xc[d + i, g] + a1
+            w.vehicle_acc[i, g] = w.xdot[d + i, g] + w.xcdot[d + i, g] + a2
+    for kb in range(lay.nbody):  # rough._track_bodies
+        for side in range(2):
+            dof = car.body_dofs[kb, side]
+            if dof >= 0:
+                ch = lay.c_body + 4 * kb + 2 * side
+                for g in range(ng):
+                    _track_smooth_l(ch, g, w.vehicle[dof, g], w.vehicle[d + dof, g], t,
+                                    w.peak, w.prev_s, w.prev_t, w.count)
+                    _track_l(ch + 1, g, w.vehicle_acc[dof, g], t, w.peak, w.prev_s, w.prev_t,
+                             w.count)
+    nk = modes.n_keep[u]
+    for j in range(n):
+        _re_dot_l(modes.state[u], j, w.q_re, w.q_im, nk, w.eta[j], ng)
+        s0 = w.sm[j]
+        for g in range(ng):
+            w.eta[j, g] = s0 + w.eta[j, g]
+    for s in range(lay.s):
+        for g in range(ng):
+            y = 0.0
+            lo = 0.0
+            for i in range(d):
+                y += car.upper[b0, s, i] * w.vehicle[i, g]
+                lo += car.lower[b0, s, i] * w.vehicle[i, g]
+            if car.lower_is_contact[s]:
+                a = car.susp_axle[s]
+                lo = w.r1[a, g]
+                if w.on[a]:
+                    for j in range(n):
+                        lo += w.shape[a, j] * w.eta[j, g]
+            _track_l(lay.c_stroke + s, g, y - lo, t, w.peak, w.prev_s, w.prev_t, w.count)
+
+
+@njit(cache=True, _nrt=False)
+def _crossing(b0, ng, lay, deck, car, convective, coarse, fine, ride, roads, modes, w):
+    """rough._crossing for the ng lanes of w (scenarios w.lane_b, sharing b0's speed)."""
+    u = modes.index[b0]
+    nk = modes.n_keep[u]
+    hb = fine.h[b0]
+    kx = fine.to_exit[b0]
+    shared = _anchor(b0, car, roads, w, ng)
+    rate = car.speed[b0] * hb / roads.rows[w.lane_b[0], 2]
+    i_coarse = 0
+    for step in range(kx + 1):
+        t = step * hb
+        _road_inputs(b0, t, step, rate, shared, kx, deck, car, roads, w, ng)
+        _road_part(b0, u, step, convective, car, ride, modes, w, ng)
+        if step < kx:
+            i_coarse = rough._smooth_at(b0, t, i_coarse, coarse, w)
+        else:  # the exit: the smooth run's state joins the road part
+            _join_exit(b0, lay, coarse, modes, w, ng)
+        for k in range(nk):
+            for g in range(ng):
+                w.q_re[k, g] = w.qr_re[k, g] + w.qc_re[k, g]
+                w.q_im[k, g] = w.qr_im[k, g] + w.qc_im[k, g]
+        _deck_outputs(b0, u, t, lay, deck, modes, w, ng)
+        _vehicle_outputs(b0, u, t, lay, car, ride, modes, w, ng)
+        for kb in range(lay.nbody):
+            dof = car.body_dofs[kb, 0]
+            for g in range(ng):
+                sq = w.vehicle_acc[dof, g] ** 2
+                if step > 0:
+                    w.rms[0, kb, g] += 0.5 * (w.rms[1, kb, g] + sq) * hb
+                w.rms[1, kb, g] = sq
+
+
+@njit(cache=True, inline="always")
+def _start(lo, ng, lay, fine, ride, modes, lw):
+    """Group lanes lw.order[lo:lo + ng] at their entry, as rough.superpose starts a
+    scenario: the hold weights (shared), the rides' stationary starts, the trackers."""
+    for g in range(ng):
+        lw.lane_b[g] = lw.order[lo + g]
+    b0 = lw.lane_b[0]
+    u = modes.index[b0]
+    for k in range(modes.n_keep[u]):
+        el, w0, w1 = linear_hold(modes.lam[u, k], fine.h[b0])
+        lw.el_re[k] = el.real
+        lw.el_im[k] = el.imag
+        for j in range(lay.n):
+            h0 = w0 * modes.gmat[u, k, j]
+            h1 = w1 * modes.gmat[u, k, j]
+            lw.h0_re[k, j] = h0.real
+            lw.h0_im[k, j] = h0.imag
+            lw.h1_re[k, j] = h1.real
+            lw.h1_im[k, j] = h1.imag
+        for g in range(ng):
+            lw.qr_re[k, g] = 0.0
+            lw.qr_im[k, g] = 0.0
+            lw.qc_re[k, g] = 0.0
+            lw.qc_im[k, g] = 0.0
+    for g in range(ng):
+        for i in range(2 * lay.d):
+            lw.xr[i, g] = ride.start[lw.lane_b[g], i]
+            lw.xc[i, g] = 0.0
+        for a in range(lay.a):
+            lw.e0[a, g] = 0.0
+            lw.ev0[a, g] = 0.0
+        for c in range(lay.n_channels):
+            lw.peak[c, g] = 0.0
+            lw.prev_s[c, 0, g] = np.nan  # _track_even's "no samples yet", as superpose
+            lw.prev_s[c, 1, g] = np.nan
+            lw.count[c, g] = 0
+        for kb in range(lay.nbody):
+            lw.rms[0, kb, g] = 0.0
+            lw.rms[1, kb, g] = 0.0
+    for k in range(lay.size):
+        lw.sm[k] = 0.0
+
+
+@njit(cache=True, inline="always")
+def _finish(g, lay, deck, fine, modes, out, w, lw):
+    """Lane g after its crossing, as rough.superpose ends a scenario: its state into the
+    scalar scratch w, its deck alone after the exit (rough._free_deck), its outputs."""
+    b = lw.lane_b[g]
+    u = modes.index[b]
+    nk = modes.n_keep[u]
+    for c in range(lay.n_channels):
+        w.peak[c] = lw.peak[c, g]
+        for i in range(2):
+            w.prev_s[c, i] = lw.prev_s[c, i, g]
+            w.prev_t[c, i] = lw.prev_t[c, i, g]
+        w.count[c] = lw.count[c, g]
+    for i in range(2 * lay.d):
+        w.xr[i] = lw.xr[i, g]
+        w.xc[i] = lw.xc[i, g]
+    for k in range(nk):
+        w.q[k] = complex(lw.q_re[k, g], lw.q_im[k, g])
+    for k in range(lay.size):
+        w.sm[k] = 0.0
+        w.smd[k] = 0.0
+    _copy_row(w.peak, out.peaks_crossing, b)
+    rough._free_deck(b, lay, deck, fine, modes, w)
+    _copy_row(w.peak, out.peaks, b)
+    for kb in range(lay.nbody):
+        out.rms[b, kb] = math.sqrt(lw.rms[0, kb, g] / (fine.to_exit[b] * fine.h[b]))
+    for i in range(2 * lay.n + 2 * lay.m):
+        at = i if i < 2 * lay.n else i + 2 * lay.d
+        out.final[b, at] = rough._re_dot(modes.state[u], i, w.q, nk)
+    for i in range(2 * lay.d):
+        out.final[b, lay.q + i] = w.xr[i]
+    for i in range(lay.s):
+        out.final[b, lay.ua + i] = 0.0
+
+
+@njit(cache=True, _nrt=False)
+def superpose(lay, deck, car, convective, coarse, fine, ride, roads, modes, out, w, lw):
+    """rough.superpose under the crossing's window (Fine.ride_after False) with the
+    scenarios of each lane group (lw.order, lw.starts: :func:`plan`) as lanes (numba).
+
+    Parameters
+    ----------
+    lay, deck, car, convective, coarse, fine, ride, roads, modes, out : rough.superpose's
+    w : the batch's rough.Scratch (each lane's deck alone after the exit)
+    lw : :class:`Lanes` of the batch's groups
+    """
+    for grp in range(lw.starts.shape[0] - 1):
+        lo = lw.starts[grp]
+        ng = lw.starts[grp + 1] - lo
+        _start(lo, ng, lay, fine, ride, modes, lw)
+        _crossing(lw.lane_b[0], ng, lay, deck, car, convective, coarse, fine, ride, roads,
+                  modes, lw)
+        for g in range(ng):
+            _finish(g, lay, deck, fine, modes, out, w, lw)
+
+
+def plan(args, most: int | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """The batch's scenarios in groups that can share lanes: the same speed, fine grid,
+    smooth run, structure, vehicle and road table spacing (the seeds of one speed), each
+    split into near-equal parts of at most ``most``.
+
+    Parameters
+    ----------
+    args : rough.superpose's arguments (rough.superpose_inputs)
+    most : the most lanes in a group (None: :data:`MAX_LANES`)
+
+    Returns
+    -------
+    (the scenarios group after group, (groups + 1,) the groups' starts in it)
+    """
+    most = MAX_LANES if most is None else most
+    car, coarse, fine, ride, roads, modes = args[2], *args[4:9]
+    keys: dict[tuple, list[int]] = {}
+    for b in range(fine.h.shape[0]):
+        key = (car.speed[b], fine.h[b], fine.to_exit[b], fine.n_total[b], fine.h_free[b],
+               fine.dt_free[b], coarse.row[b], modes.index[b], roads.rows[b, 2],
+               roads.rows[b, 5], ride.transition[b].tobytes(), ride.hold[b].tobytes(),
+               ride.a[b].tobytes(), car.offset[b].tobytes(), car.kc[b].tobytes(),
+               car.cc[b].tobytes(), car.contact[b].tobytes(), car.upper[b].tobytes(),
+               car.lower[b].tobytes())
+        keys.setdefault(key, []).append(b)
+    order, starts = [], [0]
+    for members in keys.values():
+        parts = -(-len(members) // most)
+        size = -(-len(members) // parts)
+        for lo in range(0, len(members), size):
+            part = members[lo:lo + size]
+            order.extend(part)
+            starts.append(starts[-1] + len(part))
+    return np.array(order, dtype=np.int64), np.array(starts, dtype=np.int64)
+
+
+def run(args, fewest: int | None = None) -> bool:
+    """Run :func:`superpose` on rough.superpose's arguments when every lane group has at
+    least ``fewest`` scenarios and the vehicle's window is the crossing's; returns whether
+    it ran (else the caller runs rough.superpose).
+
+    Parameters
+    ----------
+    args : rough.superpose's arguments (rough.superpose_inputs)
+    fewest : the fewest scenarios a group may hold (None: :data:`MIN_LANES`)
+    """
+    fewest = MIN_LANES if fewest is None else fewest
+    fine = args[5]
+    if fine.ride_after.any():
+        return False
+    groups, starts = plan(args)
+    if np.diff(starts).min() < fewest:
+        return False
+    lay, modes = args[0], args[8]
+    superpose(*args, lanes(lay, modes.lam.shape[1], groups, starts))
+    return True
