@@ -31,8 +31,8 @@ from vbi.engine.kernel import _copy_row, _hermite_at
 from vbi.engine.moving_force import linear_hold
 
 #: the fewest scenarios a lane group may hold for a batch to take this path: 16 lanes read
-#: 3.5x-3.7x a smooth scenario, 64 lanes 2.6x-2.7x, the unrolled scalar path 4.1x-4.2x and
-#: the generic one 7.7x-8.4x (benchmarks/bench_lanes.py)
+#: 3.5x-3.7x a smooth scenario, 64 lanes 2.6x-2.9x, the unrolled scalar path 3.7x-4.3x and
+#: the generic one 6.8x-8.4x, one lane 24.6x (benchmarks/bench_lanes.py)
 MIN_LANES = 16
 #: the most lanes stepped together (a larger group is split into near-equal parts)
 MAX_LANES = 64
@@ -154,7 +154,9 @@ def lanes(lay, kmax: int, order: np.ndarray, starts: np.ndarray) -> Lanes:
 
 @njit(cache=True, inline="always")
 def _track_l(c, g, s, t, peak, prev_s, prev_t, count):
-    """kernel._track for lane g."""
+    """kernel._track for lane g (a copy with the lane index: kernel._track on column
+    views of the trackers is bit-identical but made the lanes 1.4x slower, 0.644 against
+    0.449 ms a scenario, 2026-12-23)."""
     if count[c, g] >= 2:
         y0 = prev_s[c, 0, g]
         y1 = prev_s[c, 1, g]
