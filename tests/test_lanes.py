@@ -5,7 +5,7 @@ Validated: every peak array, the rms and the final states ``array_equal`` to
 rough.superpose under ``output.vehicle_window=crossing`` for the paper's car with its TMDs
 on class C, a half car on two axles with three modes and two output points, no free
 phase, groups split into parts and groups of different sizes, and roads whose lanes sit
-at different table cells; a seed run alone equals the same seed among 20 at its speed; the
+at different table cells (both cars); a seed run alone equals the same seed among 20 at its speed; the
 dispatch: lanes only under the crossing's window with enough seeds a speed.
 """
 
@@ -81,9 +81,13 @@ def test_groups_split_and_of_different_sizes():
     assert_identical(scalar(batch), as_lanes(batch, most=4))
 
 
-def test_lanes_at_different_table_cells():
-    """Roads shifted by different amounts (x0): each lane interpolates its own cell."""
-    batch = scenarios([35.0], range(4))
+@pytest.mark.parametrize("extra", [{}, {"vehicle": HALF_CAR, "tmd": {"devices": []},
+                                     "solver": {"free_vibration": 0.2}}],
+                         ids=["quarter_car", "half_car"])
+def test_lanes_at_different_table_cells(extra):
+    """Roads shifted by different amounts (x0): each lane, and each of its axles,
+    interpolates its own cell."""
+    batch = scenarios([35.0], range(4), **extra)
     results = []
     for path in ("scalar", "lanes"):
         args = rough.superpose_inputs(batch, (0.5,), CROSSING)[2]

@@ -676,8 +676,8 @@ def superpose(lay, deck, car, convective, coarse, fine, ride, roads, modes, out,
 
 def plan(args, most: int | None = None) -> tuple[np.ndarray, np.ndarray]:
     """The batch's scenarios in groups that can share lanes: the same speed, fine grid,
-    smooth run, structure, vehicle and road table spacing (the seeds of one speed), each
-    split into near-equal parts of at most ``most``.
+    smooth run, structure, vehicle, and road table spacing and length (the seeds of one
+    speed), each split into near-equal parts of at most ``most``.
 
     Parameters
     ----------
@@ -689,15 +689,17 @@ def plan(args, most: int | None = None) -> tuple[np.ndarray, np.ndarray]:
     (the scenarios group after group, (groups + 1,) the groups' starts in it)
     """
     most = MAX_LANES if most is None else most
-    car, coarse, fine, ride, roads, modes = args[2], *args[4:9]
+    deck, car, coarse, fine, ride, roads, modes = args[1], args[2], *args[4:9]
     keys: dict[tuple, list[int]] = {}
     for b in range(fine.h.shape[0]):
+        # everything the lanes read from their group's first scenario
         key = (car.speed[b], fine.h[b], fine.to_exit[b], fine.n_total[b], fine.h_free[b],
-               fine.dt_free[b], coarse.row[b], modes.index[b], roads.rows[b, 2],
-               roads.rows[b, 5], ride.transition[b].tobytes(), ride.hold[b].tobytes(),
-               ride.a[b].tobytes(), car.offset[b].tobytes(), car.kc[b].tobytes(),
-               car.cc[b].tobytes(), car.contact[b].tobytes(), car.upper[b].tobytes(),
-               car.lower[b].tobytes())
+               fine.dt_free[b], coarse.row[b], coarse.n_on[b], modes.index[b],
+               roads.rows[b, 2], roads.rows[b, 5], deck.beta[b], deck.phi_pts[b].tobytes(),
+               deck.phi_t[b].tobytes(), *(getattr(ride, name)[b].tobytes() for name in (
+                   "transition", "hold", "a", "b_disp", "b_rate")),
+               *(getattr(car, name)[b].tobytes() for name in (
+                   "offset", "kc", "cc", "contact", "upper", "lower")))
         keys.setdefault(key, []).append(b)
     order, starts = [], [0]
     for members in keys.values():
@@ -722,7 +724,7 @@ def run(args, fewest: int | None = None) -> bool:
     """
     fewest = MIN_LANES if fewest is None else fewest
     fine = args[5]
-    if fine.ride_after.any():
+    if fine.ride_after.any() or fine.h.shape[0] == 0:
         return False
     groups, starts = plan(args)
     if np.diff(starts).min() < fewest:

@@ -474,11 +474,13 @@ def plan_chunks(shape: Sequence[int], structural: Sequence[bool], target: int,
     first : dims filled before the others, each at most its value (a Monte Carlo grid's
         seeds, so that a chunk holds many seeds of a speed: vbi.engine.lanes)
     """
-    first = dict(first or {})
+    if len(shape) != len(structural):
+        raise ValueError(f"shape {tuple(shape)} and structural {tuple(structural)} differ "
+                         "in length")
+    first = {k: c for k, c in (first or {}).items() if 0 <= k < len(shape)}
     chunks = [1] * len(shape)
     remaining = max(1, int(target))
-    order = [k for k in first if not structural[k]]
-    order += [k for k in range(len(shape)) if k not in first]
+    order = [*first, *(k for k in range(len(shape)) if k not in first)]
     for k in order:
         n = min(shape[k], first.get(k, shape[k]))
         if structural[k] or remaining <= 1:
