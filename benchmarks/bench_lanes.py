@@ -1,14 +1,15 @@
 """The seeds of one speed as lanes (vbi.engine.lanes) against the scalar superposition.
 
 A Monte Carlo batch (``--speeds`` speeds x ``--seeds`` seeds of class C, the paper's car
-and bridge with its TMDs, default band, ``output.vehicle_window=crossing``) through
+and bridge with its TMDs, default band, ``output.vehicle_window`` from ``--window``) through
 ``run_batch``: the lanes at several lane counts (``lanes.MAX_LANES``), and the scalar
 ``rough.superpose`` (generic and unrolled, with ``lanes.MIN_LANES`` out of reach), against
-the smooth crossing scenario of 50 speeds, interleaved in one run, best of N. First it
+the smooth scenario of 50 speeds with the same window, interleaved in one run, best of N. First it
 checks that the lanes' outputs are ``array_equal`` to the scalar path's.
 
     python benchmarks/bench_lanes.py                      # 10 speeds x 64 seeds
     python benchmarks/bench_lanes.py --speeds 20 --seeds 25 --lanes 8 25
+    python benchmarks/bench_lanes.py --window run         # the vehicle rides on after the exit
 
 The two forms measured as bounds in session 18 (every lane tracker a plain max; each
 lane's whole step in one loop) are in ``git show 4467f8d:benchmarks/lanes.py``
@@ -48,12 +49,12 @@ def scalar(generic: bool):
     return stack
 
 
-def check(scenarios, most: int) -> None:
+def check(scenarios, most: int, window: str) -> None:
     """The lanes' outputs array_equal to the generic scalar path's."""
     with scalar(True):
-        ref = run_batch(scenarios, vehicle_window="crossing")
+        ref = run_batch(scenarios, vehicle_window=window)
     with mock.patch.object(lanes, "MAX_LANES", most), mock.patch.object(lanes, "MIN_LANES", 1):
-        new = run_batch(scenarios, vehicle_window="crossing")
+        new = run_batch(scenarios, vehicle_window=window)
     for name in ref.peaks:
         assert np.array_equal(ref.peaks[name], new.peaks[name], equal_nan=True), name
     assert np.array_equal(ref.final_state, new.final_state)
@@ -67,22 +68,26 @@ def main() -> None:
     parser.add_argument("--seeds", type=int, default=64)
     parser.add_argument("--lanes", type=int, nargs="+", default=[16, 64])
     parser.add_argument("--repeat", type=int, default=3)
+    parser.add_argument("--window", choices=["crossing", "run"], default="crossing",
+                        help="output.vehicle_window of the rough batch (the smooth one's too)")
     args = parser.parse_args()
+    window = args.window
     speeds = np.linspace(20.0, 100.0, args.speeds)
     rough_batch = batch(speeds, args.seeds)
     smooth = batch(np.linspace(20.0, 100.0, 50), 1, road=False)
-    check(rough_batch[: 3 * args.speeds], max(args.lanes))
-    check(rough_batch, max(args.lanes))
+    check(rough_batch[: 3 * args.speeds], max(args.lanes), window)
+    check(rough_batch, max(args.lanes), window)
 
     def path(generic):
         with scalar(generic):
-            run_batch(rough_batch, vehicle_window="crossing")
+            run_batch(rough_batch, vehicle_window=window)
 
     def fixed():  # everything before the first road sample
         with scalar(True), mock.patch("vbi.engine.rough.superpose", lambda *a: None):
-            run_batch(rough_batch, vehicle_window="crossing")
+            run_batch(rough_batch, vehicle_window=window)
 
-    runs = {"smooth, crossing (50 speeds)": lambda: run_batch(smooth, vehicle_window="crossing"),
+    smooth_row = f"smooth, {window} (50 speeds)"
+    runs = {smooth_row: lambda: run_batch(smooth, vehicle_window=window),
             "rough, generic superpose": lambda: path(True),
             "rough, unrolled superpose": lambda: path(False),
             "rough, before any road sample": fixed}
@@ -90,19 +95,19 @@ def main() -> None:
         def with_lanes(most=most):
             with mock.patch.object(lanes, "MAX_LANES", most), \
                     mock.patch.object(lanes, "MIN_LANES", 1):
-                run_batch(rough_batch, vehicle_window="crossing")
+                run_batch(rough_batch, vehicle_window=window)
         runs[f"rough, lanes of {most}"] = with_lanes
     size = {name: len(rough_batch) for name in runs}
-    size["smooth, crossing (50 speeds)"] = len(smooth)
+    size[smooth_row] = len(smooth)
     for run in runs.values():
         run()  # compile, build the tables
     times = {name: [] for name in runs}
     for _ in range(args.repeat):  # interleaved
         for name, run in runs.items():
             times[name].append(best_of(run, 1) / size[name])
-    base = min(times["smooth, crossing (50 speeds)"])
+    base = min(times[smooth_row])
     print(f"run_batch per scenario, paper's case with TMDs, class C, default band, "
-          f"{args.speeds} speeds x {args.seeds} seeds, output.vehicle_window=crossing, "
+          f"{args.speeds} speeds x {args.seeds} seeds, output.vehicle_window={window}, "
           f"interleaved, best of {args.repeat}:")
     for name, values in times.items():
         print(f"  {name:32s} {min(values) * 1e3:8.3f} ms  {min(values) / base:6.2f}x smooth")

@@ -2,11 +2,11 @@
 superposition (rough.superpose), so a seed's peaks do not depend on the path or the batch.
 
 Validated: every peak array, the rms and the final states ``array_equal`` to
-rough.superpose under ``output.vehicle_window=crossing`` for the paper's car with its TMDs
-on class C, a half car on two axles with three modes and two output points, no free
-phase, groups split into parts and groups of different sizes, and roads whose lanes sit
+rough.superpose under both ``output.vehicle_window`` settings for the paper's car with its
+TMDs on class C and a half car on two axles with three modes and two output points (with
+and without a free phase), groups split into parts and groups of different sizes, and roads whose lanes sit
 at different table cells (both cars); a seed run alone equals the same seed among 20 at its speed; the
-dispatch: lanes only under the crossing's window with enough seeds a speed.
+dispatch: lanes only with enough seeds a speed.
 """
 
 from __future__ import annotations
@@ -35,20 +35,20 @@ def scenarios(speeds, seeds, **extra):
             for i in seeds for v in speeds]
 
 
-def scalar(batch, points=(0.5,)):
+def scalar(batch, points=(0.5,), window=CROSSING):
     """rough.superpose, generic (no lanes, no unrolled module)."""
     with mock.patch.object(lanes, "MIN_LANES", 10**9), \
             mock.patch.object(unrolled, "BATCH", 10**9):
-        return run_batch(batch, points=points, vehicle_window=CROSSING)
+        return run_batch(batch, points=points, vehicle_window=window)
 
 
-def as_lanes(batch, points=(0.5,), most=None):
+def as_lanes(batch, points=(0.5,), most=None, window=CROSSING):
     """The lanes, with any group size."""
     with mock.patch.object(lanes, "MIN_LANES", 1), \
             mock.patch.object(lanes, "MAX_LANES", most or lanes.MAX_LANES), \
             mock.patch.object(unrolled, "BATCH", 10**9), \
             mock.patch.object(rough, "superpose", side_effect=AssertionError("scalar path")):
-        return run_batch(batch, points=points, vehicle_window=CROSSING)
+        return run_batch(batch, points=points, vehicle_window=window)
 
 
 def assert_identical(a, b):
@@ -58,17 +58,24 @@ def assert_identical(a, b):
     assert np.array_equal(a.final_state, b.final_state)
 
 
-def test_lanes_equal_the_scalar_superposition_on_the_papers_case():
+@pytest.mark.parametrize("window", [CROSSING, "run"])
+def test_lanes_equal_the_scalar_superposition_on_the_papers_case(window):
     batch = scenarios([30.0, 70.0], range(6))
-    new = as_lanes(batch)
-    assert_identical(scalar(batch), new)
+    new = as_lanes(batch, window=window)
+    assert_identical(scalar(batch, window=window), new)
     assert np.all(new.peaks["body_acc_max"] > 0.0)
+    if window == "run":  # the vehicle rode the road after the exit: peaks beyond the crossing
+        crossing = as_lanes(batch).peaks["body_acc_max"]
+        assert np.any(new.peaks["body_acc_max"] > crossing)
+        assert np.all(new.peaks["body_acc_max"] >= crossing)
 
 
-def test_lanes_equal_the_scalar_superposition_on_a_half_car_with_two_points():
+@pytest.mark.parametrize(("window", "free"), [(CROSSING, 0.0), ("run", 0.0), ("run", 0.3)])
+def test_lanes_equal_the_scalar_superposition_on_a_half_car_with_two_points(window, free):
     batch = scenarios([25.0], range(5), vehicle=HALF_CAR, tmd={"devices": []},
-                      bridge={"length": 30.0, "n_modes": 3}, solver={"free_vibration": 0.0})
-    assert_identical(scalar(batch, (0.25, 0.5)), as_lanes(batch, (0.25, 0.5)))
+                      bridge={"length": 30.0, "n_modes": 3}, solver={"free_vibration": free})
+    assert_identical(scalar(batch, (0.25, 0.5), window), as_lanes(batch, (0.25, 0.5),
+                                                                   window=window))
 
 
 def test_groups_split_and_of_different_sizes():
@@ -115,7 +122,7 @@ def test_a_seed_alone_equals_the_seed_among_its_speeds_seeds():
 
 @pytest.mark.parametrize(("window", "seeds", "taken"), [
     (CROSSING, lanes.MIN_LANES, True), (CROSSING, lanes.MIN_LANES - 1, False),
-    ("run", lanes.MIN_LANES, False)])
+    ("run", lanes.MIN_LANES, True), ("run", lanes.MIN_LANES - 1, False)])
 def test_the_dispatch(window, seeds, taken):
     batch = scenarios([50.0], range(seeds))
     args = rough.superpose_inputs(batch, (0.5,), window)[2]

@@ -1,5 +1,5 @@
-"""The seeds of one speed as lanes: rough.superpose for Monte Carlo batches under the
-crossing's window (``output.vehicle_window=crossing``), bit-identical, faster.
+"""The seeds of one speed as lanes: rough.superpose for Monte Carlo batches, bit-identical,
+faster.
 
 A Monte Carlo batch's seeds of one speed share everything but the road: the fine grid, the
 ride propagators, the hold weights, the mode shapes under the axles at each fine time and
@@ -10,12 +10,12 @@ order, complex coordinates held as real and imaginary arrays with numba's own pr
 (ac - bd) + i(ad + bc), so the outputs are **bit-identical** to it (``tests/test_lanes.py``):
 a seed's peaks do not depend on which path or which chunk ran it.
 
-:func:`vbi.engine.rough.run_rough` takes this path under the crossing's window when every
-group of scenarios that can share lanes (:func:`plan`) has at least :data:`MIN_LANES`
-members; with one or a few seeds a speed a lane is slower than a scenario of the scalar
-path (docs/roughness.md, Cost). After the last exit each lane's deck runs alone, as in
-rough.superpose (``rough._free_deck``): the run's window, whose vehicle rides the road on
-after the exit, keeps the scalar path.
+:func:`vbi.engine.rough.run_rough` takes this path when every group of scenarios that can
+share lanes (:func:`plan`) has at least :data:`MIN_LANES` members; with one or a few seeds
+a speed a lane is slower than a scenario of the scalar path (docs/roughness.md, Cost).
+After the last exit each lane's deck runs alone, as in rough.superpose
+(``rough._free_deck``), and under the run's window (``output.vehicle_window=run``) the
+lanes' vehicles ride the road on (:func:`_free_ride`, rough._free_phase's ride).
 """
 
 from __future__ import annotations
@@ -220,6 +220,21 @@ def _track_smooth_l(c, g, s, ds, t, peak, prev_s, prev_t, count):
 
 
 @njit(cache=True, inline="always")
+def _track_even_l(c, g, s, peak, prev_s):
+    """rough._track_even for lane g."""
+    y0 = prev_s[c, 0, g]
+    y1 = prev_s[c, 1, g]
+    e = s - y0
+    den = s - 2.0 * y1 + y0
+    a1 = abs(y1)
+    ok = (a1 >= abs(y0)) & (a1 >= abs(s)) & (den != 0.0)
+    vertex = abs(y1 - 0.125 * e * e / (den if ok else 1.0))
+    peak[c, g] = max(peak[c, g], max(vertex if ok else 0.0, abs(s)))
+    prev_s[c, 0, g] = y1
+    prev_s[c, 1, g] = s
+
+
+@njit(cache=True, inline="always")
 def _ride_step_l(tr, hd, x, tmp, u0, du0, u1, du1, ng):
     """rough._ride_step on every lane."""
     d2 = x.shape[0]
@@ -323,9 +338,10 @@ def _rate_l(am, bd, br, x, u, du, out, ng):
 
 
 @njit(cache=True, inline="always")
-def _anchor(b0, car, roads, w, ng):
-    """rough._anchor_cells for every lane, and each lane's table start (w.first); returns
-    whether every lane sits at the same cell of tables of one spacing and length."""
+def _anchor(b0, x_first, car, roads, w, ng):
+    """rough._anchor_cells at the first axle's position x_first [m] for every lane, and
+    each lane's table start (w.first); returns whether every lane sits at the same cell of
+    tables of one spacing and length."""
     off = car.offset[b0]
     row0 = roads.rows[w.lane_b[0]]
     shared = True
@@ -334,7 +350,7 @@ def _anchor(b0, car, roads, w, ng):
         w.first[g] = int(row[4])
         shared &= row[2] == row0[2] and row[5] == row0[5]
         for a in range(w.on.shape[0]):
-            w.cell0[a, g] = rough._cell_at(row, 0.0 - off[a])
+            w.cell0[a, g] = rough._cell_at(row, x_first - off[a])
             w.wrap[a, g] = 0.0
             shared &= w.cell0[a, g] == w.cell0[a, 0]
     return shared
@@ -549,7 +565,7 @@ def _crossing(b0, ng, lay, deck, car, convective, coarse, fine, ride, roads, mod
     nk = modes.n_keep[u]
     hb = fine.h[b0]
     kx = fine.to_exit[b0]
-    shared = _anchor(b0, car, roads, w, ng)
+    shared = _anchor(b0, 0.0, car, roads, w, ng)
     rate = car.speed[b0] * hb / roads.rows[w.lane_b[0], 2]
     i_coarse = 0
     for step in range(kx + 1):
@@ -654,9 +670,66 @@ def _finish(g, lay, deck, fine, modes, out, w, lw):
 
 
 @njit(cache=True, _nrt=False)
+def _free_ride(b0, ng, lay, car, fine, ride, roads, w):
+    """rough._free_phase's vehicle for the ng lanes of w: after the last exit it rides the
+    road on the fine grid (both rides now one), its body peaks tracked (the run's window;
+    each lane's deck runs alone in :func:`_finish`)."""
+    d = lay.d
+    hb = fine.h_free[b0]
+    kx = fine.to_exit[b0]
+    t_exit = kx * fine.h[b0]
+    v = car.speed[b0]
+    tr, hd = ride.transition_free[b0], ride.hold_free[b0]
+    am, bd, br = ride.a[b0], ride.b_disp[b0], ride.b_rate[b0]
+    for i in range(2 * d):
+        for g in range(ng):
+            w.xr[i, g] += w.xc[i, g]
+    shared = _anchor(b0, v * t_exit, car, roads, w, ng)
+    rate = v * hb / roads.rows[w.lane_b[0], 2]
+    for step in range(kx + 1, fine.n_total[b0] + 1):
+        t = t_exit + (step - kx) * hb
+        for a in range(w.on.shape[0]):
+            _road_at(a, step - kx, rate, v, shared, roads, w, ng)
+        _ride_step_l(tr, hd, w.xr, w.tmp, w.r0, w.v0, w.r1, w.v1, ng)
+        for a in range(w.on.shape[0]):
+            for g in range(ng):
+                w.r0[a, g] = w.r1[a, g]
+                w.v0[a, g] = w.v1[a, g]
+        _rate_l(am, bd, br, w.xr, w.r1, w.v1, w.xdot, ng)
+        even = step > kx + 1  # the exit's three samples are unevenly spaced
+        for kb in range(lay.nbody):  # rough._track_bodies
+            for side in range(2):
+                dof = car.body_dofs[kb, side]
+                if dof >= 0:
+                    ch = lay.c_body + 4 * kb + 2 * side
+                    for g in range(ng):
+                        _track_smooth_l(ch, g, w.xr[dof, g], w.xr[d + dof, g], t, w.peak,
+                                        w.prev_s, w.prev_t, w.count)
+                        if even:
+                            _track_even_l(ch + 1, g, w.xdot[d + dof, g], w.peak, w.prev_s)
+                        else:
+                            _track_l(ch + 1, g, w.xdot[d + dof, g], t, w.peak, w.prev_s,
+                                     w.prev_t, w.count)
+
+
+@njit(cache=True, inline="always")
+def _ride_after(g, lay, car, out, lw):
+    """Lane g's body peaks and vehicle state after :func:`_free_ride` into its outputs."""
+    b = lw.lane_b[g]
+    for kb in range(lay.nbody):
+        for side in range(2):
+            if car.body_dofs[kb, side] >= 0:
+                ch = lay.c_body + 4 * kb + 2 * side
+                out.peaks[b, ch] = lw.peak[ch, g]
+                out.peaks[b, ch + 1] = lw.peak[ch + 1, g]
+    for i in range(2 * lay.d):
+        out.final[b, lay.q + i] = lw.xr[i, g]
+
+
+@njit(cache=True, _nrt=False)
 def superpose(lay, deck, car, convective, coarse, fine, ride, roads, modes, out, w, lw):
-    """rough.superpose under the crossing's window (Fine.ride_after False) with the
-    scenarios of each lane group (lw.order, lw.starts: :func:`plan`) as lanes (numba).
+    """rough.superpose with the scenarios of each lane group (lw.order, lw.starts:
+    :func:`plan`) as lanes (numba).
 
     Parameters
     ----------
@@ -668,10 +741,14 @@ def superpose(lay, deck, car, convective, coarse, fine, ride, roads, modes, out,
         lo = lw.starts[grp]
         ng = lw.starts[grp + 1] - lo
         _start(lo, ng, lay, fine, ride, modes, lw)
-        _crossing(lw.lane_b[0], ng, lay, deck, car, convective, coarse, fine, ride, roads,
-                  modes, lw)
-        for g in range(ng):
+        b0 = lw.lane_b[0]
+        _crossing(b0, ng, lay, deck, car, convective, coarse, fine, ride, roads, modes, lw)
+        for g in range(ng):  # peaks at the exit, the deck alone after it, the rms
             _finish(g, lay, deck, fine, modes, out, w, lw)
+        if fine.ride_after[b0]:  # the run's window: the vehicle rides on, its peaks too
+            _free_ride(b0, ng, lay, car, fine, ride, roads, lw)
+            for g in range(ng):
+                _ride_after(g, lay, car, out, lw)
 
 
 def plan(args, most: int | None = None) -> tuple[np.ndarray, np.ndarray]:
@@ -697,7 +774,7 @@ def plan(args, most: int | None = None) -> tuple[np.ndarray, np.ndarray]:
                fine.dt_free[b], coarse.row[b], coarse.n_on[b], modes.index[b],
                roads.rows[b, 2], roads.rows[b, 5], deck.beta[b], deck.phi_pts[b].tobytes(),
                deck.phi_t[b].tobytes(), *(getattr(ride, name)[b].tobytes() for name in (
-                   "transition", "hold", "a", "b_disp", "b_rate")),
+                   "transition", "hold", "a", "b_disp", "b_rate", "transition_free", "hold_free")),
                *(getattr(car, name)[b].tobytes() for name in (
                    "offset", "kc", "cc", "contact", "upper", "lower")))
         keys.setdefault(key, []).append(b)
@@ -714,8 +791,8 @@ def plan(args, most: int | None = None) -> tuple[np.ndarray, np.ndarray]:
 
 def run(args, fewest: int | None = None) -> bool:
     """Run :func:`superpose` on rough.superpose's arguments when every lane group has at
-    least ``fewest`` scenarios and the vehicle's window is the crossing's; returns whether
-    it ran (else the caller runs rough.superpose).
+    least ``fewest`` scenarios (and the batch has one vehicle window); returns whether it
+    ran (else the caller runs rough.superpose).
 
     Parameters
     ----------
@@ -724,7 +801,7 @@ def run(args, fewest: int | None = None) -> bool:
     """
     fewest = MIN_LANES if fewest is None else fewest
     fine = args[5]
-    if fine.ride_after.any() or fine.h.shape[0] == 0:
+    if fine.h.shape[0] == 0 or fine.ride_after.any() != fine.ride_after.all():
         return False
     groups, starts = plan(args)
     if np.diff(starts).min() < fewest:

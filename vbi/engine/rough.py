@@ -94,7 +94,7 @@ def run_rough(scenarios: Sequence[Scenario], points: Sequence[float] = (0.5,),
     if prepared is None:
         return None
     asm, out, args = prepared
-    if lanes.run(args):  # the crossing's window, many seeds a speed: bit-identical, faster
+    if lanes.run(args):  # many seeds a speed: bit-identical, faster
         return kernel_result(scenarios, asm, out, points, False, vehicle_window)
     run = superpose
     key = unrolled.key_of(args) if len(scenarios) >= unrolled.BATCH else None
