@@ -513,6 +513,27 @@ def _deck_outputs(b0, u, t, lay, deck, modes, w, ng):
 
 
 @njit(cache=True, inline="always")
+def _track_bodies(lay, car, x, acc, at, t, even, w, ng):
+    """rough._track_bodies for every lane: each body's bounce and pitch displacement (x,
+    its rate x[d + dof]) and acceleration (acc[at + dof]), the acceleration by
+    :func:`_track_even_l` when ``even`` (an even grid) or :func:`_track_l`."""
+    d = lay.d
+    for kb in range(lay.nbody):
+        for side in range(2):
+            dof = car.body_dofs[kb, side]
+            if dof >= 0:
+                ch = lay.c_body + 4 * kb + 2 * side
+                for g in range(ng):
+                    _track_smooth_l(ch, g, x[dof, g], x[d + dof, g], t, w.peak, w.prev_s,
+                                    w.prev_t, w.count)
+                    if even:
+                        _track_even_l(ch + 1, g, acc[at + dof, g], w.peak, w.prev_s)
+                    else:
+                        _track_l(ch + 1, g, acc[at + dof, g], t, w.peak, w.prev_s, w.prev_t,
+                                 w.count)
+
+
+@njit(cache=True, inline="always")
 def _vehicle_outputs(b0, u, t, lay, car, ride, modes, w, ng):
     """rough._vehicle_outputs for every lane: body peaks and suspension stroke peaks at t."""
     d = lay.d
@@ -526,16 +547,7 @@ def _vehicle_outputs(b0, u, t, lay, car, ride, modes, w, ng):
             w.vehicle[i, g] = w.xr[i, g] + w.xc[i, g] + a0
             w.vehicle[d + i, g] = w.xr[d + i, g] + w.xc[d + i, g] + a1
             w.vehicle_acc[i, g] = w.xdot[d + i, g] + w.xcdot[d + i, g] + a2
-    for kb in range(lay.nbody):  # rough._track_bodies
-        for side in range(2):
-            dof = car.body_dofs[kb, side]
-            if dof >= 0:
-                ch = lay.c_body + 4 * kb + 2 * side
-                for g in range(ng):
-                    _track_smooth_l(ch, g, w.vehicle[dof, g], w.vehicle[d + dof, g], t,
-                                    w.peak, w.prev_s, w.prev_t, w.count)
-                    _track_l(ch + 1, g, w.vehicle_acc[dof, g], t, w.peak, w.prev_s, w.prev_t,
-                             w.count)
+    _track_bodies(lay, car, w.vehicle, w.vehicle_acc, 0, t, False, w, ng)
     nk = modes.n_keep[u]
     for j in range(n):
         _re_dot_l(modes.state[u], j, w.q_re, w.q_im, nk, w.eta[j], ng)
@@ -696,20 +708,8 @@ def _free_ride(b0, ng, lay, car, fine, ride, roads, w):
                 w.r0[a, g] = w.r1[a, g]
                 w.v0[a, g] = w.v1[a, g]
         _rate_l(am, bd, br, w.xr, w.r1, w.v1, w.xdot, ng)
-        even = step > kx + 1  # the exit's three samples are unevenly spaced
-        for kb in range(lay.nbody):  # rough._track_bodies
-            for side in range(2):
-                dof = car.body_dofs[kb, side]
-                if dof >= 0:
-                    ch = lay.c_body + 4 * kb + 2 * side
-                    for g in range(ng):
-                        _track_smooth_l(ch, g, w.xr[dof, g], w.xr[d + dof, g], t, w.peak,
-                                        w.prev_s, w.prev_t, w.count)
-                        if even:
-                            _track_even_l(ch + 1, g, w.xdot[d + dof, g], w.peak, w.prev_s)
-                        else:
-                            _track_l(ch + 1, g, w.xdot[d + dof, g], t, w.peak, w.prev_s,
-                                     w.prev_t, w.count)
+        # the exit's three samples are unevenly spaced
+        _track_bodies(lay, car, w.xr, w.xdot, d, t, step > kx + 1, w, ng)
 
 
 @njit(cache=True, inline="always")
