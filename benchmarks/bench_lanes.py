@@ -1,8 +1,8 @@
 """The seeds of one speed as lanes (vbi.engine.lanes) against the scalar superposition.
 
 A Monte Carlo batch (``--speeds`` speeds x ``--seeds`` seeds of class C, the paper's car
-and bridge with its TMDs, default band, ``output.vehicle_window`` from ``--window``) through
-``run_batch``: the lanes at several lane counts (``lanes.MAX_LANES``), and the scalar
+and bridge with its TMDs, the default band or ``--band``, ``output.vehicle_window`` from
+``--window``) through ``run_batch``: the lanes at several lane counts (``lanes.MAX_LANES``), and the scalar
 ``rough.superpose`` (generic and unrolled, with ``lanes.MIN_LANES`` out of reach), against
 the smooth scenario of 50 speeds with the same window, interleaved in one run, best of N. First it
 checks that the lanes' outputs are ``array_equal`` to the scalar path's.
@@ -10,6 +10,7 @@ checks that the lanes' outputs are ``array_equal`` to the scalar path's.
     python benchmarks/bench_lanes.py                      # 10 speeds x 64 seeds
     python benchmarks/bench_lanes.py --speeds 20 --seeds 25 --lanes 8 25
     python benchmarks/bench_lanes.py --window run         # the vehicle rides on after the exit
+    python benchmarks/bench_lanes.py --band 0.011 0.5     # roads without the short waves
 
 The two forms measured as bounds in session 18 (every lane tracker a plain max; each
 lane's whole step in one loop) are in ``git show 4467f8d:benchmarks/lanes.py``
@@ -29,13 +30,15 @@ from _timing import best_of
 
 from vbi.config import PAPER_TMD_DEVICES, scenario_from_config
 from vbi.engine import lanes, run_batch, unrolled
+from vbi.road import ISO8608_BAND
 
 
-def batch(speeds, seeds: int, road: bool = True) -> list:
-    """The paper's case with TMDs at ``speeds`` for ``seeds`` class C seeds (seeds slowest)."""
+def batch(speeds, seeds: int, road: bool = True, band=ISO8608_BAND) -> list:
+    """The paper's case with TMDs at ``speeds`` for ``seeds`` class C seeds over ``band``
+    [cycle/m] (seeds slowest)."""
+    rough = {"kind": "iso8608", "class": "C", "band": [float(b) for b in band]}
     return [scenario_from_config({"vehicle": {"speed": float(v)},
-                                  "road": ({"kind": "iso8608", "class": "C", "seed": i}
-                                           if road else {"kind": "smooth"}),
+                                  "road": {**rough, "seed": i} if road else {"kind": "smooth"},
                                   "tmd": {"devices": PAPER_TMD_DEVICES}})
             for i in range(seeds) for v in speeds]
 
@@ -70,10 +73,12 @@ def main() -> None:
     parser.add_argument("--repeat", type=int, default=3)
     parser.add_argument("--window", choices=["crossing", "run"], default="crossing",
                         help="output.vehicle_window of the rough batch (the smooth one's too)")
+    parser.add_argument("--band", type=float, nargs=2, default=list(ISO8608_BAND),
+                        metavar=("LOWER", "UPPER"), help="the roads' band [cycle/m]")
     args = parser.parse_args()
     window = args.window
     speeds = np.linspace(20.0, 100.0, args.speeds)
-    rough_batch = batch(speeds, args.seeds)
+    rough_batch = batch(speeds, args.seeds, band=args.band)
     smooth = batch(np.linspace(20.0, 100.0, 50), 1, road=False)
     check(rough_batch[: 3 * args.speeds], max(args.lanes), window)
     check(rough_batch, max(args.lanes), window)
@@ -106,9 +111,9 @@ def main() -> None:
         for name, run in runs.items():
             times[name].append(best_of(run, 1) / size[name])
     base = min(times[smooth_row])
-    print(f"run_batch per scenario, paper's case with TMDs, class C, default band, "
-          f"{args.speeds} speeds x {args.seeds} seeds, output.vehicle_window={window}, "
-          f"interleaved, best of {args.repeat}:")
+    print(f"run_batch per scenario, paper's case with TMDs, class C, band "
+          f"{args.band[0]:g}..{args.band[1]:g} cycle/m, {args.speeds} speeds x {args.seeds} "
+          f"seeds, output.vehicle_window={window}, interleaved, best of {args.repeat}:")
     for name, values in times.items():
         print(f"  {name:32s} {min(values) * 1e3:8.3f} ms  {min(values) / base:6.2f}x smooth")
 

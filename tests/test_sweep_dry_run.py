@@ -9,11 +9,16 @@ bullet 6 and item 6; issue 15's leftover).
   values and store fingerprint as the list they replace) and a long range axis is
   checked at a sample of its values plus a vectorized whole-number check, which still
   refuses a bad end or a fractional mode count;
-- the compile notice is printed once per process, only when numba's cache is cold.
+- the compile notice is printed once per process, only when numba's cache is cold;
+- the estimate's sample times each scenario in the batch a task runs it in: a passive car
+  on a rough road with at least ``lanes.MIN_LANES`` seeds of its speed in its chunk among
+  those seeds (and a few more speeds of the chunk), as lanes; everything else alone; each
+  scenario carries its chunk's share of its road table's build, timed apart.
 """
 
 from __future__ import annotations
 
+import math
 import os
 import subprocess
 import sys
@@ -23,8 +28,10 @@ import pytest
 
 from vbi import compile_notice
 from vbi.cli.sweep import main
+from vbi.engine import lanes
+from vbi.sweep import estimate
 from vbi.sweep.axes import AxisValues, parse_values
-from vbi.sweep.estimate import store_bytes, workers_of
+from vbi.sweep.estimate import Estimate, sample_batches, store_bytes, table_share, workers_of
 from vbi.sweep.plan import build_plan, file_option_loader
 from vbi.sweep.store import _values_hash
 
@@ -141,3 +148,59 @@ def test_an_empty_numba_cache_is_seen_as_cold(tmp_path):
                           "kernel_cache_cold; print(kernel_cache_cold())"],
                          env=env, capture_output=True, text=True, timeout=120)
     assert out.stdout.strip() == "True", out.stderr
+
+
+def _monte_carlo(seeds: str = "range(0,40)", controller: str = "passive", chunk=None):
+    cfg = {"road": {"kind": "iso8608", "class": "C"},
+           "sweep": {"axes": {"vehicle": {"speed": "linspace(20,100,12)"},
+                              "road": {"seed": seeds}, "bridge": {"n_modes": [2]},
+                              "tmd": ["none"], "controller": [controller]}}}
+    if chunk is not None:
+        cfg["sweep"]["chunk_size"] = chunk
+    return build_plan(cfg, file_option_loader()).grid
+
+
+def test_a_monte_carlo_point_is_timed_among_its_chunks_seeds():
+    grid = _monte_carlo(chunk=160)  # 4 speeds x 40 seeds a chunk
+    k = grid.dims.index("seed")
+    assert grid.chunks[grid.dims.index("speed")] == 4 and grid.chunks[k] == 40
+    batches = sample_batches(grid)
+    points = estimate.sample_points(grid)
+    assert [b[0] for b in batches] == points  # each batch is its own point's first
+    for batch in batches:
+        region = estimate._region_of(grid, batch[0])
+        assert len(set(batch)) == len(batch) == 40 * estimate.LANE_ROWS
+        assert {b[k] for b in batch} == set(region[k])  # the chunk's seeds
+        for index in batch:
+            assert all(i in r for i, r in zip(index, region, strict=True))  # in the chunk
+            assert [i for d, i in enumerate(index) if d not in (0, k)] == \
+                [i for d, i in enumerate(batch[0]) if d not in (0, k)]
+
+
+@pytest.mark.parametrize("case", ["few seeds", "fuzzy"])
+def test_other_points_are_timed_alone(case):
+    few = str(lanes.MIN_LANES - 1)
+    grid = (_monte_carlo(seeds=f"range(0,{few})") if case == "few seeds"
+            else _monte_carlo(controller="fuzzy"))
+    assert [len(b) for b in sample_batches(grid)] == [1] * estimate.SAMPLE
+
+
+def test_a_scenarios_share_of_the_road_tables_is_its_chunks():
+    grid = _monte_carlo(chunk=160)
+    assert table_share(grid, (0, 0, 0, 0, 0)) == pytest.approx(40 / 160)
+    smooth = build_plan({"sweep": {"axes": {"vehicle": {"speed": "linspace(20,100,12)"}}}},
+                        file_option_loader()).grid
+    assert table_share(smooth, (0,) * len(smooth.dims)) == pytest.approx(
+        1 / math.prod(smooth.chunks))  # one road (smooth: it costs nothing)
+
+
+def test_the_sample_runs_the_lane_batches_whole(monkeypatch):
+    grid = _monte_carlo(chunk=160)
+    calls = []
+    monkeypatch.setattr("vbi.engine.run_batch", lambda batch, **kw: calls.append(len(batch)))
+    per, warmup, in_lanes = estimate.time_sample(grid)
+    size = 40 * estimate.LANE_ROWS
+    assert in_lanes == estimate.SAMPLE and calls == [size] * (estimate.SAMPLE + 1)  # + warm-up
+    assert per > 0  # the tables' builds, timed apart, though the engine did nothing here
+    line = Estimate(per, 1.0, 2, 0.5, 32, warmup, 10, in_lanes).lines()[0]
+    assert "timed on 32 random scenarios, 32 of them among their chunk's seeds as lanes" in line
