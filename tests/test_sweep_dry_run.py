@@ -29,6 +29,7 @@ import pytest
 from vbi import compile_notice
 from vbi.cli.sweep import main
 from vbi.engine import lanes
+from vbi.road import TABLE_CACHE
 from vbi.sweep import estimate
 from vbi.sweep.axes import AxisValues, parse_values
 from vbi.sweep.estimate import Estimate, sample_batches, store_bytes, table_share, workers_of
@@ -185,9 +186,18 @@ def test_other_points_are_timed_alone(case):
     assert [len(b) for b in sample_batches(grid)] == [1] * estimate.SAMPLE
 
 
-def test_a_scenarios_share_of_the_road_tables_is_its_chunks():
-    grid = _monte_carlo(chunk=160)
-    assert table_share(grid, (0, 0, 0, 0, 0)) == pytest.approx(40 / 160)
+def test_a_scenarios_share_of_the_road_tables_is_its_chunks_or_its_workers():
+    grid = _monte_carlo(chunk=160)  # 40 roads: each worker builds each once
+    assert table_share(grid, (0, 0, 0, 0, 0)) == pytest.approx(40 / 480)
+    assert table_share(grid, (0, 0, 0, 0, 0), workers=2) == pytest.approx(80 / 480)
+    assert table_share(grid, (0, 0, 0, 0, 0), workers=4) == pytest.approx(40 / 160)  # chunk's
+    many = _monte_carlo(seeds=f"range(0,{TABLE_CACHE + 1})", chunk=160)  # rebuilt per chunk
+    k, v = many.dims.index("seed"), many.dims.index("speed")
+    last = tuple(s - 1 for s in many.shape)  # the last chunk
+    seeds = (TABLE_CACHE + 1) % many.chunks[k] or many.chunks[k]
+    speeds = many.shape[v] % many.chunks[v] or many.chunks[v]
+    assert 2 * (TABLE_CACHE + 1) / many.size < 1 / speeds  # the per-chunk rule is the larger
+    assert table_share(many, last, workers=2) == pytest.approx(seeds / (seeds * speeds))
     smooth = build_plan({"sweep": {"axes": {"vehicle": {"speed": "linspace(20,100,12)"}}}},
                         file_option_loader()).grid
     assert table_share(smooth, (0,) * len(smooth.dims)) == pytest.approx(

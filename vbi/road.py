@@ -57,8 +57,11 @@ ROAD_PERIOD = 2048.0
 #: Table points per shortest wavelength 1 / n_upper (cubic Hermite with exact slopes:
 #: interpolation error below (pi/4)^4/384 = 0.1 % of the shortest component).
 POINTS_PER_WAVELENGTH = 8
-#: ISO 8608 tables kept per process (about 1 MB each with the default band).
-TABLE_CACHE = 64
+#: ISO 8608 tables kept per process (about 1 MB each with the default band, and as much
+#: again in the engine's pool of tables, vbi.engine.ride): room for the 100 seeds of a
+#: Monte Carlo sweep, so that a worker builds each road once however its chunks come
+#: (docs/roughness.md, Generation: 300 builds instead of 1,100-1,300 on 3 workers)
+TABLE_CACHE = 128
 
 ROAD_KINDS = ("smooth", "iso8608", "harmonic")
 ROAD_DEFAULTS: dict[str, dict[str, Any]] = {

@@ -305,8 +305,9 @@ class _TablePool:
         self.values, self.slopes = values, slopes
 
 
-#: the tables of this process (64 default-band roads before it keeps only a batch's)
-_TABLES = _TablePool(limit=64 * 65_536)
+#: the tables of this process (vbi.road.TABLE_CACHE default-band roads before it keeps
+#: only a batch's)
+_TABLES = _TablePool(limit=TABLE_CACHE * 65_536)
 
 
 def road_tables(roads: list) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

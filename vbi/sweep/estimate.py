@@ -8,17 +8,18 @@ a task would run among the seeds of its chunk as lanes (vbi.engine.lanes: a pass
 on a rough road, at least ``lanes.MIN_LANES`` seeds of its speed in the chunk) is timed
 in such a batch, its chunk's seeds at its point and at a few more of the chunk's speeds,
 and costs the batch's time over its size (:func:`sample_batches`); each sampled scenario
-carries its chunk's share of its road table's build, timed apart (:func:`table_share`).
-The kernels are loaded (or compiled, if their cache is cold) by a first batch of each
-kind, so that the sample times the integration only. A random sample is unbiased for the
-mean whatever the axes; its error is that of a mean of :data:`SAMPLE` values (a few tens
-of percent when the scenarios' costs spread widely), plus the tasks' overheads (store
-writes, scheduling), which it leaves out, and the unrolled fine grid that a task's 500
-or more passive rough scenarios run when they do not make lanes (vbi.engine.unrolled,
-about 1.8x faster than the sample's path, after a compile per layout). The store size is
-exact for the uncompressed data: the bytes of one scenario's variables (from the
-template of a one-point grid) times the grid's size, plus the coordinates; Zstd usually
-shrinks the peaks several fold.
+carries its share of its road table's build, timed apart (:func:`table_share`: once per
+chunk, or once per worker when the grid's roads fit a worker's cache). The kernels are
+loaded (or compiled, if their cache is cold) by a first batch of each kind, so that the
+sample times the integration only. A random sample is unbiased for the mean whatever the
+axes; its error is that of a mean of :data:`SAMPLE` values (a few tens of percent when
+the scenarios' costs spread widely), plus the tasks' overheads (store writes,
+scheduling), which it leaves out, and the unrolled fine grid that a task's 500 or more
+passive rough scenarios run when they do not make lanes (vbi.engine.unrolled, about 1.8x
+faster than the sample's path, after a compile per layout). The store size is exact for
+the uncompressed data: the bytes of one scenario's variables (from the template of a
+one-point grid) times the grid's size, plus the coordinates; Zstd usually shrinks the
+peaks several fold.
 """
 
 from __future__ import annotations
@@ -219,20 +220,27 @@ def _rows(point: tuple[int, ...], region: tuple[range, ...], k: int) -> list[tup
             for i in range(min(LANE_ROWS, len(r)))]
 
 
-def table_share(grid: Grid, point: tuple[int, ...]) -> float:
+def table_share(grid: Grid, point: tuple[int, ...], workers: int = 1) -> float:
     """The part of a road table's build that one scenario at ``point`` carries: a task
-    builds each road of its chunk once (the roads its ``road.*`` dims make), for all its
-    scenarios (a worker may keep some from an earlier chunk: an upper bound).
+    builds each road of its chunk (the roads its ``road.*`` dims make) once for all its
+    scenarios, and a worker keeps up to ``vbi.road.TABLE_CACHE`` roads, so a grid with no
+    more roads than that costs each worker one build a road at most.
 
     Parameters
     ----------
     grid : the planned grid
     point : the scenario's grid index
+    workers : the sweep's worker processes
     """
+    from vbi.road import TABLE_CACHE
+
+    road_dims = [d for d, a in enumerate(grid.axes) if a.path[0] == "road"]
     region = _region_of(grid, point)
-    roads = math.prod(len(r) for a, r in zip(grid.axes, region, strict=True)
-                      if a.path[0] == "road")
-    return roads / math.prod(len(r) for r in region)
+    per_chunk = math.prod(len(region[d]) for d in road_dims) / math.prod(map(len, region))
+    roads = math.prod(grid.shape[d] for d in road_dims)
+    if roads > TABLE_CACHE:
+        return per_chunk
+    return min(per_chunk, workers * roads / grid.size)
 
 
 def _place_roads(scenarios: list[Any], cost: dict[Any, float]) -> None:
@@ -248,7 +256,7 @@ def _place_roads(scenarios: list[Any], cost: dict[Any, float]) -> None:
     road_tables([s.road for s in scenarios])
 
 
-def time_sample(grid: Grid, n: int = SAMPLE) -> tuple[float, float, int]:
+def time_sample(grid: Grid, n: int = SAMPLE, workers: int = 1) -> tuple[float, float, int]:
     """(mean seconds a scenario, seconds to load the kernels, points timed as lanes) from
     ``n`` random scenarios, each in its batch (:func:`sample_batches`) and carrying its
     share (:func:`table_share`) of its road table's build, which is timed apart.
@@ -257,6 +265,7 @@ def time_sample(grid: Grid, n: int = SAMPLE) -> tuple[float, float, int]:
     ----------
     grid : the planned grid
     n : scenarios to draw
+    workers : the sweep's worker processes (:func:`table_share`)
     """
     from vbi.engine import run_batch
 
@@ -265,7 +274,7 @@ def time_sample(grid: Grid, n: int = SAMPLE) -> tuple[float, float, int]:
     shares = []
     for batch in sample_batches(grid, n):
         scenarios = [grid.scenario(index) for index in batch]
-        shares.append((scenarios[0].road, table_share(grid, batch[0])))
+        shares.append((scenarios[0].road, table_share(grid, batch[0], workers)))
         if len(batch) == 1:
             alone.setdefault(scenarios[0].structure(), []).append(scenarios[0])
         else:
@@ -305,7 +314,7 @@ def estimate(grid: Grid, cluster_cfg: Mapping[str, Any], n: int = SAMPLE) -> Est
     cluster_cfg : the checked ``cluster`` section (for the number of workers)
     n : scenarios to time
     """
-    per, warmup, in_lanes = time_sample(grid, n)
     workers = max(1, workers_of(cluster_cfg))
+    per, warmup, in_lanes = time_sample(grid, n, workers)
     cpu = per * grid.size
     return Estimate(per, cpu, workers, cpu / workers, n, warmup, store_bytes(grid), in_lanes)
