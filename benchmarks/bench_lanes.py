@@ -3,7 +3,8 @@
 A Monte Carlo batch (``--speeds`` speeds x ``--seeds`` seeds of class C, the paper's car
 and bridge with its TMDs, the default band or ``--band``, ``output.vehicle_window`` from
 ``--window``) through ``run_batch``: the lanes at several lane counts (``lanes.MAX_LANES``), and the scalar
-``rough.superpose`` (generic and unrolled, with ``lanes.MIN_LANES`` out of reach), against
+``rough.superpose`` (generic and unrolled, with ``lanes.MIN_LANES`` and
+``lanes.MIN_LANES_GENERIC`` out of reach), against
 the smooth scenario of 50 speeds with the same window, interleaved in one run, best of N. First it
 checks that the lanes' outputs are ``array_equal`` to the scalar path's.
 
@@ -47,6 +48,7 @@ def scalar(generic: bool):
     """rough.superpose instead of the lanes (``generic``: not the unrolled one either)."""
     stack = contextlib.ExitStack()
     stack.enter_context(mock.patch.object(lanes, "MIN_LANES", 10**9))
+    stack.enter_context(mock.patch.object(lanes, "MIN_LANES_GENERIC", 10**9))
     if generic:
         stack.enter_context(mock.patch.object(unrolled, "BATCH", 10**9))
     return stack
@@ -56,7 +58,8 @@ def check(scenarios, most: int, window: str) -> None:
     """The lanes' outputs array_equal to the generic scalar path's."""
     with scalar(True):
         ref = run_batch(scenarios, vehicle_window=window)
-    with mock.patch.object(lanes, "MAX_LANES", most), mock.patch.object(lanes, "MIN_LANES", 1):
+    with mock.patch.object(lanes, "MAX_LANES", most), mock.patch.object(lanes, "MIN_LANES", 1), \
+            mock.patch.object(lanes, "MIN_LANES_GENERIC", 1):
         new = run_batch(scenarios, vehicle_window=window)
     for name in ref.peaks:
         assert np.array_equal(ref.peaks[name], new.peaks[name], equal_nan=True), name
@@ -99,7 +102,8 @@ def main() -> None:
     for most in args.lanes:
         def with_lanes(most=most):
             with mock.patch.object(lanes, "MAX_LANES", most), \
-                    mock.patch.object(lanes, "MIN_LANES", 1):
+                    mock.patch.object(lanes, "MIN_LANES", 1), \
+                    mock.patch.object(lanes, "MIN_LANES_GENERIC", 1):
                 run_batch(rough_batch, vehicle_window=window)
         runs[f"rough, lanes of {most}"] = with_lanes
     size = {name: len(rough_batch) for name in runs}

@@ -176,7 +176,8 @@ def engine_ratio(quick: bool, n_modes: int = 2, vehicle: str = "quarter_car",
         monte_carlo, vehicle_window="crossing")
 
     def monte_carlo_scalar():  # the same on the scalar path (unrolled), not as lanes
-        with mock.patch.object(lanes, "MIN_LANES", 10**9):
+        with mock.patch.object(lanes, "MIN_LANES", 10**9), \
+                mock.patch.object(lanes, "MIN_LANES_GENERIC", 10**9):
             run_batch(monte_carlo, vehicle_window="crossing")
 
     runs[f"C, 2.83, {MC_SPEEDS} x {MC_SEEDS}, crossing, scalar"] = monte_carlo_scalar
@@ -184,6 +185,7 @@ def engine_ratio(quick: bool, n_modes: int = 2, vehicle: str = "quarter_car",
     def monte_carlo_fixed():  # the same without its fine grid: its part before any sample
         with mock.patch.object(rough, "superpose", lambda *args: None), \
                 mock.patch.object(lanes, "MIN_LANES", 10**9), \
+                mock.patch.object(lanes, "MIN_LANES_GENERIC", 10**9), \
                 mock.patch.object(unrolled, "BATCH", 10**9):  # the generic path, mocked
             run_batch(monte_carlo, vehicle_window="crossing")
 

@@ -6,7 +6,8 @@ rough.superpose under both ``output.vehicle_window`` settings for the paper's ca
 TMDs on class C and a half car on two axles with three modes and two output points (with
 and without a free phase), groups split into parts and groups of different sizes, and roads whose lanes sit
 at different table cells (both cars); a seed run alone equals the same seed among 20 at its speed; the
-dispatch: lanes only with enough seeds a speed.
+dispatch: lanes only with enough seeds a speed, fewer against the generic scalar path than
+against the unrolled one.
 """
 
 from __future__ import annotations
@@ -38,6 +39,7 @@ def scenarios(speeds, seeds, **extra):
 def scalar(batch, points=(0.5,), window=CROSSING):
     """rough.superpose, generic (no lanes, no unrolled module)."""
     with mock.patch.object(lanes, "MIN_LANES", 10**9), \
+            mock.patch.object(lanes, "MIN_LANES_GENERIC", 10**9), \
             mock.patch.object(unrolled, "BATCH", 10**9):
         return run_batch(batch, points=points, vehicle_window=window)
 
@@ -45,6 +47,7 @@ def scalar(batch, points=(0.5,), window=CROSSING):
 def as_lanes(batch, points=(0.5,), most=None, window=CROSSING):
     """The lanes, with any group size."""
     with mock.patch.object(lanes, "MIN_LANES", 1), \
+            mock.patch.object(lanes, "MIN_LANES_GENERIC", 1), \
             mock.patch.object(lanes, "MAX_LANES", most or lanes.MAX_LANES), \
             mock.patch.object(unrolled, "BATCH", 10**9), \
             mock.patch.object(rough, "superpose", side_effect=AssertionError("scalar path")):
@@ -114,7 +117,7 @@ def test_lanes_at_different_table_cells(extra):
 def test_a_seed_alone_equals_the_seed_among_its_speeds_seeds():
     batch = scenarios([45.0], range(20))
     with mock.patch.object(unrolled, "BATCH", 10**9):
-        many = run_batch(batch, vehicle_window=CROSSING)  # 20 seeds: MIN_LANES is 16
+        many = run_batch(batch, vehicle_window=CROSSING)  # 20 seeds: the lanes
         one = run_batch(batch[7:8], vehicle_window=CROSSING)
     for name in many.peaks:
         assert np.array_equal(many.peaks[name][7:8], one.peaks[name], equal_nan=True), name
@@ -129,3 +132,26 @@ def test_the_dispatch(window, seeds, taken):
     with mock.patch.object(lanes, "superpose") as run:
         assert lanes.run(args) is taken
     assert run.called is taken
+
+
+@pytest.mark.parametrize(("batch_at", "seeds", "path"), [
+    (10**9, lanes.MIN_LANES_GENERIC, "lanes"), (10**9, lanes.MIN_LANES_GENERIC - 1, "generic"),
+    (1, lanes.MIN_LANES - 1, "unrolled"), (1, lanes.MIN_LANES, "lanes")])
+def test_run_rough_needs_fewer_seeds_for_the_lanes_against_the_generic_path(batch_at, seeds,
+                                                                           path):
+    """Below unrolled.BATCH (or for a layout too large for it) the lanes are taken from
+    MIN_LANES_GENERIC seeds a speed; against the unrolled path from MIN_LANES."""
+    batch = scenarios([50.0, 70.0], range(seeds))
+    taken = []
+
+    def record(name):
+        return lambda *args: taken.append(name)
+
+    generated = mock.Mock(superpose=record("unrolled"))
+    with mock.patch.object(unrolled, "BATCH", batch_at), \
+            mock.patch.object(unrolled, "fits", return_value=True), \
+            mock.patch.object(unrolled, "module_for", return_value=generated), \
+            mock.patch.object(lanes, "superpose", record("lanes")), \
+            mock.patch.object(rough, "superpose", record("generic")):
+        rough.run_rough(batch, vehicle_window=CROSSING)
+    assert taken == [path]

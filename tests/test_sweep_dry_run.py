@@ -11,7 +11,8 @@ bullet 6 and item 6; issue 15's leftover).
   refuses a bad end or a fractional mode count;
 - the compile notice is printed once per process, only when numba's cache is cold;
 - the estimate's sample times each scenario in the batch a task runs it in: a passive car
-  on a rough road with at least ``lanes.MIN_LANES`` seeds of its speed in its chunk among
+  on a rough road with at least ``lanes.MIN_LANES`` seeds of its speed in its chunk
+  (``lanes.MIN_LANES_GENERIC`` in a chunk too small for the unrolled fine grid) among
   those seeds (and a few more speeds of the chunk), as lanes; everything else alone; each
   scenario carries its chunk's share of its road table's build, timed apart.
 """
@@ -28,7 +29,7 @@ import pytest
 
 from vbi import compile_notice
 from vbi.cli.sweep import main
-from vbi.engine import lanes
+from vbi.engine import lanes, unrolled
 from vbi.road import TABLE_CACHE
 from vbi.sweep import estimate
 from vbi.sweep.axes import AxisValues, parse_values
@@ -151,9 +152,10 @@ def test_an_empty_numba_cache_is_seen_as_cold(tmp_path):
     assert out.stdout.strip() == "True", out.stderr
 
 
-def _monte_carlo(seeds: str = "range(0,40)", controller: str = "passive", chunk=None):
+def _monte_carlo(seeds: str = "range(0,40)", controller: str = "passive", chunk=None,
+                 speeds: int = 12):
     cfg = {"road": {"kind": "iso8608", "class": "C"},
-           "sweep": {"axes": {"vehicle": {"speed": "linspace(20,100,12)"},
+           "sweep": {"axes": {"vehicle": {"speed": f"linspace(20,100,{speeds})"},
                               "road": {"seed": seeds}, "bridge": {"n_modes": [2]},
                               "tmd": ["none"], "controller": [controller]}}}
     if chunk is not None:
@@ -178,12 +180,23 @@ def test_a_monte_carlo_point_is_timed_among_its_chunks_seeds():
                 [i for d, i in enumerate(batch[0]) if d not in (0, k)]
 
 
-@pytest.mark.parametrize("case", ["few seeds", "fuzzy"])
+@pytest.mark.parametrize("case", ["few seeds", "few seeds, large chunks", "fuzzy"])
 def test_other_points_are_timed_alone(case):
-    few = str(lanes.MIN_LANES - 1)
-    grid = (_monte_carlo(seeds=f"range(0,{few})") if case == "few seeds"
-            else _monte_carlo(controller="fuzzy"))
+    if case == "few seeds":  # chunks smaller than unrolled.BATCH: the generic path's rule
+        grid = _monte_carlo(seeds=f"range(0,{lanes.MIN_LANES_GENERIC - 1})")
+    elif case == "few seeds, large chunks":  # the unrolled path's rule
+        grid = _monte_carlo(seeds=f"range(0,{lanes.MIN_LANES - 1})", chunk=10**4, speeds=60)
+        assert math.prod(grid.chunks) >= unrolled.BATCH
+    else:
+        grid = _monte_carlo(controller="fuzzy")
     assert [len(b) for b in sample_batches(grid)] == [1] * estimate.SAMPLE
+
+
+def test_a_small_chunks_seeds_make_lanes_from_fewer():
+    grid = _monte_carlo(seeds=f"range(0,{lanes.MIN_LANES_GENERIC})")
+    assert math.prod(grid.chunks) < unrolled.BATCH
+    assert {len(b) for b in sample_batches(grid)} == {
+        lanes.MIN_LANES_GENERIC * min(estimate.LANE_ROWS, grid.chunks[0])}
 
 
 def test_a_scenarios_share_of_the_road_tables_is_its_chunks_or_its_workers():

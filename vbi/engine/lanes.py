@@ -11,8 +11,10 @@ order, complex coordinates held as real and imaginary arrays with numba's own pr
 a seed's peaks do not depend on which path or which chunk ran it.
 
 :func:`vbi.engine.rough.run_rough` takes this path when every group of scenarios that can
-share lanes (:func:`plan`) has at least :data:`MIN_LANES` members; with one or a few seeds
-a speed a lane is slower than a scenario of the scalar path (docs/roughness.md, Cost).
+share lanes (:func:`plan`) has at least :data:`MIN_LANES` members, or
+:data:`MIN_LANES_GENERIC` when the batch would otherwise run the generic scalar path; with
+one or a few seeds a speed a lane is slower than a scenario of the scalar path
+(docs/roughness.md, Cost).
 After the last exit each lane's deck runs alone, as in rough.superpose
 (``rough._free_deck``), and under the run's window (``output.vehicle_window=run``) the
 lanes' vehicles ride the road on (:func:`_free_ride`, rough._free_phase's ride).
@@ -30,10 +32,17 @@ from vbi.engine import rough
 from vbi.engine.kernel import _copy_row, _hermite_at
 from vbi.engine.moving_force import linear_hold
 
-#: the fewest scenarios a lane group may hold for a batch to take this path: 16 lanes read
-#: 3.5x-3.7x a smooth scenario, 64 lanes 2.6x-2.9x, the unrolled scalar path 3.7x-4.3x and
-#: the generic one 6.8x-8.4x, one lane 24.6x (benchmarks/bench_lanes.py)
+#: the fewest scenarios a lane group may hold for a batch to take this path instead of the
+#: unrolled scalar one (vbi.engine.unrolled): 16 lanes read 3.4x-3.7x a smooth scenario,
+#: 64 lanes 2.6x-2.9x, the unrolled path 3.7x-4.3x, one lane 24.6x
+#: (benchmarks/bench_lanes.py)
 MIN_LANES = 16
+#: the same instead of the generic scalar path (a batch too small for the unrolled one, or
+#: a layout too large for it): groups of 8 seeds read 5.5x a smooth scenario against the
+#: generic path's 8.6x in the same run, of 6 seeds 7.4x against 9.3x, of 4 seeds 8.9x
+#: against 9.7x (bench_lanes.py --seeds 8 --lanes 8, --seeds 12 --lanes 6, --seeds 4
+#: --lanes 4; 2026-12-24)
+MIN_LANES_GENERIC = 8
 #: the most lanes stepped together (a larger group is split into near-equal parts)
 MAX_LANES = 64
 

@@ -94,11 +94,13 @@ def run_rough(scenarios: Sequence[Scenario], points: Sequence[float] = (0.5,),
     if prepared is None:
         return None
     asm, out, args = prepared
-    if lanes.run(args):  # many seeds a speed: bit-identical, faster
+    key = unrolled.key_of(args) if len(scenarios) >= unrolled.BATCH else None
+    takes_unrolled = key is not None and unrolled.fits(key)
+    # many seeds a speed: bit-identical, faster (fewer needed against the generic path)
+    if lanes.run(args, lanes.MIN_LANES if takes_unrolled else lanes.MIN_LANES_GENERIC):
         return kernel_result(scenarios, asm, out, points, False, vehicle_window)
     run = superpose
-    key = unrolled.key_of(args) if len(scenarios) >= unrolled.BATCH else None
-    if key is not None and unrolled.fits(key):  # bit-identical, faster, a compile per layout
+    if takes_unrolled:  # bit-identical, faster, a compile per layout
         try:
             run = unrolled.module_for(key).superpose
         except OSError as error:  # no writable cache directory: the generic path

@@ -5,8 +5,9 @@ scenarios drawn uniformly at random from the grid (a fixed seed) are integrated 
 driver, grouped by structure as the tasks group them; their mean CPU time per scenario
 times the grid's size, divided by the workers, is the estimate. A sampled scenario that
 a task would run among the seeds of its chunk as lanes (vbi.engine.lanes: a passive car
-on a rough road, at least ``lanes.MIN_LANES`` seeds of its speed in the chunk) is timed
-in such a batch, its chunk's seeds at its point and at a few more of the chunk's speeds,
+on a rough road, at least ``lanes.MIN_LANES`` seeds of its speed in the chunk, or
+``lanes.MIN_LANES_GENERIC`` in a chunk too small for the unrolled fine grid) is timed in
+such a batch, its chunk's seeds at its point and at a few more of the chunk's speeds,
 and costs the batch's time over its size (:func:`sample_batches`); each sampled scenario
 carries its share of its road table's build, timed apart (:func:`table_share`: once per
 chunk, or once per worker when the grid's roads fit a worker's cache). The kernels are
@@ -171,7 +172,8 @@ def _region_of(grid: Grid, point: tuple[int, ...]) -> tuple[range, ...]:
 def sample_batches(grid: Grid, n: int = SAMPLE, seed: int = 0) -> list[list[tuple[int, ...]]]:
     """The sample's points (:func:`sample_points`), each in the batch it is timed in: alone,
     or, when a task would run it as a lane (a passive car on a rough road with at least
-    ``lanes.MIN_LANES`` seeds of its point in its chunk), with those seeds at its point and
+    ``lanes.MIN_LANES`` seeds of its point in its chunk, ``lanes.MIN_LANES_GENERIC`` in a
+    chunk smaller than ``unrolled.BATCH``), with those seeds at its point and
     at up to :data:`LANE_ROWS` - 1 next points of its chunk (wrapping) along the chunk's
     first other dim wider than one, its own point first (a task's batch holds many such
     rows, which share its fixed costs).
@@ -182,7 +184,7 @@ def sample_batches(grid: Grid, n: int = SAMPLE, seed: int = 0) -> list[list[tupl
     n : how many points
     seed : of numpy's default generator
     """
-    from vbi.engine import lanes
+    from vbi.engine import lanes, unrolled
     from vbi.engine.rough import superposable
 
     dims = [k for k, a in enumerate(grid.axes) if a.path == ("road", "seed")]
@@ -192,7 +194,9 @@ def sample_batches(grid: Grid, n: int = SAMPLE, seed: int = 0) -> list[list[tupl
         if dims and not grid.histories:
             k = dims[0]
             region = _region_of(grid, point)
-            if len(region[k]) >= lanes.MIN_LANES and superposable(grid.scenario(point)):
+            fewest = (lanes.MIN_LANES if math.prod(map(len, region)) >= unrolled.BATCH
+                      else lanes.MIN_LANES_GENERIC)  # as rough.run_rough chooses
+            if len(region[k]) >= fewest and superposable(grid.scenario(point)):
                 batch = [(*row[:k], j, *row[k + 1:]) for row in _rows(point, region, k)
                          for j in region[k]]
                 batch.remove(point)
