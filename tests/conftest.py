@@ -16,7 +16,8 @@ the first worker to reach it (the workers take them in different orders); the ot
 waits and loads it from numba's cache, and no test starts before all are cached. The
 rough-road warm-up runs with the RK4 kernel replaced by a no-op (its peaks are NaN, only
 the compile matters), so that the superposition compiles while the other worker compiles
-the kernel, instead of after it.
+the kernel, instead of after it; so do the seeds as lanes (8 seeds of the same road
+kind at one speed).
 """
 
 from __future__ import annotations
@@ -31,7 +32,7 @@ from unittest import mock
 import pytest
 
 #: one tiny run per compiled kernel: the RK4 kernel, the rough-road superposition, the
-#: moving-force trains
+#: moving-force trains (and the seeds as lanes, below)
 WARM_UPS = {
     "kernel": {"bridge": {"length": 10.0}, "solver": {"free_vibration": 0.1}},
     "rough": {"bridge": {"length": 10.0}, "controller": {"kind": "passive"},
@@ -40,6 +41,9 @@ WARM_UPS = {
     "force_train": {"bridge": {"length": 10.0}, "vehicle": {"model": "moving_force"},
                     "solver": {"free_vibration": 0.1}},
 }
+#: the rough warm-up's road at 8 seeds of one speed: the seeds as lanes (vbi.engine.lanes),
+#: which any rough test with as many seeds a speed runs
+LANE_SEEDS = 8
 
 
 @contextlib.contextmanager
@@ -68,18 +72,23 @@ def _compiled_kernels():
     from vbi.config import scenario_from_config
     from vbi.engine import kernel, run_batch
 
-    # the two slowest compiles (kernel, then rough) go first on different workers
-    names = ["kernel", "rough", "force_train"]
+    # the slowest compile (kernel) on one worker, the next three (rough, lanes, force
+    # trains) on the other
+    names = ["kernel", "rough", "lanes", "force_train"]
     if worker[2:].isdigit() and int(worker[2:]) % 2:
-        names = ["rough", "force_train", "kernel"]
+        names = ["rough", "lanes", "force_train", "kernel"]
     # one set of locks per checkout (each has its own numba cache next to its package)
     checkout = hashlib.sha1(str(Path(vbi.__file__).resolve().parent).encode()).hexdigest()[:12]
     where = Path(tempfile.gettempdir())
     for name in names:
+        rough = WARM_UPS["rough"]
+        batch = ([scenario_from_config({**rough, "road": {**rough["road"], "seed": seed}})
+                  for seed in range(LANE_SEEDS)] if name == "lanes"
+                 else [scenario_from_config(WARM_UPS[name])])
         skip_kernel = (mock.patch.object(kernel, "integrate_batch", lambda *args: None)
-                       if name == "rough" else contextlib.nullcontext())
+                       if name in ("rough", "lanes") else contextlib.nullcontext())
         with _held(where / f"vbi-tests-compile-{checkout}-{name}.lock"), skip_kernel:
-            run_batch([scenario_from_config(WARM_UPS[name])])
+            run_batch(batch)
 
 
 #: the files that take longest (a fresh clone's run, 2026-12-23: 30-210 s each), run first:
