@@ -43,6 +43,18 @@ MIN_LANES = 16
 #: against 9.7x (bench_lanes.py --seeds 8 --lanes 8, --seeds 12 --lanes 6, --seeds 4
 #: --lanes 4; 2026-12-24)
 MIN_LANES_GENERIC = 8
+
+
+def fewest_lanes(against_unrolled: bool) -> int:
+    """The fewest scenarios a lane group may hold for a batch to take the lanes:
+    :data:`MIN_LANES` when the batch would otherwise run the unrolled scalar path,
+    :data:`MIN_LANES_GENERIC` when it would run the generic one.
+
+    Parameters
+    ----------
+    against_unrolled : whether the scalar path would be the unrolled one
+    """
+    return MIN_LANES if against_unrolled else MIN_LANES_GENERIC
 #: the most lanes stepped together (a larger group is split into near-equal parts)
 MAX_LANES = 64
 

@@ -97,7 +97,7 @@ def run_rough(scenarios: Sequence[Scenario], points: Sequence[float] = (0.5,),
     key = unrolled.key_of(args) if len(scenarios) >= unrolled.BATCH else None
     takes_unrolled = key is not None and unrolled.fits(key)
     # many seeds a speed: bit-identical, faster (fewer needed against the generic path)
-    if lanes.run(args, lanes.MIN_LANES if takes_unrolled else lanes.MIN_LANES_GENERIC):
+    if lanes.run(args, lanes.fewest_lanes(takes_unrolled)):
         return kernel_result(scenarios, asm, out, points, False, vehicle_window)
     run = superpose
     if takes_unrolled:  # bit-identical, faster, a compile per layout

@@ -194,8 +194,7 @@ def sample_batches(grid: Grid, n: int = SAMPLE, seed: int = 0) -> list[list[tupl
         if dims and not grid.histories:
             k = dims[0]
             region = _region_of(grid, point)
-            fewest = (lanes.MIN_LANES if math.prod(map(len, region)) >= unrolled.BATCH
-                      else lanes.MIN_LANES_GENERIC)  # as rough.run_rough chooses
+            fewest = lanes.fewest_lanes(math.prod(map(len, region)) >= unrolled.BATCH)
             if len(region[k]) >= fewest and superposable(grid.scenario(point)):
                 batch = [(*row[:k], j, *row[k + 1:]) for row in _rows(point, region, k)
                          for j in region[k]]
