@@ -10,12 +10,17 @@ changes no number (issue 10).
   interleaved, builds each road's table once, not once per scenario;
 - the superposition's smooth runs: the seeds of a speed share one (the kernel integrates
   3 smooth runs for 3 speeds x 4 seeds), and every peak, rms and final state of the batch
-  is bit-identical to the scenario run alone.
+  is bit-identical to the scenario run alone;
+- the superposition's kernel inputs: it assembles each distinct smooth scenario once (3 for
+  3 speeds x 4 seeds), and the batch's arrays it derives from them
+  (vbi.engine.assemble.Assembled.take) are those assemble builds from every scenario,
+  value, dtype, contiguity and writability, for the half car at three output points.
 """
 
 from __future__ import annotations
 
 import math
+from dataclasses import fields, replace
 from pathlib import Path
 from unittest import mock
 
@@ -25,6 +30,7 @@ import yaml
 import vbi
 from vbi.config import scenario_from_config
 from vbi.engine import kernel, ride, rough, run_batch
+from vbi.engine.assemble import assemble
 from vbi.road import ISO8608, TABLE_CACHE, Harmonic, Smooth
 
 #: the shipped two-axle half car (VBI-2D's "Vehicle 2": 4 dofs, wheels 4 m apart)
@@ -53,7 +59,7 @@ def test_stationary_starts_are_shared_and_bit_identical():
     real = ride._stationary_sums
 
     def counted(*args):
-        calls.append(args[7].shape[0])
+        calls.append(args[8].shape[0])  # the roads of the call
         return real(*args)
 
     with mock.patch.object(ride, "_stationary_sums", counted):
@@ -112,3 +118,45 @@ def test_the_seeds_of_a_speed_share_one_smooth_run():
             np.testing.assert_array_equal(np.asarray(values)[b], np.asarray(alone.peaks[name])[0],
                                           err_msg=name)
         np.testing.assert_array_equal(together.final_state[b], alone.final_state[0])
+
+
+def _assert_same(a, b, where: str) -> None:
+    """a and b hold equal arrays (value, dtype, C-contiguity, writability) field by field."""
+    if isinstance(a, np.ndarray):
+        assert (a.dtype, a.shape) == (b.dtype, b.shape), where
+        assert (a.flags.c_contiguous, a.flags.writeable) == (b.flags.c_contiguous,
+                                                             b.flags.writeable), where
+        np.testing.assert_array_equal(a, b, err_msg=where)
+    elif isinstance(a, dict):
+        assert a.keys() == b.keys(), where
+        for key in a:
+            _assert_same(a[key], b[key], f"{where}[{key}]")
+    elif hasattr(a, "_fields"):
+        for name in a._fields:
+            _assert_same(getattr(a, name), getattr(b, name), f"{where}.{name}")
+    else:
+        assert a == b, where
+
+
+def test_the_superposition_assembles_each_smooth_run_once():
+    batch = [scenario_from_config({"vehicle": {**HALF_CAR, "speed": v},
+                                   "road": {"kind": "iso8608", "class": "C", "seed": s,
+                                            "band": [0.011, 1.0]}})
+             for s in range(4) for v in (25.0, 40.0, 70.0)]
+    sizes = []
+
+    def counted(scenarios, points):
+        sizes.append(len(scenarios))
+        return assemble(scenarios, points)
+
+    with mock.patch.object(rough, "assemble", counted):
+        rough.superpose_inputs(batch, (0.25, 0.5, 0.75))
+    assert sizes == [3]
+    smooth = [replace(scenario, road=Smooth()) for scenario in batch]
+    every = assemble(smooth, (0.25, 0.5, 0.75))
+    taken = assemble(smooth[:3], (0.25, 0.5, 0.75)).take(np.arange(len(batch)) % 3)
+    for name in ("deck", "car", "control", "columns"):
+        _assert_same(getattr(every, name), getattr(taken, name), name)
+    for name in (field.name for field in fields(every.steps)):
+        _assert_same(getattr(every.steps, name), getattr(taken.steps, name), f"steps.{name}")
+    assert (every.layout, every.mid) == (taken.layout, taken.mid)

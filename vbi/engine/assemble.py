@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, fields, replace
 
 import numpy as np
 
@@ -380,6 +380,27 @@ class Assembled:
                **{k: v for k, v in self.car._asdict().items() if k not in shared}}
         out["phi_mid"] = self.deck.phi_pts[:, self.mid]
         return out
+
+    def take(self, rows: np.ndarray) -> Assembled:
+        """The batch of this batch's scenarios ``rows`` (B',), repeats allowed: each
+        per-scenario array indexed, the shared ones (:attr:`arrays`) kept; what
+        :func:`assemble` builds from those scenarios, since each scenario's arrays are its
+        own (a batch of many seeds a speed assembles its distinct smooth runs once).
+
+        Parameters
+        ----------
+        rows : int indices into this batch
+        """
+        shared = ("susp_axle", "lower_is_contact", "body_dofs", "road_values", "road_slopes")
+        car = {k: v[rows] for k, v in self.car._asdict().items() if k not in shared}
+        columns = {k: v if k in shared or k in ("n", "convective") else v[rows]
+                   for k, v in self.columns.items()}
+        return replace(self, deck=kernel.Deck(*(a[rows] for a in self.deck)),
+                       car=self.car._replace(**car),
+                       control=self.control._replace(params=self.control.params[rows]),
+                       steps=Steps(**{f.name: getattr(self.steps, f.name)[rows]
+                                      for f in fields(Steps)}),
+                       columns=columns)
 
 
 def output_points(points: Sequence[float]) -> tuple[np.ndarray, int]:

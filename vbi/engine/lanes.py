@@ -788,19 +788,29 @@ def plan(args, most: int | None = None) -> tuple[np.ndarray, np.ndarray]:
     """
     most = MAX_LANES if most is None else most
     deck, car, coarse, fine, ride, roads, modes = args[1], args[2], *args[4:9]
-    keys: dict[tuple, list[int]] = {}
-    for b in range(fine.h.shape[0]):
-        # everything the lanes read from their group's first scenario
-        key = (car.speed[b], fine.h[b], fine.to_exit[b], fine.n_total[b], fine.h_free[b],
-               fine.dt_free[b], coarse.row[b], coarse.n_on[b], modes.index[b],
-               roads.rows[b, 2], roads.rows[b, 5], deck.beta[b], deck.phi_pts[b].tobytes(),
-               deck.phi_t[b].tobytes(), *(getattr(ride, name)[b].tobytes() for name in (
-                   "transition", "hold", "a", "b_disp", "b_rate", "transition_free", "hold_free")),
-               *(getattr(car, name)[b].tobytes() for name in (
-                   "offset", "kc", "cc", "contact", "upper", "lower")))
-        keys.setdefault(key, []).append(b)
+    nb = fine.h.shape[0]
+    if nb == 0:
+        return np.zeros(0, dtype=np.int64), np.zeros(1, dtype=np.int64)
+    # everything the lanes read from their group's first scenario, a row per scenario
+    # (the integers exact as floats); the rows' bytes compared, groups by first member
+    fields = [car.speed, fine.h, fine.to_exit, fine.n_total, fine.h_free, fine.dt_free,
+              coarse.row, coarse.n_on, modes.index, roads.rows[:, 2], roads.rows[:, 5],
+              deck.beta, deck.phi_pts, deck.phi_t,
+              *(getattr(ride, name) for name in ("transition", "hold", "a", "b_disp", "b_rate",
+                                                 "transition_free", "hold_free")),
+              *(getattr(car, name) for name in ("offset", "kc", "cc", "contact", "upper",
+                                                "lower"))]
+    key = np.ascontiguousarray(np.concatenate(
+        [np.asarray(f, dtype=float).reshape(nb, -1) for f in fields], axis=1))
+    rows = key.view(np.dtype((np.void, key.dtype.itemsize * key.shape[1]))).ravel()
+    _, first, which = np.unique(rows, return_index=True, return_inverse=True)
+    rank = np.empty_like(first)
+    rank[np.argsort(first)] = np.arange(first.size)  # groups in order of their first member
+    group = rank[which.ravel()]
+    by_group = np.argsort(group, kind="stable")  # members in batch order
     order, starts = [], [0]
-    for members in keys.values():
+    for members in np.split(by_group, np.cumsum(np.bincount(group))[:-1]):
+        members = members.tolist()
         parts = -(-len(members) // most)
         size = -(-len(members) // parts)
         for lo in range(0, len(members), size):

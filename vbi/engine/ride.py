@@ -335,6 +335,8 @@ def road_tables(roads: list) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 #: the vehicle's ride system and its eigenbasis by its matrices: a sweep shares a vehicle
 _EIGEN: dict[bytes, tuple] = {}
 _EIGEN_CACHE = 1024
+#: the same by the matrices object (id, with the object): no key to build per scenario
+_EIGEN_OF: dict[int, tuple] = {}
 
 
 def ride_eigen(matrices: VehicleMatrices) -> tuple[RideSystem, np.ndarray, np.ndarray,
@@ -346,6 +348,9 @@ def ride_eigen(matrices: VehicleMatrices) -> tuple[RideSystem, np.ndarray, np.nd
     ----------
     matrices : the vehicle's linear form (vbi.vehicle.VehicleMatrices)
     """
+    alive = _EIGEN_OF.get(id(matrices))
+    if alive is not None and alive[0] is matrices:  # a sweep's vehicles share one object
+        return alive[1]
     parts = (matrices.mass, matrices.stiffness, matrices.damping, matrices.contact_stiffness,
              matrices.contact_damping, matrices.contact)
     key = repr([a.shape for a in parts]).encode() + b"".join(
@@ -359,6 +364,9 @@ def ride_eigen(matrices: VehicleMatrices) -> tuple[RideSystem, np.ndarray, np.nd
         if len(_EIGEN) >= _EIGEN_CACHE:
             _EIGEN.clear()
         _EIGEN[key] = hit
+    if len(_EIGEN_OF) >= _EIGEN_CACHE:
+        _EIGEN_OF.clear()
+    _EIGEN_OF[id(matrices)] = (matrices, hit)  # the object kept: its id is not reused
     return hit
 
 
@@ -407,32 +415,45 @@ def stationary_states(matrices: Sequence[VehicleMatrices], offsets: Sequence[np.
     if d == 0:
         return out
     components: dict = {}
+    # each distinct road's components once, stacked per wavenumber grid (a row per road):
+    # the groups read their seeds' rows there instead of each copying them
+    row_of: dict = {}
+    by_grid: dict = {}
     # by id(matrices), alive in the caller's list: one lookup per vehicle, not per scenario
     eigen: dict[int, tuple] = {}
     groups: dict[tuple, list[int]] = {}
     for b, road in enumerate(roads):
         if road not in components:
             components[road] = _complex_components(road)
+            n, u, even = components[road]
+            if n.size:
+                rows = by_grid.setdefault(_grid_key(n, even), [])
+                row_of[road] = len(rows)
+                rows.append(u)
         n, _, even = components[road]
         if n.size == 0:
             continue
         if id(matrices[b]) not in eigen:
             eigen[id(matrices[b])] = ride_eigen(matrices[b])
-        grid = (n.size, float(n[0]), float(n[-1])) if even else n.tobytes()
         key = (id(eigen[id(matrices[b])][0]), np.asarray(offsets[b], dtype=float).tobytes(),
-               float(speeds[b]), float(x_first[b]), grid)
+               float(speeds[b]), float(x_first[b]), _grid_key(n, even))
         groups.setdefault(key, []).append(b)
-    for members in groups.values():  # one group's responses alive at a time
+    stacked = {grid: np.array(rows) for grid, rows in by_grid.items()}
+    for key, members in groups.items():  # one group's responses alive at a time
         first = members[0]
         _, lam, vec, w_disp, w_rate = eigen[id(matrices[first])]
         n, _, even = components[roads[first]]
         x_axles = float(x_first[first]) - np.asarray(offsets[first], dtype=float)
-        roads_of = (components[roads[first]][1][np.newaxis] if len(members) == 1
-                    else np.array([components[roads[b]][1] for b in members]))
+        rows = np.array([row_of[roads[b]] for b in members], dtype=np.int64)
         modal = _stationary_sums(n, even, float(speeds[first]), x_axles, w_disp, w_rate,
-                                 lam, roads_of)
+                                 lam, stacked[key[-1]], rows)
         out[members] = _to_states(vec, modal)
     return out
+
+
+def _grid_key(n: np.ndarray, even: bool):
+    """A hashable key of a wavenumber grid (its size and ends when evenly spaced)."""
+    return (n.size, float(n[0]), float(n[-1])) if even else n.tobytes()
 
 
 #: components between exact re-anchorings of the phase recurrence of _stationary_sums
@@ -442,7 +463,7 @@ _ANCHOR = 64
 @numba.njit(cache=True)
 def _stationary_sums(n: np.ndarray, even: bool, speed: float, x_axles: np.ndarray,
                      w_disp: np.ndarray, w_rate: np.ndarray, lam: np.ndarray,
-                     components: np.ndarray) -> np.ndarray:
+                     components: np.ndarray, rows: np.ndarray) -> np.ndarray:
     """(S, 2D) sum_k (i w_k - lam)^-1 sum_a (W0 + i w_k W1) e^{2 pi i n_k x_a} u_sk in the
     eigenbasis, for S roads u on one wavenumber grid (numba): each component's response is
     computed once for all of them, and each road's sum runs in k order (two partial sums),
@@ -457,11 +478,12 @@ def _stationary_sums(n: np.ndarray, even: bool, speed: float, x_axles: np.ndarra
     x_axles : the axles' positions (A,) [m]
     w_disp, w_rate : B0 and B1 in the eigenbasis (2D, A)
     lam : eigenvalues of A (2D,) [1/s]
-    components : (S, K) each road's A e^{i phase} [m]
+    components : (R, K) roads' A e^{i phase} [m], a row each
+    rows : (S,) the S roads' rows in ``components``
     """
     d2 = lam.size
     na = x_axles.size
-    ns = components.shape[0]
+    ns = rows.size
     sums = np.zeros((ns, d2, 4))  # re, im of the even and of the odd k
     # per block of _ANCHOR components: their frequencies, the axles' phase factors and the
     # responses, in loops over k that LLVM vectorises
@@ -476,17 +498,18 @@ def _stationary_sums(n: np.ndarray, even: bool, speed: float, x_axles: np.ndarra
         _block_responses(k0, m, (n, even, dn, speed), (x_axles, w_disp, w_rate, lam),
                          (omega, f_re, f_im, t_re, t_im))
         for s in range(ns):
+            r = rows[s]
             for j in range(d2):
                 re0, im0, re1, im1 = sums[s, j, 0], sums[s, j, 1], sums[s, j, 2], sums[s, j, 3]
                 for i in range(0, m - 1, 2):  # k0 is even: re0, im0 take the even k
-                    u = components[s, k0 + i]
+                    u = components[r, k0 + i]
                     re0 += t_re[j, i] * u.real - t_im[j, i] * u.imag
                     im0 += t_re[j, i] * u.imag + t_im[j, i] * u.real
-                    u = components[s, k0 + i + 1]
+                    u = components[r, k0 + i + 1]
                     re1 += t_re[j, i + 1] * u.real - t_im[j, i + 1] * u.imag
                     im1 += t_re[j, i + 1] * u.imag + t_im[j, i + 1] * u.real
                 if m % 2:
-                    u = components[s, k0 + m - 1]
+                    u = components[r, k0 + m - 1]
                     re0 += t_re[j, m - 1] * u.real - t_im[j, m - 1] * u.imag
                     im0 += t_re[j, m - 1] * u.imag + t_im[j, m - 1] * u.real
                 sums[s, j, 0], sums[s, j, 1], sums[s, j, 2], sums[s, j, 3] = re0, im0, re1, im1

@@ -126,13 +126,17 @@ def superpose_inputs(scenarios: Sequence[Scenario], points: Sequence[float] = (0
     vehicle_window : ``"crossing"``: after the last exit the deck alone (Fine.ride_after)
     """
     smooth = [replace(s, road=Smooth()) for s in scenarios]
-    asm = assemble(smooth, points)
+    # each distinct smooth scenario once: the seeds of a speed share one
+    first: dict[Scenario, int] = {}
+    row = np.array([first.setdefault(s, len(first)) for s in smooth], dtype=np.int64)
+    kasm = assemble(list(first), points)
+    asm = kasm if len(first) == len(smooth) else kasm.take(row)
     lay, st = asm.layout, asm.steps
     structures = held_force_structures(asm.deck, asm.points)
     index, exact, n_keep, lam, gmat, gains, state_inverse = structures
     if not exact.all():
         return None
-    out, row = _smooth_runs(smooth, asm, points)
+    out = _smooth_runs(kasm, len(smooth))
     roads, values, slopes = road_tables([s.road for s in scenarios])
     grid = fine_grid(st, roads[:, 2], asm.car.speed)
     ride_arrays = _ride_arrays(scenarios, grid[0], grid[3])
@@ -152,21 +156,18 @@ def superpose_inputs(scenarios: Sequence[Scenario], points: Sequence[float] = (0
     return asm, out, args
 
 
-def _smooth_runs(smooth: list[Scenario], asm, points: Sequence[float]):
+def _smooth_runs(kasm, nb: int):
     """Step 1: the smooth runs' crossings, recorded (kernel.Out.hist_state), one per
-    distinct smooth scenario: the seeds of a speed share one, so a Monte Carlo batch runs
-    each once (a scenario's run does not depend on its batch: the same numbers).
+    distinct smooth scenario (``kasm``, their batch assembled): the seeds of a speed share
+    one, so a Monte Carlo batch runs each once (a scenario's run does not depend on its
+    batch: the same numbers).
 
-    Returns (the kernel.Out, its peaks, rms and final states sized for the whole batch
-    for :func:`superpose` to fill; each scenario's row in its histories (B,)).
+    Returns the kernel.Out, its peaks, rms and final states sized for the whole batch of
+    ``nb`` scenarios for :func:`superpose` to fill (its histories a row per smooth run).
     """
-    lay = asm.layout
-    nb = len(smooth)
-    first: dict[Scenario, int] = {}
-    row = np.array([first.setdefault(s, len(first)) for s in smooth], dtype=np.int64)
-    kasm = asm if len(first) == nb else assemble(list(first), points)
+    lay = kasm.layout
     ks = kasm.steps
-    nu = len(first)
+    nu = ks.n_on.shape[0]
     n_rows = int(ks.n_on.max()) + 1
     out = kernel.Out(
         peaks=np.zeros((nu, lay.n_channels)), peaks_crossing=np.zeros((nu, lay.n_channels)),
@@ -185,7 +186,7 @@ def _smooth_runs(smooth: list[Scenario], asm, points: Sequence[float]):
                        peaks_crossing=np.zeros((nb, lay.n_channels)),
                        body_acc_rms=np.zeros((nb, lay.nbody)),
                        final_state=np.zeros((nb, lay.size)))
-    return out, row
+    return out
 
 
 def fine_grid(steps, dx: np.ndarray, speed: np.ndarray) -> tuple[np.ndarray, ...]:
@@ -218,9 +219,17 @@ def _ride_arrays(scenarios: Sequence[Scenario], h: np.ndarray,
     """Per scenario: the ride's exact step over h (transition, hold), its system (A, B0, B1),
     the stationary state at the entry (vbi.engine.ride) and the exact step over h_free."""
     def stack(step, parts):
-        arrays = [_propagator(s.vehicle.matrices, float(hb)) for s, hb in zip(scenarios, step,
-                                                                               strict=True)]
-        return [np.ascontiguousarray(np.array([a[i] for a in arrays])) for i in parts]
+        # once per distinct (vehicle, step): the seeds of a speed share them
+        which: dict[tuple[int, float], int] = {}
+        arrays, at = [], np.empty(len(scenarios), dtype=np.int64)
+        for b, (s, hb) in enumerate(zip(scenarios, step, strict=True)):
+            matrices = s.vehicle.matrices
+            key = (id(matrices), float(hb))
+            if key not in which:
+                which[key] = len(arrays)
+                arrays.append(_propagator(matrices, float(hb)))
+            at[b] = which[key]
+        return [np.ascontiguousarray(np.array([a[i] for a in arrays])[at]) for i in parts]
 
     start = stationary_starts(scenarios, [0.0] * len(scenarios))
     return (*stack(h, range(5)), np.ascontiguousarray(start), *stack(h_free, range(2)))
