@@ -174,73 +174,6 @@ def lanes(lay, kmax: int, order: np.ndarray, starts: np.ndarray) -> Lanes:
 
 
 @njit(cache=True, inline="always")
-def _track_l(c, g, s, t, peak, prev_s, prev_t, count):
-    """kernel._track for lane g (a copy with the lane index: kernel._track on column
-    views of the trackers is bit-identical but made the lanes 1.4x slower, 0.644 against
-    0.449 ms a scenario, 2026-12-23)."""
-    if count[c, g] >= 2:
-        y0 = prev_s[c, 0, g]
-        y1 = prev_s[c, 1, g]
-        if abs(y1) >= abs(y0) and abs(y1) >= abs(s):
-            h1 = prev_t[c, 1, g] - prev_t[c, 0, g]
-            h2 = t - prev_t[c, 1, g]
-            d1 = (y1 - y0) / h1
-            d2 = (s - y1) / h2
-            curv = (d2 - d1) / (h1 + h2)
-            if curv != 0.0:
-                b = d1 + curv * h1
-                sv = -b / (2.0 * curv)
-                if -h1 <= sv <= h2:
-                    val = abs(y1 + b * sv + curv * sv * sv)
-                    if val > peak[c, g]:
-                        peak[c, g] = val
-    a = abs(s)
-    if a > peak[c, g]:
-        peak[c, g] = a
-    prev_s[c, 0, g] = prev_s[c, 1, g]
-    prev_t[c, 0, g] = prev_t[c, 1, g]
-    prev_s[c, 1, g] = s
-    prev_t[c, 1, g] = t
-    count[c, g] += 1
-
-
-@njit(cache=True, inline="always")
-def _track_smooth_l(c, g, s, ds, t, peak, prev_s, prev_t, count):
-    """kernel._track_smooth for lane g."""
-    a = abs(s)
-    if a > peak[c, g]:
-        peak[c, g] = a
-    if count[c, g] >= 1:
-        p0 = prev_s[c, 1, g]
-        m0 = prev_t[c, 0, g]
-        h = t - prev_t[c, 1, g]
-        if m0 * ds <= 0.0 and h > 0.0:
-            qa = 6.0 * p0 + 3.0 * h * m0 - 6.0 * s + 3.0 * h * ds
-            qb = -6.0 * p0 - 4.0 * h * m0 + 6.0 * s - 2.0 * h * ds
-            qc = h * m0
-            if qa == 0.0:
-                if qb != 0.0:
-                    u = -qc / qb
-                    if 0.0 < u < 1.0:
-                        val = abs(_hermite_at(p0, m0, s, ds, h, u))
-                        if val > peak[c, g]:
-                            peak[c, g] = val
-            else:
-                disc = qb * qb - 4.0 * qa * qc
-                if disc >= 0.0:
-                    sq = np.sqrt(disc)
-                    for u in ((-qb + sq) / (2.0 * qa), (-qb - sq) / (2.0 * qa)):
-                        if 0.0 < u < 1.0:
-                            val = abs(_hermite_at(p0, m0, s, ds, h, u))
-                            if val > peak[c, g]:
-                                peak[c, g] = val
-    prev_s[c, 1, g] = s
-    prev_t[c, 1, g] = t
-    prev_t[c, 0, g] = ds
-    count[c, g] += 1
-
-
-@njit(cache=True, inline="always")
 def _track_even_l(c, g, s, peak, prev_s):
     """rough._track_even for lane g."""
     y0 = prev_s[c, 0, g]
@@ -253,6 +186,103 @@ def _track_even_l(c, g, s, peak, prev_s):
     peak[c, g] = max(peak[c, g], max(vertex if ok else 0.0, abs(s)))
     prev_s[c, 0, g] = y1
     prev_s[c, 1, g] = s
+
+
+@njit(cache=True, inline="always")
+def _track_lanes(c, ng, s, t, peak, prev_s, prev_t, count):
+    """kernel._track for every lane, s (G,) the samples at t, without branches, so that LLVM
+    vectorises it across the lanes: each lane computes the parabola's vertex and keeps it
+    under kernel._track's conditions, the same numbers compared in the same way, so its
+    peak is bit-identical (a local maximum of |s| is about every third sample of a
+    broadband signal: a branch on it mispredicts). Before, a copy of kernel._track per
+    lane, indexed by the lane (kernel._track itself on column views was 1.4x slower).
+    The functions that inline it compile with numba's numpy error model: before a lane's
+    second sample it divides by a zero step and discards the result, which Python's model
+    would raise on."""
+    for g in range(ng):
+        sg = s[g]
+        y0 = prev_s[c, 0, g]
+        y1 = prev_s[c, 1, g]
+        t1 = prev_t[c, 1, g]
+        h1 = t1 - prev_t[c, 0, g]
+        h2 = t - t1
+        d1 = (y1 - y0) / h1
+        d2 = (sg - y1) / h2
+        curv = (d2 - d1) / (h1 + h2)
+        b = d1 + curv * h1
+        sv = -b / (2.0 * curv)
+        val = abs(y1 + b * sv + curv * sv * sv)
+        a1 = abs(y1)
+        p = peak[c, g]
+        keep = ((count[c, g] >= 2) & (a1 >= abs(y0)) & (a1 >= abs(sg)) & (curv != 0.0)
+                & (-h1 <= sv) & (sv <= h2) & (val > p))
+        p = val if keep else p
+        a = abs(sg)
+        peak[c, g] = a if a > p else p
+        prev_s[c, 0, g] = y1
+        prev_t[c, 0, g] = t1
+        prev_s[c, 1, g] = sg
+        prev_t[c, 1, g] = t
+        count[c, g] += 1
+
+
+@njit(cache=True, inline="always")
+def _track_smooth_lanes(c, ng, s, ds, t, peak, prev_s, prev_t, count):
+    """kernel._track_smooth for every lane, s, ds (G,) the samples and their rates at t: the
+    peaks of |s| and the shift across the lanes (vectorised), the cubic's interior extrema
+    (:func:`_interior_l`) only where a lane's rate changed sign (rare for these slow
+    channels), in kernel._track_smooth's arithmetic: bit-identical."""
+    rare = False
+    for g in range(ng):
+        a = abs(s[g])
+        p = peak[c, g]
+        peak[c, g] = a if a > p else p
+        rare |= (count[c, g] >= 1) & (prev_t[c, 0, g] * ds[g] <= 0.0)
+    if rare:
+        for g in range(ng):
+            if count[c, g] >= 1:
+                _interior_l(c, g, s[g], ds[g], t, peak, prev_s, prev_t)
+    for g in range(ng):
+        prev_s[c, 1, g] = s[g]
+        prev_t[c, 1, g] = t
+        prev_t[c, 0, g] = ds[g]
+        count[c, g] += 1
+
+
+@njit(cache=True, inline="always")
+def _interior_l(c, g, s, ds, t, peak, prev_s, prev_t):
+    """The interior extrema of kernel._track_smooth's cubic for lane g (before the
+    shift)."""
+    p0 = prev_s[c, 1, g]
+    m0 = prev_t[c, 0, g]
+    h = t - prev_t[c, 1, g]
+    if m0 * ds <= 0.0 and h > 0.0:
+        qa = 6.0 * p0 + 3.0 * h * m0 - 6.0 * s + 3.0 * h * ds
+        qb = -6.0 * p0 - 4.0 * h * m0 + 6.0 * s - 2.0 * h * ds
+        qc = h * m0
+        if qa == 0.0:
+            if qb != 0.0:
+                u = -qc / qb
+                if 0.0 < u < 1.0:
+                    val = abs(_hermite_at(p0, m0, s, ds, h, u))
+                    if val > peak[c, g]:
+                        peak[c, g] = val
+        else:
+            disc = qb * qb - 4.0 * qa * qc
+            if disc >= 0.0:
+                sq = np.sqrt(disc)
+                for u in ((-qb + sq) / (2.0 * qa), (-qb - sq) / (2.0 * qa)):
+                    if 0.0 < u < 1.0:
+                        val = abs(_hermite_at(p0, m0, s, ds, h, u))
+                        if val > peak[c, g]:
+                            peak[c, g] = val
+
+
+@njit(cache=True, inline="always")
+def _track_even_lanes(c, ng, s, peak, prev_s):
+    """:func:`_track_even_l` for every lane, s (G,) the samples."""
+    for g in range(ng):
+        _track_even_l(c, g, s[g], peak, prev_s)
 
 
 @njit(cache=True, inline="always")
@@ -276,8 +306,8 @@ def _ride_step_l(tr, hd, x, tmp, u0, du0, u1, du1, ng):
 
 
 @njit(cache=True, inline="always")
-def _deck_forces_l(kc, cc, contact, x, u, du, on, shape, force, fa, ng):
-    """rough._deck_forces on every lane (``fa`` (G,) scratch)."""
+def _deck_forces_l(kc, cc, contact, x, u, du, on, shape, force, fa, p, pd, ng):
+    """rough._deck_forces on every lane (``fa``, ``p``, ``pd`` (G,) scratch)."""
     d = contact.shape[1]
     n = force.shape[0]
     for j in range(n):
@@ -287,12 +317,15 @@ def _deck_forces_l(kc, cc, contact, x, u, du, on, shape, force, fa, ng):
         if on[a] and kc[a] != 0.0:
             k_a, c_a = kc[a], cc[a]
             for g in range(ng):
-                p = 0.0
-                pd = 0.0
-                for i in range(d):
-                    p += contact[a, i] * x[i, g]
-                    pd += contact[a, i] * x[d + i, g]
-                fa[g] = k_a * (p - u[a, g]) + c_a * (pd - du[a, g])
+                p[g] = 0.0
+                pd[g] = 0.0
+            for i in range(d):
+                ci = contact[a, i]
+                for g in range(ng):
+                    p[g] += ci * x[i, g]
+                    pd[g] += ci * x[d + i, g]
+            for g in range(ng):
+                fa[g] = k_a * (p[g] - u[a, g]) + c_a * (pd[g] - du[a, g])
             for j in range(n):
                 sh = shape[a, j]
                 for g in range(ng):
@@ -446,7 +479,8 @@ def _road_part(b0, u, step, convective, car, ride, modes, w, ng):
     kc, cc, contact = car.kc[b0], car.cc[b0], car.contact[b0]
     if step > 0:
         _ride_step_l(tr, hd, w.xr, w.tmp, w.r0, w.v0, w.r1, w.v1, ng)
-    _deck_forces_l(kc, cc, contact, w.xr, w.r1, w.v1, w.on, w.shape, w.force_r, w.acc3, ng)
+    _deck_forces_l(kc, cc, contact, w.xr, w.r1, w.v1, w.on, w.shape, w.force_r, w.acc3,
+                   w.acc0, w.acc1, ng)
     _deck_step_l(w.qr_re, w.qr_im, w, w.cr_re, w.cr_im, w.force_r, nk, step, ng)
     gs = modes.state[u]
     for j in range(n):
@@ -467,7 +501,8 @@ def _road_part(b0, u, step, convective, car, ride, modes, w, ng):
                         w.ev1[a, g] += vs * w.eta_r[j, g]
     if step > 0:
         _ride_step_l(tr, hd, w.xc, w.tmp, w.e0, w.ev0, w.e1, w.ev1, ng)
-    _deck_forces_l(kc, cc, contact, w.xc, w.e1, w.ev1, w.on, w.shape, w.force_c, w.acc3, ng)
+    _deck_forces_l(kc, cc, contact, w.xc, w.e1, w.ev1, w.on, w.shape, w.force_c, w.acc3,
+                   w.acc0, w.acc1, ng)
     _deck_step_l(w.qc_re, w.qc_im, w, w.cc_re, w.cc_im, w.force_c, nk, step, ng)
     for a in range(w.on.shape[0]):
         for g in range(ng):
@@ -512,10 +547,9 @@ def _deck_outputs(b0, u, t, lay, deck, modes, w, ng):
                 disp[g] += cp * s0
                 rate[g] += cp * s1
                 acc[g] += cp * s2
-        for g in range(ng):
-            _track_smooth_l(lay.c_disp + pt, g, disp[g], rate[g], t, w.peak, w.prev_s,
-                            w.prev_t, w.count)
-            _track_l(lay.c_acc + pt, g, acc[g], t, w.peak, w.prev_s, w.prev_t, w.count)
+        _track_smooth_lanes(lay.c_disp + pt, ng, disp, rate, t, w.peak, w.prev_s, w.prev_t,
+                            w.count)
+        _track_lanes(lay.c_acc + pt, ng, acc, t, w.peak, w.prev_s, w.prev_t, w.count)
     for i in range(lay.m):
         _re_dot_l(modes.stroke[u], i, w.q_re, w.q_im, nk, disp, ng)
         _re_dot_l(modes.stroke_rate[u], i, w.q_re, w.q_im, nk, rate, ng)
@@ -528,8 +562,7 @@ def _deck_outputs(b0, u, t, lay, deck, modes, w, ng):
             for g in range(ng):
                 disp[g] -= cp * s0
                 rate[g] -= cp * s1
-        for g in range(ng):
-            _track_smooth_l(lay.c_tmd + i, g, disp[g], rate[g], t, w.peak, w.prev_s, w.prev_t,
+        _track_smooth_lanes(lay.c_tmd + i, ng, disp, rate, t, w.peak, w.prev_s, w.prev_t,
                             w.count)
 
 
@@ -537,20 +570,19 @@ def _deck_outputs(b0, u, t, lay, deck, modes, w, ng):
 def _track_bodies(lay, car, x, acc, at, t, even, w, ng):
     """rough._track_bodies for every lane: each body's bounce and pitch displacement (x,
     its rate x[d + dof]) and acceleration (acc[at + dof]), the acceleration by
-    :func:`_track_even_l` when ``even`` (an even grid) or :func:`_track_l`."""
+    :func:`_track_even_lanes` when ``even`` (an even grid) or :func:`_track_lanes`."""
     d = lay.d
     for kb in range(lay.nbody):
         for side in range(2):
             dof = car.body_dofs[kb, side]
             if dof >= 0:
                 ch = lay.c_body + 4 * kb + 2 * side
-                for g in range(ng):
-                    _track_smooth_l(ch, g, x[dof, g], x[d + dof, g], t, w.peak, w.prev_s,
-                                    w.prev_t, w.count)
-                    if even:
-                        _track_even_l(ch + 1, g, acc[at + dof, g], w.peak, w.prev_s)
-                    else:
-                        _track_l(ch + 1, g, acc[at + dof, g], t, w.peak, w.prev_s, w.prev_t,
+                _track_smooth_lanes(ch, ng, x[dof], x[d + dof], t, w.peak, w.prev_s, w.prev_t,
+                                    w.count)
+                if even:
+                    _track_even_lanes(ch + 1, ng, acc[at + dof], w.peak, w.prev_s)
+                else:
+                    _track_lanes(ch + 1, ng, acc[at + dof], t, w.peak, w.prev_s, w.prev_t,
                                  w.count)
 
 
@@ -575,23 +607,31 @@ def _vehicle_outputs(b0, u, t, lay, car, ride, modes, w, ng):
         s0 = w.sm[j]
         for g in range(ng):
             w.eta[j, g] = s0 + w.eta[j, g]
+    y, lo = w.acc0, w.acc1  # the suspensions' upper and lower ends, lane by lane
     for s in range(lay.s):
         for g in range(ng):
-            y = 0.0
-            lo = 0.0
-            for i in range(d):
-                y += car.upper[b0, s, i] * w.vehicle[i, g]
-                lo += car.lower[b0, s, i] * w.vehicle[i, g]
-            if car.lower_is_contact[s]:
-                a = car.susp_axle[s]
-                lo = w.r1[a, g]
-                if w.on[a]:
-                    for j in range(n):
-                        lo += w.shape[a, j] * w.eta[j, g]
-            _track_l(lay.c_stroke + s, g, y - lo, t, w.peak, w.prev_s, w.prev_t, w.count)
+            y[g] = 0.0
+            lo[g] = 0.0
+        for i in range(d):
+            cu, cl = car.upper[b0, s, i], car.lower[b0, s, i]
+            for g in range(ng):
+                y[g] += cu * w.vehicle[i, g]
+                lo[g] += cl * w.vehicle[i, g]
+        if car.lower_is_contact[s]:
+            a = car.susp_axle[s]
+            for g in range(ng):
+                lo[g] = w.r1[a, g]
+            if w.on[a]:
+                for j in range(n):
+                    sh = w.shape[a, j]
+                    for g in range(ng):
+                        lo[g] += sh * w.eta[j, g]
+        for g in range(ng):
+            y[g] -= lo[g]
+        _track_lanes(lay.c_stroke + s, ng, y, t, w.peak, w.prev_s, w.prev_t, w.count)
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, error_model="numpy")
 def _crossing(b0, ng, lay, deck, car, convective, coarse, fine, ride, roads, modes, w):
     """rough._crossing for the ng lanes of w (scenarios w.lane_b, sharing b0's speed)."""
     u = modes.index[b0]
@@ -702,7 +742,7 @@ def _finish(g, lay, deck, fine, modes, out, w, lw):
         out.final[b, lay.ua + i] = 0.0
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, error_model="numpy")
 def _free_ride(b0, ng, lay, car, fine, ride, roads, w):
     """rough._free_phase's vehicle for the ng lanes of w: after the last exit it rides the
     road on the fine grid (both rides now one), its body peaks tracked (the run's window;
@@ -747,7 +787,7 @@ def _ride_after(g, lay, car, out, lw):
         out.final[b, lay.q + i] = lw.xr[i, g]
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, error_model="numpy")
 def superpose(lay, deck, car, convective, coarse, fine, ride, roads, modes, out, w, lw):
     """rough.superpose with the scenarios of each lane group (lw.order, lw.starts:
     :func:`plan`) as lanes (numba).
