@@ -290,9 +290,10 @@ def _ride_step_l(tr, hd, x, tmp, u0, du0, u1, du1, ng):
     """rough._ride_step on every lane."""
     d2 = x.shape[0]
     for i in range(d2):
+        c = tr[i, 0]
         for g in range(ng):
-            tmp[i, g] = 0.0
-        for j in range(d2):
+            tmp[i, g] = 0.0 + c * x[0, g]
+        for j in range(1, d2):
             c = tr[i, j]
             for g in range(ng):
                 tmp[i, g] += c * x[j, g]
@@ -334,51 +335,134 @@ def _deck_forces_l(kc, cc, contact, x, u, du, on, shape, force, fa, p, pd, ng):
 
 @njit(cache=True, inline="always")
 def _deck_step_l(q_re, q_im, w, cr_re, cr_im, force, nk, step, ng):
-    """rough._deck_step on every lane: numba's complex product written out."""
-    n = force.shape[0]
+    """rough._deck_step on every lane: numba's complex product written out. Per coordinate
+    the force terms' sums start in the first mode's pass (:func:`_re_dot_l`) and the
+    recurrence and the new carry are written in the last one: the same numbers."""
+    n = force.shape[0]  # a deck has a mode at least
     p_re, p_im, c_re, c_im = w.acc0, w.acc1, w.acc2, w.acc3
     for k in range(nk):
-        for g in range(ng):
-            p_re[g] = 0.0
-            p_im[g] = 0.0
-            c_re[g] = 0.0
-            c_im[g] = 0.0
-        for j in range(n):
-            a1, b1, a0, b0 = w.h1_re[k, j], w.h1_im[k, j], w.h0_re[k, j], w.h0_im[k, j]
+        if n == 1:
             for g in range(ng):
-                f = force[j, g]
-                p_re[g] += a1 * f
-                p_im[g] += b1 * f
-                c_re[g] += a0 * f
-                c_im[g] += b0 * f
+                p_re[g] = 0.0
+                p_im[g] = 0.0
+                c_re[g] = 0.0
+                c_im[g] = 0.0
+        for j in range(n - 1):
+            a1, b1, a0, b0 = w.h1_re[k, j], w.h1_im[k, j], w.h0_re[k, j], w.h0_im[k, j]
+            if j == 0:
+                for g in range(ng):
+                    f = force[0, g]
+                    p_re[g] = 0.0 + a1 * f
+                    p_im[g] = 0.0 + b1 * f
+                    c_re[g] = 0.0 + a0 * f
+                    c_im[g] = 0.0 + b0 * f
+            else:
+                for g in range(ng):
+                    f = force[j, g]
+                    p_re[g] += a1 * f
+                    p_im[g] += b1 * f
+                    c_re[g] += a0 * f
+                    c_im[g] += b0 * f
+        j = n - 1
+        a1, b1, a0, b0 = w.h1_re[k, j], w.h1_im[k, j], w.h0_re[k, j], w.h0_im[k, j]
         if step > 0:
             er, ei = w.el_re[k], w.el_im[k]
             for g in range(ng):
+                f = force[j, g]
+                pr = p_re[g] + a1 * f
+                pi = p_im[g] + b1 * f
                 qr = q_re[k, g]
                 qi = q_im[k, g]
-                q_re[k, g] = er * qr - ei * qi + cr_re[k, g] + p_re[g]
-                q_im[k, g] = er * qi + ei * qr + cr_im[k, g] + p_im[g]
-        for g in range(ng):
-            cr_re[k, g] = c_re[g]
-            cr_im[k, g] = c_im[g]
+                q_re[k, g] = er * qr - ei * qi + cr_re[k, g] + pr
+                q_im[k, g] = er * qi + ei * qr + cr_im[k, g] + pi
+                cr_re[k, g] = c_re[g] + a0 * f
+                cr_im[k, g] = c_im[g] + b0 * f
+        else:
+            for g in range(ng):
+                f = force[j, g]
+                cr_re[k, g] = c_re[g] + a0 * f
+                cr_im[k, g] = c_im[g] + b0 * f
 
 
 @njit(cache=True, inline="always")
 def _re_dot_l(gain, r, q_re, q_im, nk, out, ng):
-    """out[g] = moving_force._re(gain, r, q of lane g, nk)."""
+    """out[g] = moving_force._re(gain, r, q of lane g, nk). The sums start from 0.0 + the
+    first term, in the pass that computes it (0.0 + x is not x for x = -0.0, so this is
+    the arithmetic of a zeroed sum, one pass fewer); so do the other lane sums."""
+    if nk == 0:
+        for g in range(ng):
+            out[g] = 0.0
+        return
+    a, b = gain[r, 0].real, gain[r, 0].imag
     for g in range(ng):
-        out[g] = 0.0
-    for k in range(nk):
+        out[g] = 0.0 + (a * q_re[0, g] - b * q_im[0, g])
+    for k in range(1, nk):
         a, b = gain[r, k].real, gain[r, k].imag
         for g in range(ng):
             out[g] += a * q_re[k, g] - b * q_im[k, g]
 
 
 @njit(cache=True, inline="always")
-def _rate_l(am, bd, br, x, u, du, out, ng):
-    """rough._rate on every lane."""
+def _re_dot2_l(ga, ra, gb, rb, q_re, q_im, nk, out_a, out_b, ng):
+    """:func:`_re_dot_l` of two gain rows on the same coordinates in one pass over them
+    (each sum in its order: the same numbers)."""
+    if nk == 0:
+        for g in range(ng):
+            out_a[g] = 0.0
+            out_b[g] = 0.0
+        return
+    a, b = ga[ra, 0].real, ga[ra, 0].imag
+    c, e = gb[rb, 0].real, gb[rb, 0].imag
+    for g in range(ng):
+        qr = q_re[0, g]
+        qi = q_im[0, g]
+        out_a[g] = 0.0 + (a * qr - b * qi)
+        out_b[g] = 0.0 + (c * qr - e * qi)
+    for k in range(1, nk):
+        a, b = ga[ra, k].real, ga[ra, k].imag
+        c, e = gb[rb, k].real, gb[rb, k].imag
+        for g in range(ng):
+            qr = q_re[k, g]
+            qi = q_im[k, g]
+            out_a[g] += a * qr - b * qi
+            out_b[g] += c * qr - e * qi
+
+
+@njit(cache=True, inline="always")
+def _re_dot3_l(ga, gb, gc, r, q_re, q_im, nk, out_a, out_b, out_c, ng):
+    """:func:`_re_dot_l` of row r of three gains on the same coordinates in one pass."""
+    if nk == 0:
+        for g in range(ng):
+            out_a[g] = 0.0
+            out_b[g] = 0.0
+            out_c[g] = 0.0
+        return
+    a, b = ga[r, 0].real, ga[r, 0].imag
+    c, e = gb[r, 0].real, gb[r, 0].imag
+    f, h = gc[r, 0].real, gc[r, 0].imag
+    for g in range(ng):
+        qr = q_re[0, g]
+        qi = q_im[0, g]
+        out_a[g] = 0.0 + (a * qr - b * qi)
+        out_b[g] = 0.0 + (c * qr - e * qi)
+        out_c[g] = 0.0 + (f * qr - h * qi)
+    for k in range(1, nk):
+        a, b = ga[r, k].real, ga[r, k].imag
+        c, e = gb[r, k].real, gb[r, k].imag
+        f, h = gc[r, k].real, gc[r, k].imag
+        for g in range(ng):
+            qr = q_re[k, g]
+            qi = q_im[k, g]
+            out_a[g] += a * qr - b * qi
+            out_b[g] += c * qr - e * qi
+            out_c[g] += f * qr - h * qi
+
+
+@njit(cache=True, inline="always")
+def _rate_l(am, bd, br, x, u, du, out, ng, first=0):
+    """rough._rate on every lane, its rows from ``first`` (the accelerations: ``d``)."""
     d2 = x.shape[0]
-    for i in range(d2):
+    for i in range(first, d2):
         for g in range(ng):
             out[i, g] = 0.0
         for j in range(d2):
@@ -484,8 +568,7 @@ def _road_part(b0, u, step, convective, car, ride, modes, w, ng):
     _deck_step_l(w.qr_re, w.qr_im, w, w.cr_re, w.cr_im, w.force_r, nk, step, ng)
     gs = modes.state[u]
     for j in range(n):
-        _re_dot_l(gs, j, w.qr_re, w.qr_im, nk, w.eta_r[j], ng)
-        _re_dot_l(gs, n + j, w.qr_re, w.qr_im, nk, w.eta_rd[j], ng)
+        _re_dot2_l(gs, j, gs, n + j, w.qr_re, w.qr_im, nk, w.eta_r[j], w.eta_rd[j], ng)
     for a in range(w.on.shape[0]):
         for g in range(ng):
             w.e1[a, g] = 0.0
@@ -537,9 +620,7 @@ def _deck_outputs(b0, u, t, lay, deck, modes, w, ng):
     gd, gr, ga, gf = modes.disp[u], modes.rate[u], modes.acc[u], modes.force_acc[u]
     disp, rate, acc = w.acc0, w.acc1, w.acc2
     for pt in range(lay.p):
-        _re_dot_l(gd, pt, w.q_re, w.q_im, nk, disp, ng)
-        _re_dot_l(gr, pt, w.q_re, w.q_im, nk, rate, ng)
-        _re_dot_l(ga, pt, w.q_re, w.q_im, nk, acc, ng)
+        _re_dot3_l(gd, gr, ga, pt, w.q_re, w.q_im, nk, disp, rate, acc, ng)
         for j in range(n):
             cf, cp, s0, s1, s2 = gf[pt, j], phi[pt, j], w.sm[j], w.sm[n + j], w.smd[n + j]
             for g in range(ng):
@@ -551,8 +632,8 @@ def _deck_outputs(b0, u, t, lay, deck, modes, w, ng):
                             w.count)
         _track_lanes(lay.c_acc + pt, ng, acc, t, w.peak, w.prev_s, w.prev_t, w.count)
     for i in range(lay.m):
-        _re_dot_l(modes.stroke[u], i, w.q_re, w.q_im, nk, disp, ng)
-        _re_dot_l(modes.stroke_rate[u], i, w.q_re, w.q_im, nk, rate, ng)
+        _re_dot2_l(modes.stroke[u], i, modes.stroke_rate[u], i, w.q_re, w.q_im, nk, disp, rate,
+                   ng)
         sz, szd = w.sm[lay.z + i], w.sm[lay.zd + i]
         for g in range(ng):
             disp[g] += sz
@@ -592,8 +673,9 @@ def _vehicle_outputs(b0, u, t, lay, car, ride, modes, w, ng):
     d = lay.d
     n = lay.n
     am, bd, br = ride.a[b0], ride.b_disp[b0], ride.b_rate[b0]
-    _rate_l(am, bd, br, w.xr, w.r1, w.v1, w.xdot, ng)
-    _rate_l(am, bd, br, w.xc, w.e1, w.ev1, w.xcdot, ng)
+    # the accelerations only: the rates' first rows are the state's own velocities
+    _rate_l(am, bd, br, w.xr, w.r1, w.v1, w.xdot, ng, d)
+    _rate_l(am, bd, br, w.xc, w.e1, w.ev1, w.xcdot, ng, d)
     for i in range(d):
         a0, a1, a2 = w.sm[lay.q + i], w.sm[lay.qd + i], w.smd[lay.qd + i]
         for g in range(ng):
@@ -768,7 +850,7 @@ def _free_ride(b0, ng, lay, car, fine, ride, roads, w):
             for g in range(ng):
                 w.r0[a, g] = w.r1[a, g]
                 w.v0[a, g] = w.v1[a, g]
-        _rate_l(am, bd, br, w.xr, w.r1, w.v1, w.xdot, ng)
+        _rate_l(am, bd, br, w.xr, w.r1, w.v1, w.xdot, ng, d)
         # the exit's three samples are unevenly spaced
         _track_bodies(lay, car, w.xr, w.xdot, d, t, step > kx + 1, w, ng)
 
