@@ -35,7 +35,8 @@ from vbi.engine.moving_force import linear_hold
 #: the fewest scenarios a lane group may hold for a batch to take this path instead of the
 #: unrolled scalar one (vbi.engine.unrolled): 16 lanes read 3.4x-3.7x a smooth scenario,
 #: 64 lanes 2.6x-2.9x, the unrolled path 3.7x-4.3x, one lane 24.6x
-#: (benchmarks/bench_lanes.py)
+#: (benchmarks/bench_lanes.py); since the vectorised trackers (2026-12-24) 16 lanes 2.98x,
+#: 64 lanes 1.80x, the unrolled path 4.32x (fewer lanes not measured against it yet)
 MIN_LANES = 16
 #: the same instead of the generic scalar path (a batch too small for the unrolled one, or
 #: a layout too large for it): groups of 8 seeds read 5.5x a smooth scenario against the
@@ -289,15 +290,22 @@ def _track_even_lanes(c, ng, s, peak, prev_s):
 def _ride_step_l(tr, hd, x, tmp, u0, du0, u1, du1, ng):
     """rough._ride_step on every lane."""
     d2 = x.shape[0]
+    na = u0.shape[0]
     for i in range(d2):
         c = tr[i, 0]
         for g in range(ng):
             tmp[i, g] = 0.0 + c * x[0, g]
-        for j in range(1, d2):
+        for j in range(1, d2 - 1 if na else d2):
             c = tr[i, j]
             for g in range(ng):
                 tmp[i, g] += c * x[j, g]
-        for a in range(u0.shape[0]):
+        if na:  # the last column and the first axle's hold in one pass
+            c = tr[i, d2 - 1]
+            c0, c1, c2, c3 = hd[0, i, 0], hd[1, i, 0], hd[2, i, 0], hd[3, i, 0]
+            for g in range(ng):
+                v = tmp[i, g] + c * x[d2 - 1, g]
+                tmp[i, g] = v + (c0 * u0[0, g] + c1 * du0[0, g] + c2 * u1[0, g] + c3 * du1[0, g])
+        for a in range(1, na):
             c0, c1, c2, c3 = hd[0, i, a], hd[1, i, a], hd[2, i, a], hd[3, i, a]
             for g in range(ng):
                 tmp[i, g] += c0 * u0[a, g] + c1 * du0[a, g] + c2 * u1[a, g] + c3 * du1[a, g]
@@ -307,20 +315,21 @@ def _ride_step_l(tr, hd, x, tmp, u0, du0, u1, du1, ng):
 
 
 @njit(cache=True, inline="always")
-def _deck_forces_l(kc, cc, contact, x, u, du, on, shape, force, fa, p, pd, ng):
-    """rough._deck_forces on every lane (``fa``, ``p``, ``pd`` (G,) scratch)."""
+def _deck_forces_l(kc, cc, contact, x, u, du, force, w, ng):
+    """rough._deck_forces on every lane (the axles on the span and their mode shapes from
+    w.on and w.shape; w.acc3, w.acc0, w.acc1 (G,) scratch)."""
+    on, shape, fa, p, pd = w.on, w.shape, w.acc3, w.acc0, w.acc1
     d = contact.shape[1]
     n = force.shape[0]
-    for j in range(n):
-        for g in range(ng):
-            force[j, g] = 0.0
+    written = False
     for a in range(on.shape[0]):
         if on[a] and kc[a] != 0.0:
             k_a, c_a = kc[a], cc[a]
+            ci = contact[a, 0]
             for g in range(ng):
-                p[g] = 0.0
-                pd[g] = 0.0
-            for i in range(d):
+                p[g] = 0.0 + ci * x[0, g]
+                pd[g] = 0.0 + ci * x[d, g]
+            for i in range(1, d):
                 ci = contact[a, i]
                 for g in range(ng):
                     p[g] += ci * x[i, g]
@@ -329,8 +338,17 @@ def _deck_forces_l(kc, cc, contact, x, u, du, on, shape, force, fa, p, pd, ng):
                 fa[g] = k_a * (p[g] - u[a, g]) + c_a * (pd[g] - du[a, g])
             for j in range(n):
                 sh = shape[a, j]
-                for g in range(ng):
-                    force[j, g] += sh * fa[g]
+                if written:
+                    for g in range(ng):
+                        force[j, g] += sh * fa[g]
+                else:
+                    for g in range(ng):
+                        force[j, g] = 0.0 + sh * fa[g]
+            written = True
+    if not written:
+        for j in range(n):
+            for g in range(ng):
+                force[j, g] = 0.0
 
 
 @njit(cache=True, inline="always")
@@ -385,21 +403,31 @@ def _deck_step_l(q_re, q_im, w, cr_re, cr_im, force, nk, step, ng):
 
 
 @njit(cache=True, inline="always")
-def _re_dot_l(gain, r, q_re, q_im, nk, out, ng):
+def _re_dot_l(gain, r, q_re, q_im, nk, out, ng, before=0.0, add=False):
     """out[g] = moving_force._re(gain, r, q of lane g, nk). The sums start from 0.0 + the
     first term, in the pass that computes it (0.0 + x is not x for x = -0.0, so this is
-    the arithmetic of a zeroed sum, one pass fewer); so do the other lane sums."""
+    the arithmetic of a zeroed sum, one pass fewer); so do the other lane sums. With
+    ``add``, out[g] = before + that sum, added in the last pass."""
     if nk == 0:
         for g in range(ng):
-            out[g] = 0.0
+            out[g] = before + 0.0 if add else 0.0
         return
     a, b = gain[r, 0].real, gain[r, 0].imag
+    last = nk - 1 if add else nk
+    if add and nk == 1:
+        for g in range(ng):
+            out[g] = before + (0.0 + (a * q_re[0, g] - b * q_im[0, g]))
+        return
     for g in range(ng):
         out[g] = 0.0 + (a * q_re[0, g] - b * q_im[0, g])
-    for k in range(1, nk):
+    for k in range(1, last):
         a, b = gain[r, k].real, gain[r, k].imag
         for g in range(ng):
             out[g] += a * q_re[k, g] - b * q_im[k, g]
+    if add:
+        a, b = gain[r, nk - 1].real, gain[r, nk - 1].imag
+        for g in range(ng):
+            out[g] = before + (out[g] + (a * q_re[nk - 1, g] - b * q_im[nk - 1, g]))
 
 
 @njit(cache=True, inline="always")
@@ -563,8 +591,7 @@ def _road_part(b0, u, step, convective, car, ride, modes, w, ng):
     kc, cc, contact = car.kc[b0], car.cc[b0], car.contact[b0]
     if step > 0:
         _ride_step_l(tr, hd, w.xr, w.tmp, w.r0, w.v0, w.r1, w.v1, ng)
-    _deck_forces_l(kc, cc, contact, w.xr, w.r1, w.v1, w.on, w.shape, w.force_r, w.acc3,
-                   w.acc0, w.acc1, ng)
+    _deck_forces_l(kc, cc, contact, w.xr, w.r1, w.v1, w.force_r, w, ng)
     _deck_step_l(w.qr_re, w.qr_im, w, w.cr_re, w.cr_im, w.force_r, nk, step, ng)
     gs = modes.state[u]
     for j in range(n):
@@ -584,8 +611,7 @@ def _road_part(b0, u, step, convective, car, ride, modes, w, ng):
                         w.ev1[a, g] += vs * w.eta_r[j, g]
     if step > 0:
         _ride_step_l(tr, hd, w.xc, w.tmp, w.e0, w.ev0, w.e1, w.ev1, ng)
-    _deck_forces_l(kc, cc, contact, w.xc, w.e1, w.ev1, w.on, w.shape, w.force_c, w.acc3,
-                   w.acc0, w.acc1, ng)
+    _deck_forces_l(kc, cc, contact, w.xc, w.e1, w.ev1, w.force_c, w, ng)
     _deck_step_l(w.qc_re, w.qc_im, w, w.cc_re, w.cc_im, w.force_c, nk, step, ng)
     for a in range(w.on.shape[0]):
         for g in range(ng):
@@ -685,21 +711,20 @@ def _vehicle_outputs(b0, u, t, lay, car, ride, modes, w, ng):
     _track_bodies(lay, car, w.vehicle, w.vehicle_acc, 0, t, False, w, ng)
     nk = modes.n_keep[u]
     for j in range(n):
-        _re_dot_l(modes.state[u], j, w.q_re, w.q_im, nk, w.eta[j], ng)
-        s0 = w.sm[j]
-        for g in range(ng):
-            w.eta[j, g] = s0 + w.eta[j, g]
+        _re_dot_l(modes.state[u], j, w.q_re, w.q_im, nk, w.eta[j], ng, w.sm[j], True)
     y, lo = w.acc0, w.acc1  # the suspensions' upper and lower ends, lane by lane
     for s in range(lay.s):
+        contact = car.lower_is_contact[s]  # then the lower end is the road and deck
+        cu, cl = car.upper[b0, s, 0], car.lower[b0, s, 0]
         for g in range(ng):
-            y[g] = 0.0
-            lo[g] = 0.0
-        for i in range(d):
+            y[g] = 0.0 + cu * w.vehicle[0, g]
+            lo[g] = 0.0 + cl * w.vehicle[0, g]
+        for i in range(1, d):
             cu, cl = car.upper[b0, s, i], car.lower[b0, s, i]
             for g in range(ng):
                 y[g] += cu * w.vehicle[i, g]
                 lo[g] += cl * w.vehicle[i, g]
-        if car.lower_is_contact[s]:
+        if contact:
             a = car.susp_axle[s]
             for g in range(ng):
                 lo[g] = w.r1[a, g]
