@@ -349,6 +349,11 @@ def _approach_steps(scenarios: Sequence[Scenario],
     return np.where(count > 0, ride / np.maximum(count, 1), 0.0), count
 
 
+#: kernel.Car fields that are one per structure or per batch (the road tables end to end),
+#: not one row per scenario
+_SHARED_CAR = ("susp_axle", "lower_is_contact", "body_dofs", "road_values", "road_slopes")
+
+
 @dataclass(frozen=True)
 class Assembled:
     """Kernel inputs for one batch."""
@@ -374,10 +379,8 @@ class Assembled:
     @property
     def arrays(self) -> dict[str, np.ndarray]:
         """The per-scenario Deck and Car arrays by field name, and ``phi_mid`` (B, n)."""
-        # one per structure, or per batch (the road tables end to end)
-        shared = ("susp_axle", "lower_is_contact", "body_dofs", "road_values", "road_slopes")
         out = {**self.deck._asdict(),
-               **{k: v for k, v in self.car._asdict().items() if k not in shared}}
+               **{k: v for k, v in self.car._asdict().items() if k not in _SHARED_CAR}}
         out["phi_mid"] = self.deck.phi_pts[:, self.mid]
         return out
 
@@ -391,9 +394,8 @@ class Assembled:
         ----------
         rows : int indices into this batch
         """
-        shared = ("susp_axle", "lower_is_contact", "body_dofs", "road_values", "road_slopes")
-        car = {k: v[rows] for k, v in self.car._asdict().items() if k not in shared}
-        columns = {k: v if k in shared or k in ("n", "convective") else v[rows]
+        car = {k: v[rows] for k, v in self.car._asdict().items() if k not in _SHARED_CAR}
+        columns = {k: v if k in _SHARED_CAR or k in ("n", "convective") else v[rows]
                    for k, v in self.columns.items()}
         return replace(self, deck=kernel.Deck(*(a[rows] for a in self.deck)),
                        car=self.car._replace(**car),

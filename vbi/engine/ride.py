@@ -419,8 +419,6 @@ def stationary_states(matrices: Sequence[VehicleMatrices], offsets: Sequence[np.
     # the groups read their seeds' rows there instead of each copying them
     row_of: dict = {}
     by_grid: dict = {}
-    # by id(matrices), alive in the caller's list: one lookup per vehicle, not per scenario
-    eigen: dict[int, tuple] = {}
     groups: dict[tuple, list[int]] = {}
     for b, road in enumerate(roads):
         if road not in components:
@@ -433,15 +431,13 @@ def stationary_states(matrices: Sequence[VehicleMatrices], offsets: Sequence[np.
         n, _, even = components[road]
         if n.size == 0:
             continue
-        if id(matrices[b]) not in eigen:
-            eigen[id(matrices[b])] = ride_eigen(matrices[b])
-        key = (id(eigen[id(matrices[b])][0]), np.asarray(offsets[b], dtype=float).tobytes(),
+        key = (id(ride_eigen(matrices[b])[0]), np.asarray(offsets[b], dtype=float).tobytes(),
                float(speeds[b]), float(x_first[b]), _grid_key(n, even))
         groups.setdefault(key, []).append(b)
     stacked = {grid: np.array(rows) for grid, rows in by_grid.items()}
     for key, members in groups.items():  # one group's responses alive at a time
         first = members[0]
-        _, lam, vec, w_disp, w_rate = eigen[id(matrices[first])]
+        _, lam, vec, w_disp, w_rate = ride_eigen(matrices[first])
         n, _, even = components[roads[first]]
         x_axles = float(x_first[first]) - np.asarray(offsets[first], dtype=float)
         rows = np.array([row_of[roads[b]] for b in members], dtype=np.int64)
