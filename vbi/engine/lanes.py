@@ -15,8 +15,8 @@ share lanes (:func:`plan`) has at least :data:`MIN_LANES` members, or
 :data:`MIN_LANES_GENERIC` when the batch would otherwise run the generic scalar path; with
 one or a few seeds a speed a lane is slower than a scenario of the scalar path
 (docs/roughness.md, Cost).
-After the last exit each lane's deck runs alone, as in rough.superpose
-(``rough._free_deck``), and under the run's window (``output.vehicle_window=run``) the
+After the last exit the lanes' decks run alone, still as lanes (:func:`_free_deck`,
+``rough._free_deck``'s samples), and under the run's window (``output.vehicle_window=run``) the
 lanes' vehicles ride the road on (:func:`_free_ride`, rough._free_phase's ride).
 """
 
@@ -29,7 +29,7 @@ import numpy as np
 from numba import njit
 
 from vbi.engine import rough
-from vbi.engine.kernel import _copy_row, _hermite_at
+from vbi.engine.kernel import _hermite_at
 from vbi.engine.moving_force import linear_hold
 
 #: the fewest scenarios a lane group may hold for a batch to take this path instead of the
@@ -77,6 +77,7 @@ class Lanes(NamedTuple):
     cr_re, cr_im, cc_re, cc_im : (K, G) the two decks' carries, w0 G F of the step's start
     acc0, acc1, acc2, acc3 : (G,) per-lane sums
     peak, prev_s, prev_t, count : (channels, [2,] G) the trackers (kernel.Trackers)
+    hit : (G,) bool, the lanes whose smooth channel's rate changed sign (scratch)
     rms : (2, bodies, G) the rms integrals and the previous squares
     lane_b, first : (G,) the lanes' scenarios, their road tables' starts
     order, starts : the batch's lane groups (:func:`plan`)
@@ -86,6 +87,7 @@ class Lanes(NamedTuple):
     shape, slope : (A, n) mode shapes and slopes under the axles, shared
     on : (A,) bool, the axle on the span
     sm, smd : (size,) the smooth state and its rate at a fine time, shared
+    ef_re, ef_im : (K,) e^{lambda elapsed} from one free deck sample to the next, shared
     """
 
     xr: np.ndarray
@@ -128,6 +130,7 @@ class Lanes(NamedTuple):
     prev_s: np.ndarray
     prev_t: np.ndarray
     count: np.ndarray
+    hit: np.ndarray
     rms: np.ndarray
     lane_b: np.ndarray
     first: np.ndarray
@@ -145,6 +148,8 @@ class Lanes(NamedTuple):
     on: np.ndarray
     sm: np.ndarray
     smd: np.ndarray
+    ef_re: np.ndarray
+    ef_im: np.ndarray
 
 
 def lanes(lay, kmax: int, order: np.ndarray, starts: np.ndarray) -> Lanes:
@@ -165,13 +170,14 @@ def lanes(lay, kmax: int, order: np.ndarray, starts: np.ndarray) -> Lanes:
     return Lanes(z(d2), z(d2), z(d2), z(d2), z(d2), z(d2), z(lay.d),
                  *(z(na) for _ in range(10)), *(z(n) for _ in range(5)),
                  *(z(kmax) for _ in range(10)), z(), z(), z(), z(),
-                 z(nch), z(nch, 2), z(nch, 2), z(nch, dtype=np.int64), z(2, lay.nbody),
+                 z(nch), z(nch, 2), z(nch, 2), z(nch, dtype=np.int64), z(dtype=np.bool_),
+                 z(2, lay.nbody),
                  np.zeros(g, dtype=np.int64), np.zeros(g, dtype=np.int64),
                  np.ascontiguousarray(order, dtype=np.int64),
                  np.ascontiguousarray(starts, dtype=np.int64),
                  np.zeros(kmax), np.zeros(kmax), *(np.zeros((kmax, n)) for _ in range(4)),
                  np.zeros((na, n)), np.zeros((na, n)), np.zeros(na, dtype=np.bool_),
-                 np.zeros(lay.size), np.zeros(lay.size))
+                 np.zeros(lay.size), np.zeros(lay.size), np.zeros(kmax), np.zeros(kmax))
 
 
 @njit(cache=True, inline="always")
@@ -228,20 +234,23 @@ def _track_lanes(c, ng, s, t, peak, prev_s, prev_t, count):
 
 
 @njit(cache=True, inline="always")
-def _track_smooth_lanes(c, ng, s, ds, t, peak, prev_s, prev_t, count):
+def _track_smooth_lanes(c, ng, s, ds, t, peak, prev_s, prev_t, count, hit):
     """kernel._track_smooth for every lane, s, ds (G,) the samples and their rates at t: the
     peaks of |s| and the shift across the lanes (vectorised), the cubic's interior extrema
-    (:func:`_interior_l`) only where a lane's rate changed sign (rare for these slow
-    channels), in kernel._track_smooth's arithmetic: bit-identical."""
+    (:func:`_interior_l`) only on the lanes whose rate changed sign, marked in ``hit`` (G,)
+    in the vectorised pass (a scan of 64 lanes' loads cost more than the extrema), in
+    kernel._track_smooth's arithmetic: bit-identical."""
     rare = False
     for g in range(ng):
         a = abs(s[g])
         p = peak[c, g]
         peak[c, g] = a if a > p else p
-        rare |= (count[c, g] >= 1) & (prev_t[c, 0, g] * ds[g] <= 0.0)
+        turned = (count[c, g] >= 1) & (prev_t[c, 0, g] * ds[g] <= 0.0)
+        hit[g] = turned
+        rare |= turned
     if rare:
         for g in range(ng):
-            if count[c, g] >= 1:
+            if hit[g]:
                 _interior_l(c, g, s[g], ds[g], t, peak, prev_s, prev_t)
     for g in range(ng):
         prev_s[c, 1, g] = s[g]
@@ -638,8 +647,9 @@ def _join_exit(b0, lay, coarse, modes, w, ng):
 
 
 @njit(cache=True, inline="always")
-def _deck_outputs(b0, u, t, lay, deck, modes, w, ng):
-    """rough._deck_outputs (forced) for every lane: deck point and TMD stroke peaks at t."""
+def _deck_outputs(b0, u, t, lay, deck, modes, w, ng, forced=True):
+    """rough._deck_outputs for every lane: deck point and TMD stroke peaks at t (the forces'
+    direct term when ``forced``)."""
     nk = modes.n_keep[u]
     n = lay.n
     phi, phi_t = deck.phi_pts[b0], deck.phi_t[b0]
@@ -649,13 +659,15 @@ def _deck_outputs(b0, u, t, lay, deck, modes, w, ng):
         _re_dot3_l(gd, gr, ga, pt, w.q_re, w.q_im, nk, disp, rate, acc, ng)
         for j in range(n):
             cf, cp, s0, s1, s2 = gf[pt, j], phi[pt, j], w.sm[j], w.sm[n + j], w.smd[n + j]
+            if forced:
+                for g in range(ng):
+                    acc[g] += cf * (w.force_r[j, g] + w.force_c[j, g])
             for g in range(ng):
-                acc[g] += cf * (w.force_r[j, g] + w.force_c[j, g])
                 disp[g] += cp * s0
                 rate[g] += cp * s1
                 acc[g] += cp * s2
         _track_smooth_lanes(lay.c_disp + pt, ng, disp, rate, t, w.peak, w.prev_s, w.prev_t,
-                            w.count)
+                            w.count, w.hit)
         _track_lanes(lay.c_acc + pt, ng, acc, t, w.peak, w.prev_s, w.prev_t, w.count)
     for i in range(lay.m):
         _re_dot2_l(modes.stroke[u], i, modes.stroke_rate[u], i, w.q_re, w.q_im, nk, disp, rate,
@@ -670,7 +682,7 @@ def _deck_outputs(b0, u, t, lay, deck, modes, w, ng):
                 disp[g] -= cp * s0
                 rate[g] -= cp * s1
         _track_smooth_lanes(lay.c_tmd + i, ng, disp, rate, t, w.peak, w.prev_s, w.prev_t,
-                            w.count)
+                            w.count, w.hit)
 
 
 @njit(cache=True, inline="always")
@@ -685,7 +697,7 @@ def _track_bodies(lay, car, x, acc, at, t, even, w, ng):
             if dof >= 0:
                 ch = lay.c_body + 4 * kb + 2 * side
                 _track_smooth_lanes(ch, ng, x[dof], x[d + dof], t, w.peak, w.prev_s, w.prev_t,
-                                    w.count)
+                                    w.count, w.hit)
                 if even:
                     _track_even_lanes(ch + 1, ng, acc[at + dof], w.peak, w.prev_s)
                 else:
@@ -814,37 +826,60 @@ def _start(lo, ng, lay, fine, ride, modes, lw):
         lw.sm[k] = 0.0
 
 
+@njit(cache=True, _nrt=False, error_model="numpy")
+def _free_deck(b0, ng, lay, deck, fine, modes, w):
+    """rough._free_deck for the ng lanes of w: after the last exit the deck alone, sampled
+    at the same times with the same arithmetic (numba's complex product written out). The
+    lanes share each sample's factors e^{lambda elapsed} and the deck's gains; the smooth
+    part (w.sm, w.smd) is zero from the exit on (:func:`_join_exit`). Before, each lane ran
+    rough._free_deck alone, five complex exponentials a sample (about a third of a Monte
+    Carlo scenario's cost)."""
+    u = modes.index[b0]
+    nk = modes.n_keep[u]
+    hb = fine.h_free[b0]
+    kx = fine.to_exit[b0]
+    n_total = fine.n_total[b0]
+    t_exit = kx * fine.h[b0]
+    stride = max(1, int(fine.dt_free[b0] / hb))
+    since = 0
+    for step in range(kx + 1, n_total + 1):
+        since += 1
+        if since == stride or step == n_total:
+            elapsed = since * hb
+            for k in range(nk):
+                e = np.exp(modes.lam[u, k] * elapsed)
+                w.ef_re[k] = e.real
+                w.ef_im[k] = e.imag
+            for k in range(nk):
+                er, ei = w.ef_re[k], w.ef_im[k]
+                for g in range(ng):
+                    qr = w.q_re[k, g]
+                    qi = w.q_im[k, g]
+                    w.q_re[k, g] = qr * er - qi * ei
+                    w.q_im[k, g] = qr * ei + qi * er
+            _deck_outputs(b0, u, t_exit + (step - kx) * hb, lay, deck, modes, w, ng, False)
+            since = 0
+
+
 @njit(cache=True, inline="always")
-def _finish(g, lay, deck, fine, modes, out, w, lw):
-    """Lane g after its crossing, as rough.superpose ends a scenario: its state into the
-    scalar scratch w, its deck alone after the exit (rough._free_deck), its outputs."""
+def _finish(g, lay, fine, modes, out, w, lw):
+    """Lane g after its free deck (:func:`_free_deck`), as rough.superpose ends a scenario:
+    its peaks, rms and final state (the vehicle's the joined exit state, as
+    rough._free_deck leaves it)."""
     b = lw.lane_b[g]
     u = modes.index[b]
     nk = modes.n_keep[u]
     for c in range(lay.n_channels):
-        w.peak[c] = lw.peak[c, g]
-        for i in range(2):
-            w.prev_s[c, i] = lw.prev_s[c, i, g]
-            w.prev_t[c, i] = lw.prev_t[c, i, g]
-        w.count[c] = lw.count[c, g]
-    for i in range(2 * lay.d):
-        w.xr[i] = lw.xr[i, g]
-        w.xc[i] = lw.xc[i, g]
-    for k in range(nk):
-        w.q[k] = complex(lw.q_re[k, g], lw.q_im[k, g])
-    for k in range(lay.size):
-        w.sm[k] = 0.0
-        w.smd[k] = 0.0
-    _copy_row(w.peak, out.peaks_crossing, b)
-    rough._free_deck(b, lay, deck, fine, modes, w)
-    _copy_row(w.peak, out.peaks, b)
+        out.peaks[b, c] = lw.peak[c, g]
     for kb in range(lay.nbody):
         out.rms[b, kb] = math.sqrt(lw.rms[0, kb, g] / (fine.to_exit[b] * fine.h[b]))
+    for k in range(nk):
+        w.q[k] = complex(lw.q_re[k, g], lw.q_im[k, g])
     for i in range(2 * lay.n + 2 * lay.m):
         at = i if i < 2 * lay.n else i + 2 * lay.d
         out.final[b, at] = rough._re_dot(modes.state[u], i, w.q, nk)
     for i in range(2 * lay.d):
-        out.final[b, lay.q + i] = w.xr[i]
+        out.final[b, lay.q + i] = lw.xr[i, g] + lw.xc[i, g]
     for i in range(lay.s):
         out.final[b, lay.ua + i] = 0.0
 
@@ -853,7 +888,7 @@ def _finish(g, lay, deck, fine, modes, out, w, lw):
 def _free_ride(b0, ng, lay, car, fine, ride, roads, w):
     """rough._free_phase's vehicle for the ng lanes of w: after the last exit it rides the
     road on the fine grid (both rides now one), its body peaks tracked (the run's window;
-    each lane's deck runs alone in :func:`_finish`)."""
+    the lanes' decks run alone in :func:`_free_deck`)."""
     d = lay.d
     hb = fine.h_free[b0]
     kx = fine.to_exit[b0]
@@ -911,8 +946,12 @@ def superpose(lay, deck, car, convective, coarse, fine, ride, roads, modes, out,
         _start(lo, ng, lay, fine, ride, modes, lw)
         b0 = lw.lane_b[0]
         _crossing(b0, ng, lay, deck, car, convective, coarse, fine, ride, roads, modes, lw)
-        for g in range(ng):  # peaks at the exit, the deck alone after it, the rms
-            _finish(g, lay, deck, fine, modes, out, w, lw)
+        for g in range(ng):  # the peaks at the exit
+            for c in range(lay.n_channels):
+                out.peaks_crossing[lw.lane_b[g], c] = lw.peak[c, g]
+        _free_deck(b0, ng, lay, deck, fine, modes, lw)  # the deck alone after it
+        for g in range(ng):
+            _finish(g, lay, fine, modes, out, w, lw)
         if fine.ride_after[b0]:  # the run's window: the vehicle rides on, its peaks too
             _free_ride(b0, ng, lay, car, fine, ride, roads, lw)
             for g in range(ng):
