@@ -56,6 +56,8 @@ def fewest_lanes(against_unrolled: bool) -> int:
     against_unrolled : whether the scalar path would be the unrolled one
     """
     return MIN_LANES if against_unrolled else MIN_LANES_GENERIC
+#: the road cells of each axle's window of the lanes' tables (:func:`_fill_window`)
+WINDOW = 16
 #: the most lanes stepped together (a larger group is split into near-equal parts)
 MAX_LANES = 64
 
@@ -80,6 +82,8 @@ class Lanes(NamedTuple):
     hit : (G,) bool, the lanes whose smooth channel's rate changed sign (scratch)
     rms : (2, bodies, G) the rms integrals and the previous squares
     lane_b, first : (G,) the lanes' scenarios, their road tables' starts
+    win_v, win_m, win_base : (A, WINDOW, G) each axle's window of the lanes' road cells,
+        values [m] and slopes times the spacing [m], (A,) its first cell
     order, starts : the batch's lane groups (:func:`plan`)
     el_re, el_im : (K,) e^{lambda h}, shared
     h0_re, h0_im, h1_re, h1_im : (K, n) the linear hold's weights times the modal force
@@ -134,6 +138,9 @@ class Lanes(NamedTuple):
     rms: np.ndarray
     lane_b: np.ndarray
     first: np.ndarray
+    win_v: np.ndarray
+    win_m: np.ndarray
+    win_base: np.ndarray
     order: np.ndarray
     starts: np.ndarray
     # shared by the lanes
@@ -173,6 +180,7 @@ def lanes(lay, kmax: int, order: np.ndarray, starts: np.ndarray) -> Lanes:
                  z(nch), z(nch, 2), z(nch, 2), z(nch, dtype=np.int64), z(dtype=np.bool_),
                  z(2, lay.nbody),
                  np.zeros(g, dtype=np.int64), np.zeros(g, dtype=np.int64),
+                 z(na, WINDOW), z(na, WINDOW), np.zeros(na, dtype=np.int64),
                  np.ascontiguousarray(order, dtype=np.int64),
                  np.ascontiguousarray(starts, dtype=np.int64),
                  np.zeros(kmax), np.zeros(kmax), *(np.zeros((kmax, n)) for _ in range(4)),
@@ -528,13 +536,33 @@ def _anchor(b0, x_first, car, roads, w, ng):
             w.cell0[a, g] = rough._cell_at(row, x_first - off[a])
             w.wrap[a, g] = 0.0
             shared &= w.cell0[a, g] == w.cell0[a, 0]
+    for a in range(w.on.shape[0]):
+        w.win_base[a] = -WINDOW  # empty: the first lookup fills it
     return shared
+
+
+@njit(cache=True, inline="always")
+def _fill_window(a, j, dx, n_cells, roads, w, ng):
+    """Axle a's window (w.win_v, w.win_m, lane index last): :data:`WINDOW` cells of each
+    lane's table from cell j on, wrapping, the values and the slopes times dx, as
+    rough._road_in_cell reads them. One pass along each table; the lanes' cells side by
+    side then load as vectors (before, each step gathered four points from 64 tables,
+    which LLVM left scalar)."""
+    w.win_base[a] = j
+    for g in range(ng):
+        f = w.first[g]
+        cell = j
+        for at in range(WINDOW):
+            w.win_v[a, at, g] = roads.values[f + cell]
+            w.win_m[a, at, g] = roads.slopes[f + cell] * dx
+            cell = cell + 1 if cell + 1 < n_cells else 0
 
 
 @njit(cache=True, inline="always")
 def _road_at(a, step, rate, v, shared, roads, w, ng):
     """rough._road_cells for axle a on every lane (w.r1, w.v1): with ``shared`` one cell
-    and one set of vbi.road.hermite_unit's weights for all lanes, the same sums per lane."""
+    and one set of vbi.road.hermite_unit's weights for all lanes, the same sums per lane,
+    the cells read from the axle's window (:func:`_fill_window`)."""
     if shared:
         row = roads.rows[w.lane_b[0]]
         dx, n_cells = row[2], row[5]
@@ -543,16 +571,19 @@ def _road_at(a, step, rate, v, shared, roads, w, ng):
             w.wrap[a, 0] += n_cells
             p -= n_cells
         j = int(p)
-        j1 = j + 1 if j + 1 < int(n_cells) else 0
         t = p - j
         t2 = t * t
         t3 = t2 * t
         c0, c1, c2, c3 = 2 * t3 - 3 * t2 + 1, t3 - 2 * t2 + t, -2 * t3 + 3 * t2, t3 - t2
         e0, e1, e2, e3 = 6 * t2 - 6 * t, 3 * t2 - 4 * t + 1, -6 * t2 + 6 * t, 3 * t2 - 2 * t
-        for g in range(ng):
-            f = w.first[g]
-            p0, p1 = roads.values[f + j], roads.values[f + j1]
-            m0, m1 = roads.slopes[f + j] * dx, roads.slopes[f + j1] * dx
+        at = j - w.win_base[a]
+        if at < 0 or at + 1 >= WINDOW:  # the axle left its window (or wrapped): refill
+            _fill_window(a, j, dx, int(n_cells), roads, w, ng)
+            at = 0
+        win_v, win_m = w.win_v[a], w.win_m[a]
+        for g in range(ng):  # cells j and j1 = j + 1 (wrapped) of each lane's table
+            p0, p1 = win_v[at, g], win_v[at + 1, g]
+            m0, m1 = win_m[at, g], win_m[at + 1, g]
             w.r1[a, g] = c0 * p0 + c1 * m0 + c2 * p1 + c3 * m1
             w.v1[a, g] = (e0 * p0 + e1 * m0 + e2 * p1 + e3 * m1) / dx * v
         return
