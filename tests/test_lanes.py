@@ -5,7 +5,8 @@ Validated: every peak array, the rms and the final states ``array_equal`` to
 rough.superpose under both ``output.vehicle_window`` settings for the paper's car with its
 TMDs on class C and a half car on two axles with three modes and two output points (with
 and without a free phase), groups split into parts and groups of different sizes, and roads whose lanes sit
-at different table cells (both cars); a seed run alone equals the same seed among 20 at its speed; the
+at different table cells (both cars) or whose crossing runs across their tables' end (both
+windows); a seed run alone equals the same seed among 20 at its speed; the
 dispatch: lanes only with enough seeds a speed, fewer against the generic scalar path than
 against the unrolled one.
 """
@@ -91,17 +92,13 @@ def test_groups_split_and_of_different_sizes():
     assert_identical(scalar(batch), as_lanes(batch, most=4))
 
 
-@pytest.mark.parametrize("extra", [{}, {"vehicle": HALF_CAR, "tmd": {"devices": []},
-                                     "solver": {"free_vibration": 0.2}}],
-                         ids=["quarter_car", "half_car"])
-def test_lanes_at_different_table_cells(extra):
-    """Roads shifted by different amounts (x0): each lane, and each of its axles,
-    interpolates its own cell."""
-    batch = scenarios([35.0], range(4), **extra)
+def _shifted(batch, x0, window=CROSSING):
+    """rough.Outputs of the scalar superposition and of the lanes with the batch's tables
+    shifted by ``x0`` [m], one per scenario."""
     results = []
     for path in ("scalar", "lanes"):
-        args = rough.superpose_inputs(batch, (0.5,), CROSSING)[2]
-        args[7].rows[:, 1] = [0.0, 0.013, -0.4, 2.5]  # the tables' x0 [m]
+        args = rough.superpose_inputs(batch, (0.5,), window)[2]
+        args[7].rows[:, 1] = x0  # the tables' x0 [m]
         if path == "scalar":
             rough.superpose(*args)
         else:
@@ -111,6 +108,31 @@ def test_lanes_at_different_table_cells(extra):
         results.append(args[9])  # rough.Outputs
     for a, b in zip(*results, strict=True):
         assert np.array_equal(a, b)
+    return results
+
+
+@pytest.mark.parametrize("extra", [{}, {"vehicle": HALF_CAR, "tmd": {"devices": []},
+                                     "solver": {"free_vibration": 0.2}}],
+                         ids=["quarter_car", "half_car"])
+def test_lanes_at_different_table_cells(extra):
+    """Roads shifted by different amounts (x0): each lane, and each of its axles,
+    interpolates its own cell."""
+    results = _shifted(scenarios([35.0], range(4), **extra), [0.0, 0.013, -0.4, 2.5])
+    assert not np.array_equal(results[0].peaks[0], results[0].peaks[1])
+
+
+@pytest.mark.parametrize("window", [CROSSING, "run"])
+def test_lanes_across_the_end_of_their_tables(window):
+    """Every lane enters 3 m before its periodic table ends (x0 = 3.013 m, one cell for
+    all, between two table points so that both points of a cell weigh): the axles'
+    windows of road cells (lanes._fill_window) wrap to the table's start as
+    rough.superpose's lookup does."""
+    batch = scenarios([35.0], range(4))
+    args = rough.superpose_inputs(batch, (0.5,), window)[2]
+    row = args[7].rows[0]
+    cell = rough._cell_at(row, 0.0 - 3.013)
+    assert row[5] - 100 < cell < row[5] and cell % 1.0 > 0.1  # near the end, inside a cell
+    results = _shifted(batch, 3.013, window)
     assert not np.array_equal(results[0].peaks[0], results[0].peaks[1])
 
 
