@@ -36,7 +36,8 @@ from vbi.engine.moving_force import linear_hold
 #: unrolled scalar one (vbi.engine.unrolled): 16 lanes read 3.4x-3.7x a smooth scenario,
 #: 64 lanes 2.6x-2.9x, the unrolled path 3.7x-4.3x, one lane 24.6x
 #: (benchmarks/bench_lanes.py); since the vectorised trackers (2026-12-24) 16 lanes 2.98x,
-#: 64 lanes 1.80x, the unrolled path 4.32x (fewer lanes not measured against it yet)
+#: 64 lanes 1.80x, the unrolled path 4.32x (fewer lanes not measured against it yet); since
+#: the lanes' free deck and road windows 16 lanes 2.89x, 64 lanes 1.57x, unrolled 4.22x
 MIN_LANES = 16
 #: the same instead of the generic scalar path (a batch too small for the unrolled one, or
 #: a layout too large for it): groups of 8 seeds read 5.5x a smooth scenario against the
@@ -246,7 +247,7 @@ def _track_smooth_lanes(c, ng, s, ds, t, peak, prev_s, prev_t, count, hit):
     """kernel._track_smooth for every lane, s, ds (G,) the samples and their rates at t: the
     peaks of |s| and the shift across the lanes (vectorised), the cubic's interior extrema
     (:func:`_interior_l`) only on the lanes whose rate changed sign, marked in ``hit`` (G,)
-    in the vectorised pass (a scan of 64 lanes' loads cost more than the extrema), in
+    in the vectorised pass (not every lane's rates reloaded whenever one lane turned), in
     kernel._track_smooth's arithmetic: bit-identical."""
     rare = False
     for g in range(ng):
