@@ -57,10 +57,12 @@ def fewest_lanes(against_unrolled: bool) -> int:
     against_unrolled : whether the scalar path would be the unrolled one
     """
     return MIN_LANES if against_unrolled else MIN_LANES_GENERIC
-#: the road cells of each axle's window of the lanes' tables (:func:`_fill_window`)
-WINDOW = 16
+
+
 #: the most lanes stepped together (a larger group is split into near-equal parts)
 MAX_LANES = 64
+#: the road cells of each axle's window of the lanes' tables (:func:`_fill_window`)
+WINDOW = 16
 
 
 class Lanes(NamedTuple):
@@ -864,8 +866,8 @@ def _free_deck(b0, ng, lay, deck, fine, modes, w):
     at the same times with the same arithmetic (numba's complex product written out). The
     lanes share each sample's factors e^{lambda elapsed} and the deck's gains; the smooth
     part (w.sm, w.smd) is zero from the exit on (:func:`_join_exit`). Before, each lane ran
-    rough._free_deck alone, five complex exponentials a sample (about a third of a Monte
-    Carlo scenario's cost)."""
+    rough._free_deck alone, five complex exponentials a sample (about an eighth of the
+    lanes' cost, docs/roughness.md)."""
     u = modes.index[b0]
     nk = modes.n_keep[u]
     hb = fine.h_free[b0]
