@@ -5,8 +5,16 @@ and bridge with its TMDs, the default band or ``--band``, ``output.vehicle_windo
 ``--window``) through ``run_batch``: the lanes at several lane counts (``lanes.MAX_LANES``), and the scalar
 ``rough.superpose`` (generic and unrolled, with ``lanes.MIN_LANES`` and
 ``lanes.MIN_LANES_GENERIC`` out of reach), against
-the smooth scenario of 50 speeds with the same window, interleaved in one run, best of N. First it
-checks that the lanes' outputs are ``array_equal`` to the scalar path's.
+the smooth road on a batch of as many scenarios (that many distinct speeds over the same range,
+the same window), interleaved in one run, best of N. First it checks that the lanes' outputs
+are ``array_equal`` to the scalar path's.
+
+The smooth baseline is a batch of the rough batch's size because a smooth scenario's cost
+falls with its batch's size (the batch's Python set-up is shared): 0.19-0.20 ms a scenario
+in a batch of 50, 0.127 ms in one of 640 and 0.122-0.125 ms in one of 2000 (a sweep's
+chunk), measured 2026-12-24. Until then this benchmark divided by a batch of 50 speeds,
+which made every lane ratio about 1.5 times too favourable; the row "smooth, 50 speeds"
+keeps that figure for comparison.
 
     python benchmarks/bench_lanes.py                      # 10 speeds x 64 seeds
     python benchmarks/bench_lanes.py --speeds 20 --seeds 25 --lanes 8 25
@@ -73,7 +81,7 @@ def main() -> None:
     parser.add_argument("--speeds", type=int, default=10)
     parser.add_argument("--seeds", type=int, default=64)
     parser.add_argument("--lanes", type=int, nargs="+", default=[16, 64])
-    parser.add_argument("--repeat", type=int, default=3)
+    parser.add_argument("--repeat", type=int, default=5)
     parser.add_argument("--window", choices=["crossing", "run"], default="crossing",
                         help="output.vehicle_window of the rough batch (the smooth one's too)")
     parser.add_argument("--band", type=float, nargs=2, default=list(ISO8608_BAND),
@@ -82,7 +90,10 @@ def main() -> None:
     window = args.window
     speeds = np.linspace(20.0, 100.0, args.speeds)
     rough_batch = batch(speeds, args.seeds, band=args.band)
-    smooth = batch(np.linspace(20.0, 100.0, 50), 1, road=False)
+    # as many smooth scenarios as rough ones (distinct speeds): the batch's fixed cost shared
+    # alike
+    smooth = batch(np.linspace(20.0, 100.0, len(rough_batch)), 1, road=False)
+    smooth_50 = batch(np.linspace(20.0, 100.0, 50), 1, road=False)
     check(rough_batch[: 3 * args.speeds], max(args.lanes), window)
     check(rough_batch, max(args.lanes), window)
 
@@ -94,8 +105,10 @@ def main() -> None:
         with scalar(True), mock.patch("vbi.engine.rough.superpose", lambda *a: None):
             run_batch(rough_batch, vehicle_window=window)
 
-    smooth_row = f"smooth, {window} (50 speeds)"
+    smooth_row = f"smooth, {window} ({len(smooth)} speeds)"
     runs = {smooth_row: lambda: run_batch(smooth, vehicle_window=window),
+            "smooth, 50 speeds (not the baseline)": lambda: run_batch(smooth_50,
+                                                                      vehicle_window=window),
             "rough, generic superpose": lambda: path(True),
             "rough, unrolled superpose": lambda: path(False),
             "rough, before any road sample": fixed}
@@ -108,6 +121,7 @@ def main() -> None:
         runs[f"rough, lanes of {most}"] = with_lanes
     size = {name: len(rough_batch) for name in runs}
     size[smooth_row] = len(smooth)
+    size["smooth, 50 speeds (not the baseline)"] = len(smooth_50)
     for run in runs.values():
         run()  # compile, build the tables
     times = {name: [] for name in runs}
@@ -119,7 +133,7 @@ def main() -> None:
           f"{args.band[0]:g}..{args.band[1]:g} cycle/m, {args.speeds} speeds x {args.seeds} "
           f"seeds, output.vehicle_window={window}, interleaved, best of {args.repeat}:")
     for name, values in times.items():
-        print(f"  {name:32s} {min(values) * 1e3:8.3f} ms  {min(values) / base:6.2f}x smooth")
+        print(f"  {name:36s} {min(values) * 1e3:8.3f} ms  {min(values) / base:6.2f}x smooth")
 
 
 if __name__ == "__main__":

@@ -127,7 +127,9 @@ def engine_ratio(quick: bool, n_modes: int = 2, vehicle: str = "quarter_car",
     and, for the quarter car, the cheapest sampling loop (:func:`sampling_floor`); with
     ``output.vehicle_window=crossing`` the default band's batch and the Monte Carlo batch
     (the deck alone after the exit; its seeds as lanes, vbi.engine.lanes, and on the
-    scalar path); interleaved, best of N."""
+    scalar path); interleaved, best of N. Each row is divided by a smooth batch of as many
+    scenarios under the same window (until 2026-12-24 the Monte Carlo rows were divided by
+    the batch of 50 speeds, whose scenarios cost about 1.5 times those of a batch of 500)."""
     speeds = np.linspace(20.0, 100.0, 20 if quick else 50)
     repeat = 2 if quick else 3
     assert 2 * ENGINE_SEEDS <= TABLE_CACHE
@@ -149,6 +151,15 @@ def engine_ratio(quick: bool, n_modes: int = 2, vehicle: str = "quarter_car",
     }
     runs = {name: (lambda s=scenarios: run_batch(s)) for name, scenarios in cases.items()}
     runs["smooth, crossing"] = lambda s=cases["smooth"]: run_batch(s, vehicle_window="crossing")
+    # the Monte Carlo rows' baseline: a smooth batch of as many scenarios (distinct speeds),
+    # since a smooth scenario's cost falls with its batch's size (its set-up is shared)
+    mc_smooth = [scenario_from_config({"bridge": {"n_modes": n_modes},
+                                       "vehicle": {**car, "speed": float(v)},
+                                       "tmd": {"devices": PAPER_TMD_DEVICES}, "solver": solver})
+                 for v in np.linspace(20.0, 100.0, MC_SPEEDS * MC_SEEDS)]
+    mc_base = f"smooth, {len(mc_smooth)} speeds"
+    runs[mc_base] = lambda: run_batch(mc_smooth)
+    runs[f"{mc_base}, crossing"] = lambda: run_batch(mc_smooth, vehicle_window="crossing")
 
     def fixed_part(s=cases["C, band to 2.83"]):
         with mock.patch.object(rough, "superpose", lambda *args: None):
@@ -207,17 +218,21 @@ def engine_ratio(quick: bool, n_modes: int = 2, vehicle: str = "quarter_car",
     size[f"C, 2.83, {MC_SPEEDS} x {MC_SEEDS}, crossing"] = len(monte_carlo)
     size[f"C, 2.83, {MC_SPEEDS} x {MC_SEEDS}, crossing, fixed"] = len(monte_carlo)
     size[f"C, 2.83, {MC_SPEEDS} x {MC_SEEDS}, crossing, scalar"] = len(monte_carlo)
+    size[mc_base] = size[f"{mc_base}, crossing"] = len(mc_smooth)
     run_batch(monte_carlo)  # its roads' tables and components, cached like the others'
     for _ in range(repeat):  # interleaved
         for name, run in runs.items():
             times[name].append(best_of(run, 1) / size[name])
-    smooth = min(times["smooth"])
     free = "one fundamental period" if free_vibration is None else f"{free_vibration:g} s"
     print(f"run_batch per scenario, paper's case, {vehicle}, {n_modes} modes, "
           f"{len(speeds)} speeds 20..100 m/s, free phase {free}, "
-          f"interleaved, best of {repeat}:")
+          f"interleaved, best of {repeat}; each row against the smooth batch of its size "
+          "and window:")
     for name, values in times.items():
-        print(f"  {name:35s} {min(values) * 1e3:8.3f} ms  {min(values) / smooth:7.2f}x smooth")
+        base = "smooth" if size[name] == len(speeds) else mc_base
+        base += ", crossing" if "crossing" in name else ""
+        print(f"  {name:35s} {min(values) * 1e3:8.3f} ms  {min(values) / min(times[base]):7.2f}x "
+              f"{base}")
 
 
 @numba.njit(cache=True)
