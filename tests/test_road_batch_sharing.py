@@ -4,8 +4,9 @@ changes no number (issue 10).
 - the stationary starts (vbi.engine.ride.stationary_states): each component's frequency
   response is computed once per (vehicle, speed, position) and shared by the seeds; every
   scenario's state is bit-identical to its own stationary_state, for a two-axle car at an
-  axle position off zero and mixed speeds, seeds, an ISO 8608 and a harmonic road, and
-  agrees with one linear solve per component (1e-10 of the state);
+  axle position off zero and mixed speeds, seeds, an ISO 8608 and a harmonic road, with 3
+  seeds a speed (summed one road after another) and 10 (side by side), and agrees with
+  one linear solve per component (1e-10 of the state);
 - the road tables: a batch holding more roads than vbi.road caches (TABLE_CACHE), seeds
   interleaved, builds each road's table once, not once per scenario;
 - the superposition's smooth runs: the seeds of a speed share one (the kernel integrates
@@ -25,6 +26,7 @@ from pathlib import Path
 from unittest import mock
 
 import numpy as np
+import pytest
 import yaml
 
 import vbi
@@ -51,9 +53,11 @@ def _direct(vehicle, road, speed, x_first):
     return np.linalg.solve(lhs, forcing[:, :, None])[:, :, 0].sum(axis=0).real
 
 
-def test_stationary_starts_are_shared_and_bit_identical():
+@pytest.mark.parametrize("seeds", [3, 10])  # one road after another; side by side
+def test_stationary_starts_are_shared_and_bit_identical(seeds):
+    assert 3 < ride._SIDE_BY_SIDE <= 10
     vehicle = scenario_from_config({"vehicle": HALF_CAR}).vehicle
-    roads = [ISO8608("C", seed=s) for s in (0, 1, 2)] + [Harmonic(0.01, 7.0), Smooth()]
+    roads = [ISO8608("C", seed=s) for s in range(seeds)] + [Harmonic(0.01, 7.0), Smooth()]
     cases = [(road, speed) for speed in (15.0, 27.0) for road in roads]
     calls = []
     real = ride._stationary_sums
@@ -67,7 +71,7 @@ def test_stationary_starts_are_shared_and_bit_identical():
                                      [vehicle.offsets] * len(cases), [r for r, _ in cases],
                                      [v for _, v in cases], [-3.5] * len(cases))
     # one response per speed for the three seeds, one per speed for the harmonic road
-    assert sorted(calls) == [1, 1, 3, 3]
+    assert sorted(calls) == [1, 1, seeds, seeds]
     for b, (road, speed) in enumerate(cases):
         alone = ride.stationary_state(vehicle.matrices, vehicle.offsets, road, speed, -3.5)
         np.testing.assert_array_equal(got[b], alone)

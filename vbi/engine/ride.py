@@ -454,6 +454,8 @@ def _grid_key(n: np.ndarray, even: bool):
 
 #: components between exact re-anchorings of the phase recurrence of _stationary_sums
 _ANCHOR = 64
+#: roads of one grid from which _stationary_sums steps their sums side by side
+_SIDE_BY_SIDE = 8
 
 
 @numba.njit(cache=True)
@@ -463,7 +465,8 @@ def _stationary_sums(n: np.ndarray, even: bool, speed: float, x_axles: np.ndarra
     """(S, 2D) sum_k (i w_k - lam)^-1 sum_a (W0 + i w_k W1) e^{2 pi i n_k x_a} u_sk in the
     eigenbasis, for S roads u on one wavenumber grid (numba): each component's response is
     computed once for all of them, and each road's sum runs in k order (two partial sums),
-    so a road's numbers do not depend on the others.
+    so a road's numbers do not depend on the others; the roads' sums are stepped side by
+    side from _SIDE_BY_SIDE roads on (0.75 of the time of one road after another at 64).
 
     Parameters
     ----------
@@ -480,40 +483,78 @@ def _stationary_sums(n: np.ndarray, even: bool, speed: float, x_axles: np.ndarra
     d2 = lam.size
     na = x_axles.size
     ns = rows.size
-    sums = np.zeros((ns, d2, 4))  # re, im of the even and of the odd k
+    # re, im of the even and of the odd k, the roads side by side: each road's sums are
+    # its own, in k order, and the loops over the roads vectorise
+    sums = np.zeros((d2, 4, ns))
     # per block of _ANCHOR components: their frequencies, the axles' phase factors and the
-    # responses, in loops over k that LLVM vectorises
+    # responses, in loops over k that LLVM vectorises, and the roads' components with the
+    # road index last
     omega = np.empty(_ANCHOR)
     f_re = np.ones((na, _ANCHOR))
     f_im = np.zeros((na, _ANCHOR))
     t_re = np.empty((d2, _ANCHOR))
     t_im = np.empty((d2, _ANCHOR))
+    u_re = np.empty((_ANCHOR, ns))
+    u_im = np.empty((_ANCHOR, ns))
     dn = n[1] - n[0] if even else 0.0
     for k0 in range(0, n.size, _ANCHOR):
         m = min(n.size - k0, _ANCHOR)
         _block_responses(k0, m, (n, even, dn, speed), (x_axles, w_disp, w_rate, lam),
                          (omega, f_re, f_im, t_re, t_im))
+        if ns < _SIDE_BY_SIDE:
+            for s in range(ns):
+                _road_sums(m, t_re, t_im, components[rows[s], k0:k0 + m], sums[:, :, s])
+            continue
         for s in range(ns):
             r = rows[s]
-            for j in range(d2):
-                re0, im0, re1, im1 = sums[s, j, 0], sums[s, j, 1], sums[s, j, 2], sums[s, j, 3]
-                for i in range(0, m - 1, 2):  # k0 is even: re0, im0 take the even k
-                    u = components[r, k0 + i]
-                    re0 += t_re[j, i] * u.real - t_im[j, i] * u.imag
-                    im0 += t_re[j, i] * u.imag + t_im[j, i] * u.real
-                    u = components[r, k0 + i + 1]
-                    re1 += t_re[j, i + 1] * u.real - t_im[j, i + 1] * u.imag
-                    im1 += t_re[j, i + 1] * u.imag + t_im[j, i + 1] * u.real
-                if m % 2:
-                    u = components[r, k0 + m - 1]
-                    re0 += t_re[j, m - 1] * u.real - t_im[j, m - 1] * u.imag
-                    im0 += t_re[j, m - 1] * u.imag + t_im[j, m - 1] * u.real
-                sums[s, j, 0], sums[s, j, 1], sums[s, j, 2], sums[s, j, 3] = re0, im0, re1, im1
+            for i in range(m):
+                u_re[i, s] = components[r, k0 + i].real
+                u_im[i, s] = components[r, k0 + i].imag
+        for j in range(d2):
+            _block_sums(m, t_re[j], t_im[j], u_re, u_im, sums[j])
     out = np.empty((ns, d2), dtype=np.complex128)
     for s in range(ns):
         for j in range(d2):
-            out[s, j] = complex(sums[s, j, 0] + sums[s, j, 2], sums[s, j, 1] + sums[s, j, 3])
+            out[s, j] = complex(sums[j, 0, s] + sums[j, 2, s], sums[j, 1, s] + sums[j, 3, s])
     return out
+
+
+@numba.njit(cache=True, inline="always")
+def _road_sums(m, t_re, t_im, u, sums):
+    """:func:`_block_sums` of one road (its m components u), its sums (D2, 4) in
+    registers: the same numbers."""
+    for j in range(t_re.shape[0]):
+        re0, im0, re1, im1 = sums[j, 0], sums[j, 1], sums[j, 2], sums[j, 3]
+        for i in range(0, m - 1, 2):
+            re0 += t_re[j, i] * u[i].real - t_im[j, i] * u[i].imag
+            im0 += t_re[j, i] * u[i].imag + t_im[j, i] * u[i].real
+            re1 += t_re[j, i + 1] * u[i + 1].real - t_im[j, i + 1] * u[i + 1].imag
+            im1 += t_re[j, i + 1] * u[i + 1].imag + t_im[j, i + 1] * u[i + 1].real
+        if m % 2:
+            re0 += t_re[j, m - 1] * u[m - 1].real - t_im[j, m - 1] * u[m - 1].imag
+            im0 += t_re[j, m - 1] * u[m - 1].imag + t_im[j, m - 1] * u[m - 1].real
+        sums[j, 0], sums[j, 1], sums[j, 2], sums[j, 3] = re0, im0, re1, im1
+
+
+@numba.njit(cache=True, inline="always")
+def _block_sums(m, t_re, t_im, u_re, u_im, sums):
+    """Add one block's m components to one eigencomponent's sums (4, S) of
+    :func:`_stationary_sums`: the even k (the block starts at an even k) to rows 0, 1
+    (re, im), the odd to rows 2, 3, each road's in k order."""
+    re0, im0, re1, im1 = sums[0], sums[1], sums[2], sums[3]
+    ns = re0.size
+    for i in range(0, m - 1, 2):
+        tr0, ti0, tr1, ti1 = t_re[i], t_im[i], t_re[i + 1], t_im[i + 1]
+        for s in range(ns):
+            re0[s] += tr0 * u_re[i, s] - ti0 * u_im[i, s]
+            im0[s] += tr0 * u_im[i, s] + ti0 * u_re[i, s]
+            re1[s] += tr1 * u_re[i + 1, s] - ti1 * u_im[i + 1, s]
+            im1[s] += tr1 * u_im[i + 1, s] + ti1 * u_re[i + 1, s]
+    if m % 2:
+        tr0, ti0 = t_re[m - 1], t_im[m - 1]
+        for s in range(ns):
+            re0[s] += tr0 * u_re[m - 1, s] - ti0 * u_im[m - 1, s]
+            im0[s] += tr0 * u_im[m - 1, s] + ti0 * u_re[m - 1, s]
 
 
 @numba.njit(cache=True, inline="always")
