@@ -34,9 +34,10 @@ are not linear: they keep the kernel with the road in the RK4 step
 from __future__ import annotations
 
 import math
+import operator
 import warnings
 from collections.abc import Sequence
-from dataclasses import replace
+from dataclasses import fields, replace
 from typing import NamedTuple
 
 import numpy as np
@@ -59,6 +60,8 @@ from vbi.road import Smooth, hermite_cell, hermite_unit
 #: ride propagators by (vehicle matrices, step): a speed x seed sweep shares them
 _PROPAGATORS: dict[tuple, tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]] = {}
 _PROPAGATOR_CACHE = 4096
+#: a scenario's fields but its road: equal for the seeds of a speed (their smooth run)
+_not_the_road = operator.attrgetter(*(f.name for f in fields(Scenario) if f.name != "road"))
 
 
 def superposable(scenario: Scenario) -> bool:
@@ -125,18 +128,23 @@ def superpose_inputs(scenarios: Sequence[Scenario], points: Sequence[float] = (0
     points : span fractions x / L of the deck output points
     vehicle_window : ``"crossing"``: after the last exit the deck alone (Fine.ride_after)
     """
-    smooth = [replace(s, road=Smooth()) for s in scenarios]
-    # each distinct smooth scenario once: the seeds of a speed share one
-    first: dict[Scenario, int] = {}
-    row = np.array([first.setdefault(s, len(first)) for s in smooth], dtype=np.int64)
-    kasm = assemble(list(first), points)
-    asm = kasm if len(first) == len(smooth) else kasm.take(row)
+    # each distinct smooth scenario once: the seeds of a speed share one (found by what is
+    # not the road, so that only the distinct ones are rebuilt on a smooth road)
+    first: dict[tuple, int] = {}
+    distinct: list[Scenario] = []
+    row = np.empty(len(scenarios), dtype=np.int64)
+    for b, s in enumerate(scenarios):
+        at = row[b] = first.setdefault(_not_the_road(s), len(first))
+        if at == len(distinct):
+            distinct.append(replace(s, road=Smooth()))
+    kasm = assemble(distinct, points)
+    asm = kasm if len(distinct) == len(scenarios) else kasm.take(row)
     lay, st = asm.layout, asm.steps
     structures = held_force_structures(asm.deck, asm.points)
     index, exact, n_keep, lam, gmat, gains, state_inverse = structures
     if not exact.all():
         return None
-    out = _smooth_runs(kasm, len(smooth))
+    out = _smooth_runs(kasm, len(scenarios))
     roads, values, slopes = road_tables([s.road for s in scenarios])
     grid = fine_grid(st, roads[:, 2], asm.car.speed)
     ride_arrays = _ride_arrays(scenarios, grid[0], grid[3])
