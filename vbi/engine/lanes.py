@@ -82,6 +82,7 @@ class Lanes(NamedTuple):
     cr_re, cr_im, cc_re, cc_im : (K, G) the two decks' carries, w0 G F of the step's start
     acc0, acc1, acc2, acc3 : (G,) per-lane sums
     peak, prev_s, prev_t, count : (channels, [2,] G) the trackers (kernel.Trackers)
+    prev_d : (channels, G) :func:`_track_lanes`' last difference quotient
     hit : (G,) bool, the lanes whose smooth channel's rate changed sign (scratch)
     rms : (2, bodies, G) the rms integrals and the previous squares
     lane_b, first : (G,) the lanes' scenarios, their road tables' starts
@@ -137,6 +138,7 @@ class Lanes(NamedTuple):
     prev_s: np.ndarray
     prev_t: np.ndarray
     count: np.ndarray
+    prev_d: np.ndarray
     hit: np.ndarray
     rms: np.ndarray
     lane_b: np.ndarray
@@ -180,7 +182,7 @@ def lanes(lay, kmax: int, order: np.ndarray, starts: np.ndarray) -> Lanes:
     return Lanes(z(d2), z(d2), z(d2), z(d2), z(d2), z(d2), z(lay.d),
                  *(z(na) for _ in range(10)), *(z(n) for _ in range(5)),
                  *(z(kmax) for _ in range(10)), z(), z(), z(), z(),
-                 z(nch), z(nch, 2), z(nch, 2), z(nch, dtype=np.int64), z(dtype=np.bool_),
+                 z(nch), z(nch, 2), z(nch, 2), z(nch, dtype=np.int64), z(nch), z(dtype=np.bool_),
                  z(2, lay.nbody),
                  np.zeros(g, dtype=np.int64), np.zeros(g, dtype=np.int64),
                  z(na, WINDOW), z(na, WINDOW), np.zeros(na, dtype=np.int64),
@@ -207,24 +209,27 @@ def _track_even_l(c, g, s, peak, prev_s):
 
 
 @njit(cache=True, inline="always")
-def _track_lanes(c, ng, s, t, peak, prev_s, prev_t, count):
+def _track_lanes(c, ng, s, t, peak, prev_s, prev_t, prev_d, count):
     """kernel._track for every lane, s (G,) the samples at t, without branches, so that LLVM
     vectorises it across the lanes: each lane computes the parabola's vertex and keeps it
     under kernel._track's conditions, the same numbers compared in the same way, so its
     peak is bit-identical (a local maximum of |s| is about every third sample of a
     broadband signal: a branch on it mispredicts). Before, a copy of kernel._track per
     lane, indexed by the lane (kernel._track itself on column views was 1.4x slower).
+    kernel._track's first difference quotient (y1 - y0) / h1 is the previous sample's
+    second, the same operands: it is carried in ``prev_d`` (channels, G) instead of
+    divided again. The lanes share their times, so the steps are read from lane 0.
     The functions that inline it compile with numba's numpy error model: before a lane's
     second sample it divides by a zero step and discards the result, which Python's model
     would raise on."""
+    t1 = prev_t[c, 1, 0]
+    h1 = t1 - prev_t[c, 0, 0]
+    h2 = t - t1
     for g in range(ng):
         sg = s[g]
         y0 = prev_s[c, 0, g]
         y1 = prev_s[c, 1, g]
-        t1 = prev_t[c, 1, g]
-        h1 = t1 - prev_t[c, 0, g]
-        h2 = t - t1
-        d1 = (y1 - y0) / h1
+        d1 = prev_d[c, g]
         d2 = (sg - y1) / h2
         curv = (d2 - d1) / (h1 + h2)
         b = d1 + curv * h1
@@ -241,6 +246,7 @@ def _track_lanes(c, ng, s, t, peak, prev_s, prev_t, count):
         prev_t[c, 0, g] = t1
         prev_s[c, 1, g] = sg
         prev_t[c, 1, g] = t
+        prev_d[c, g] = d2
         count[c, g] += 1
 
 
@@ -702,7 +708,7 @@ def _deck_outputs(b0, u, t, lay, deck, modes, w, ng, forced=True):
                 acc[g] += cp * s2
         _track_smooth_lanes(lay.c_disp + pt, ng, disp, rate, t, w.peak, w.prev_s, w.prev_t,
                             w.count, w.hit)
-        _track_lanes(lay.c_acc + pt, ng, acc, t, w.peak, w.prev_s, w.prev_t, w.count)
+        _track_lanes(lay.c_acc + pt, ng, acc, t, w.peak, w.prev_s, w.prev_t, w.prev_d, w.count)
     for i in range(lay.m):
         _re_dot2_l(modes.stroke[u], i, modes.stroke_rate[u], i, w.q_re, w.q_im, nk, disp, rate,
                    ng)
@@ -736,7 +742,7 @@ def _track_bodies(lay, car, x, acc, at, t, even, w, ng):
                     _track_even_lanes(ch + 1, ng, acc[at + dof], w.peak, w.prev_s)
                 else:
                     _track_lanes(ch + 1, ng, acc[at + dof], t, w.peak, w.prev_s, w.prev_t,
-                                 w.count)
+                                 w.prev_d, w.count)
 
 
 @njit(cache=True, inline="always")
@@ -781,7 +787,7 @@ def _vehicle_outputs(b0, u, t, lay, car, ride, modes, w, ng):
                         lo[g] += sh * w.eta[j, g]
         for g in range(ng):
             y[g] -= lo[g]
-        _track_lanes(lay.c_stroke + s, ng, y, t, w.peak, w.prev_s, w.prev_t, w.count)
+        _track_lanes(lay.c_stroke + s, ng, y, t, w.peak, w.prev_s, w.prev_t, w.prev_d, w.count)
 
 
 @njit(cache=True, _nrt=False, error_model="numpy")
