@@ -51,6 +51,17 @@ def compiled_lookups(table, e, de):
     return acc
 
 
+def per_call(fn, calls: int, repeat: int = 3) -> float:
+    """Best of ``repeat`` loops of ``calls`` calls of ``fn``, per call [s]. Every row is
+    timed over loops of about a second or more, so that on a loaded machine each sees the
+    load alike (until 2026-12-24 the 12 us and 0.7 ms rows took the best of single calls,
+    which escape the load, against loops of seconds that do not)."""
+    def loop() -> None:
+        for _ in range(calls):
+            fn()
+    return best_of(loop, repeat) / calls
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true")
@@ -92,8 +103,8 @@ def main() -> None:
     t0 = time.perf_counter()
     tabulate(m)
     t_cached = time.perf_counter() - t0
-    t_lookup = best_of(lambda: surface.evaluate(e_v, de_v), 20) / n_v
-    t_one = best_of(lambda: surface.evaluate(0.123, -0.456), 2000)
+    t_lookup = per_call(lambda: surface.evaluate(e_v, de_v), 50) / n_v
+    t_one = per_call(lambda: surface.evaluate(0.123, -0.456), 100_000)
 
     n_chk = 1_000_000
     e_c, de_c = rng.uniform(-1, 1, n_chk), rng.uniform(-1, 1, n_chk)
@@ -102,13 +113,13 @@ def main() -> None:
     s_e, s_r = surface_max_slopes(surface)
 
     compiled_lookups(surface.table, e_v[:10], de_v[:10])  # compile
-    t_compiled = best_of(lambda: compiled_lookups(surface.table, e_v, de_v), 20) / n_v
+    t_compiled = per_call(lambda: compiled_lookups(surface.table, e_v, de_v), 1000) / n_v
 
     # one scenario at the engine's own step
     scenario = scenario_from_config({"controller": {"kind": "fuzzy"}, "vehicle": {"speed": 90.0},
                                      "tmd": {"devices": PAPER_TMD_DEVICES}})
     run_batch([scenario])
-    t_engine = best_of(lambda: run_batch([scenario]), 20)
+    t_engine = per_call(lambda: run_batch([scenario]), 50)
     st = choose_steps([scenario])
     n_law = int(4 * (st.n_on[0] + st.n_free[0] * st.n_sub[0]))
     n_run = 300 if args.quick else n_law
