@@ -6,8 +6,9 @@ The baseline (``vbi.engine.phase_rhs``): one scipy ``solve_ivp`` (RK45) per scen
 plain vectorised numpy right-hand side whose matrices are built once per phase, peaks
 from its dense output sampled at 2,000 /s (vectorised). Its tolerance is the loosest rtol
 of a sweep whose peaks are at least as accurate as the engine's, both measured against
-a tight DOP853 (rtol 1e-10) on the same sample: a random, seeded sample of 48 speeds
-drawn from the engine's grid. Engine and baseline take turns, best of N for both.
+a tight DOP853 (rtol 1e-10) on the same sample: 48 speeds of the engine's grid, the
+middle one of each of 48 equal strata (:func:`stratified`), whose mean crossing time the
+run prints beside the grid's. Engine and baseline take turns, best of N for both.
 
     python benchmarks/bench_engine.py            # full (a few minutes)
     python benchmarks/bench_engine.py --quick    # smaller grid, fewer repeats
@@ -47,7 +48,6 @@ from vbi.engine.phase_rhs import solve_peaks  # noqa: E402
 from vbi.engine.reference import reference_solve  # noqa: E402
 
 SAMPLE_SIZE = 48
-SEED = 16
 RTOL_SWEEP = (1e-3, 3e-4, 1e-4, 3e-5, 1e-5, 5e-6, 3e-6, 2e-6, 1e-6, 1e-7)
 ATOL = 1e-12
 PEAKS = ("midspan_disp_max", "midspan_acc_max", "body_disp_max", "body_acc_max",
@@ -73,6 +73,16 @@ def best_rate(fn, count, repeat=3):
     return count / min(elapsed(fn) for _ in range(repeat))
 
 
+def stratified(speeds: np.ndarray, count: int) -> np.ndarray:
+    """The middle speed of each of ``count`` equal strata of the sorted ``speeds``: a
+    sample that weights slow and fast crossings as the grid does (a crossing's cost grows
+    as 1/v; a seeded random draw of 48 of the 4,000 speeds, used until 2026-12-24, had a
+    mean crossing time 17 % above the grid's, which flattered the engine's ratio)."""
+    ordered = np.sort(np.asarray(speeds, dtype=float))
+    edges = np.linspace(0, ordered.size, count + 1)
+    return ordered[((edges[:-1] + edges[1:]) / 2).astype(int)]
+
+
 def baseline_loop(scenarios, rtol):
     """The fair baseline: one RK45 solve_ivp per scenario; its peaks, one dict each."""
     return [solve_peaks(s, method="RK45", rtol=rtol, atol=ATOL)[0] for s in scenarios]
@@ -95,15 +105,17 @@ def fair_ratio(quick: bool) -> None:
     repeat = 2 if quick else 3
     run_batch(paper_scenarios(speeds[:2]))  # compile / load the numba cache
     batch = paper_scenarios(speeds)
-    sample_speeds = np.sort(np.random.default_rng(SEED).choice(speeds, SAMPLE_SIZE,
-                                                               replace=False))
+    sample_speeds = stratified(speeds, SAMPLE_SIZE)
     sample = paper_scenarios(sample_speeds)
 
     ref = [solve_peaks(s, rtol=1e-10, atol=1e-15)[0] for s in sample]
     engine_err = max_error(run_batch(sample).peaks, ref)
     print("## Paper case (2 modes, 3 TMDs, passive), one core")
-    print(f"sample: {SAMPLE_SIZE} speeds drawn (seed {SEED}) from the engine's grid of "
-          f"{len(speeds)} over 10-200 m/s:")
+    length = batch[0].bridge.length + batch[0].vehicle.length
+    print(f"sample: {SAMPLE_SIZE} speeds of the engine's grid of {len(speeds)} over 10-200 "
+          f"m/s, the middle one of each of {SAMPLE_SIZE} equal strata; mean crossing time "
+          f"{np.mean(length / sample_speeds):.3f} s against the grid's "
+          f"{np.mean(length / speeds):.3f} s:")
     print("   " + " ".join(f"{v:.1f}" for v in sample_speeds))
     print(f"accuracy = max rel. error of {', '.join(PEAKS)} on the sample vs DOP853 rtol 1e-10")
     print(f"engine (default step)         : {engine_err:.1e}")
@@ -234,21 +246,25 @@ def main() -> None:
     print("\n## Mode count (batch 200 speeds over 10-200 m/s)")
     base = None
     for n in (2, 8, 32):
-        sc = paper_scenarios(np.linspace(10.0, 200.0, 200 if n < 32 else 40), n_modes=n)
+        sc = paper_scenarios(np.linspace(10.0, 200.0, 200), n_modes=n)
         run_batch(sc[:1])
         rate = best_rate(lambda sc=sc: run_batch(sc), len(sc), repeat=2)
         base = base or rate
         print(f"n_modes={n:3d}: {rate:10.1f} scenarios/s   cost x{base / rate:8.1f} vs 2 modes")
 
-    print("\n## Batch size (paper case)")
+    # every row runs the same 1,000 speeds, in batches of its size (until 2026-12-24 the
+    # batch of 1 was the 10 m/s crossing alone, the slowest of the grid)
+    grid = paper_scenarios(np.linspace(10.0, 200.0, 1000))
+    print(f"\n## Batch size (paper case, the same {len(grid)} speeds over 10-200 m/s in "
+          "batches of each size)")
     base = None
     for size in (1, 10, 1000):
-        sc = paper_scenarios(np.linspace(10.0, 200.0, size))
-        reps = max(1, 1000 // size)
-        def many(sc=sc, reps=reps):
-            for _ in range(reps):
-                run_batch(sc)
-        rate = best_rate(many, size * reps)
+        parts = [grid[i:i + size] for i in range(0, len(grid), size)]
+
+        def every(parts=parts):
+            for part in parts:
+                run_batch(part)
+        rate = best_rate(every, len(grid), repeat=2)
         base = base or rate
         print(f"batch={size:5d}: {rate:10.0f} scenarios/s   x{rate / base:6.1f} vs batch 1")
 
