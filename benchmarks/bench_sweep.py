@@ -90,8 +90,11 @@ def _timed_batches(groups: list[list], batch: int | None = None) -> float:
     """Seconds of warm run_batch calls over each group (in slices of ``batch`` scenarios)."""
     seconds = 0.0
     for scenarios in groups:
-        run_batch(scenarios[:2])  # numba cache load, not timed
         size = batch or len(scenarios)
+        # numba's cache loads, not timed: a first slice (at most a default chunk), so that
+        # the paths the timed slices take (the unrolled fine grid, the lanes) are loaded
+        # too, not only the generic ones that two scenarios take
+        run_batch(scenarios[:min(size, 2000)])
         start = time.perf_counter()
         for i in range(0, len(scenarios), size):
             run_batch(scenarios[i:i + size])
