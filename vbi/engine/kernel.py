@@ -995,35 +995,42 @@ def _hermite_at(p0, m0, p1, m1, h, u):
 
 
 @njit(cache=True, inline="always")
+def _cubic_peak(p0, m0, p1, m1, h, peak):
+    """The larger of ``peak`` and |the cubic Hermite's interior extrema| between samples p0,
+    p1 with rates m0, m1 over h > 0 (the rates of opposite signs or zero)."""
+    qa = 6.0 * p0 + 3.0 * h * m0 - 6.0 * p1 + 3.0 * h * m1
+    qb = -6.0 * p0 - 4.0 * h * m0 + 6.0 * p1 - 2.0 * h * m1
+    qc = h * m0
+    if qa == 0.0:
+        if qb != 0.0:
+            u = -qc / qb
+            if 0.0 < u < 1.0:
+                val = abs(_hermite_at(p0, m0, p1, m1, h, u))
+                if val > peak:
+                    peak = val
+    else:
+        disc = qb * qb - 4.0 * qa * qc
+        if disc >= 0.0:
+            sq = np.sqrt(disc)
+            for u in ((-qb + sq) / (2.0 * qa), (-qb - sq) / (2.0 * qa)):
+                if 0.0 < u < 1.0:
+                    val = abs(_hermite_at(p0, m0, p1, m1, h, u))
+                    if val > peak:
+                        peak = val
+    return peak
+
+
+@njit(cache=True, inline="always")
 def _track_smooth(c, s, ds, t, peak, prev_s, prev_t, count):
     """Running |peak| of a channel whose rate ds is known: cubic Hermite between samples."""
     a = abs(s)
     if a > peak[c]:
         peak[c] = a
     if count[c] >= 1:
-        p0 = prev_s[c, 1]
         m0 = prev_t[c, 0]  # the previous sample's rate is kept in prev_t[c, 0]
         h = t - prev_t[c, 1]
         if m0 * ds <= 0.0 and h > 0.0:
-            qa = 6.0 * p0 + 3.0 * h * m0 - 6.0 * s + 3.0 * h * ds
-            qb = -6.0 * p0 - 4.0 * h * m0 + 6.0 * s - 2.0 * h * ds
-            qc = h * m0
-            if qa == 0.0:
-                if qb != 0.0:
-                    u = -qc / qb
-                    if 0.0 < u < 1.0:
-                        val = abs(_hermite_at(p0, m0, s, ds, h, u))
-                        if val > peak[c]:
-                            peak[c] = val
-            else:
-                disc = qb * qb - 4.0 * qa * qc
-                if disc >= 0.0:
-                    sq = np.sqrt(disc)
-                    for u in ((-qb + sq) / (2.0 * qa), (-qb - sq) / (2.0 * qa)):
-                        if 0.0 < u < 1.0:
-                            val = abs(_hermite_at(p0, m0, s, ds, h, u))
-                            if val > peak[c]:
-                                peak[c] = val
+            peak[c] = _cubic_peak(prev_s[c, 1], m0, s, ds, h, peak[c])
     prev_s[c, 1] = s
     prev_t[c, 1] = t
     prev_t[c, 0] = ds

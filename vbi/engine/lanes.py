@@ -29,7 +29,7 @@ import numpy as np
 from numba import njit
 
 from vbi.engine import rough
-from vbi.engine.kernel import _hermite_at
+from vbi.engine.kernel import _cubic_peak
 from vbi.engine.moving_force import linear_hold
 
 #: the fewest scenarios a lane group may hold for a batch to take this path instead of the
@@ -278,31 +278,11 @@ def _track_smooth_lanes(c, ng, s, ds, t, peak, prev_s, prev_t, count, hit):
 
 @njit(cache=True, inline="always")
 def _interior_l(c, g, s, ds, t, peak, prev_s, prev_t):
-    """The interior extrema of kernel._track_smooth's cubic for lane g (before the
-    shift)."""
-    p0 = prev_s[c, 1, g]
-    m0 = prev_t[c, 0, g]
+    """The interior extrema of kernel._track_smooth's cubic for lane g (before the shift),
+    whose rates :func:`_track_smooth_lanes` found of opposite signs or zero."""
     h = t - prev_t[c, 1, g]
-    if m0 * ds <= 0.0 and h > 0.0:
-        qa = 6.0 * p0 + 3.0 * h * m0 - 6.0 * s + 3.0 * h * ds
-        qb = -6.0 * p0 - 4.0 * h * m0 + 6.0 * s - 2.0 * h * ds
-        qc = h * m0
-        if qa == 0.0:
-            if qb != 0.0:
-                u = -qc / qb
-                if 0.0 < u < 1.0:
-                    val = abs(_hermite_at(p0, m0, s, ds, h, u))
-                    if val > peak[c, g]:
-                        peak[c, g] = val
-        else:
-            disc = qb * qb - 4.0 * qa * qc
-            if disc >= 0.0:
-                sq = np.sqrt(disc)
-                for u in ((-qb + sq) / (2.0 * qa), (-qb - sq) / (2.0 * qa)):
-                    if 0.0 < u < 1.0:
-                        val = abs(_hermite_at(p0, m0, s, ds, h, u))
-                        if val > peak[c, g]:
-                            peak[c, g] = val
+    if h > 0.0:
+        peak[c, g] = _cubic_peak(prev_s[c, 1, g], prev_t[c, 0, g], s, ds, h, peak[c, g])
 
 
 @njit(cache=True, inline="always")
