@@ -65,9 +65,11 @@ def compare(baseline: str, rounds: int, count: int) -> None:
     print(f"\nthis tree / baseline: {best['this tree'] / best['baseline']:.3f}")
 
 
-def scaling(modes: tuple[int, ...] = (2, 4, 8, 16, 32), count: int = 10) -> None:
+def scaling(modes: tuple[int, ...] = (2, 4, 8, 16, 32), count: int = 100) -> None:
     """Cost per scenario of the half car (conf/vehicle/half_car.yaml) on the paper's
-    bridge against the mode count, and the crossing step that bounds it."""
+    bridge against the mode count, and the crossing step that bounds it: ``count`` speeds
+    in one batch (until 2026-12-24 10, whose batch set-up, about 2.4 ms a call, weighed on
+    the 2-mode cost and so compressed the ratios)."""
     import numpy as np
     import yaml
 
