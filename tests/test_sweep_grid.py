@@ -1,16 +1,18 @@
 """The sweep grid without Dask or Zarr: axis syntax (lists, scalars, range strings), dims
 named after the last path component in axis order, structural axes and chunking, the
-per-chunk scenario builder (identical to resolving each point), and the driver's
+per-chunk scenario builder (identical to resolving each point; one vehicle built a group
+when its speed is the vehicle's only axis), and the driver's
 validation (every bad key or value fails before any work, naming key and value)."""
 
 from __future__ import annotations
 
 import itertools
+from unittest import mock
 
 import numpy as np
 import pytest
 
-from vbi.config import scenario_from_config
+from vbi.config import SECTION_BUILDERS, scenario_from_config
 from vbi.errors import ConfigError
 from vbi.sweep.axes import parse_range, parse_values
 from vbi.sweep.grid import plan_chunks
@@ -161,6 +163,36 @@ def test_chunk_scenarios_equal_resolving_every_point():
             cfg["tmd"]["devices"][0].update(span_fraction=grid.axes[3].values[index[3]],
                                             damping=grid.axes[4].values[index[4]])
             assert scenario == scenario_from_config(cfg)
+
+
+def test_a_speed_axis_builds_one_vehicle_a_group():
+    """With its speed the vehicle's only leaf axis, the builder builds one vehicle per group
+    (here per vehicle option) and copies it at each speed: every scenario equals the one
+    vbi.config builds for its point."""
+    speeds = [30.0, 60.0, 90.0]
+    axes = {"vehicle": {"option": ["quarter_car", "half_car"], "speed": speeds},
+            "bridge": {"n_modes": [2, 3]}}
+    grid = plan_of(axes).grid
+    calls = []
+    build = SECTION_BUILDERS["vehicle"]
+
+    def counted(section):
+        calls.append(section["speed"])
+        return build(section)
+
+    region = tuple(slice(0, n) for n in grid.shape)
+    with mock.patch.dict(SECTION_BUILDERS, {"vehicle": counted}):
+        built = grid.scenarios(region)
+    assert len(calls) == 2  # one a vehicle option, not one a speed
+    assert len(built) == 2 * 3 * 2
+    dims = [a.dim for a in grid.axes]
+    for scenario, index in zip(built, itertools.product(*(range(n) for n in grid.shape)),
+                               strict=True):
+        point = {d: a.values[i] for d, a, i in zip(dims, grid.axes, index, strict=True)}
+        cfg = {"vehicle": {**LOAD("vehicle", point["vehicle"]), "speed": point["speed"]},
+               "bridge": {"n_modes": point["n_modes"]}}
+        assert scenario == scenario_from_config(cfg)
+        assert scenario.vehicle.speed == point["speed"]
 
 
 def test_group_axes_over_controllers():

@@ -272,8 +272,20 @@ def build_vehicle(section: Mapping[str, Any]) -> Vehicle:
         while len(_VEHICLES) > _VEHICLE_CACHE:
             _VEHICLES.pop(next(iter(_VEHICLES)))
         return vehicle
-    vehicle = copy.copy(template)
-    object.__setattr__(vehicle, "speed", check_number("vehicle.speed", section["speed"]))
+    return vehicle_at_speed(template, section["speed"])
+
+
+def vehicle_at_speed(vehicle: Vehicle, speed: Any) -> Vehicle:
+    """A copy of ``vehicle`` at ``speed`` [m/s] (checked as ``vehicle.speed``): its axles,
+    bodies and matrices shared, which do not depend on the speed.
+
+    Parameters
+    ----------
+    vehicle : a built vehicle
+    speed : the new speed [m/s]
+    """
+    vehicle = copy.copy(vehicle)
+    object.__setattr__(vehicle, "speed", check_number("vehicle.speed", speed))
     return vehicle
 
 

@@ -33,6 +33,7 @@ from vbi.config import (
     scenario_from_parts,
     scenario_from_resolved,
     to_plain,
+    vehicle_at_speed,
 )
 from vbi.engine import Scenario
 from vbi.errors import ConfigError
@@ -267,6 +268,11 @@ class Grid:
                              if not a.group and a.path[0] == name] for name in SECTION_BUILDERS}
         resolved: dict[tuple[int, ...], dict[str, Any]] = {}
         cache: dict[tuple, Any] = {}
+        # a vehicle whose only leaf axis is its speed is built once per group and copied
+        # at each speed (vbi.config.vehicle_at_speed, what build_vehicle does after its
+        # first build, without keying each patched section)
+        speed_axes = [k for k in by_section["vehicle"] if self.axes[k].path == ("vehicle", "speed")]
+        by_speed = speed_axes == by_section["vehicle"] and len(speed_axes) == 1
         out = []
         for index in itertools.product(*(range(s.start, s.stop) for s in region)):
             gkey = tuple(index[k] for k in group_dims)
@@ -277,6 +283,11 @@ class Grid:
             for name, dims in by_section.items():
                 key = keys[name] = (name, gkey, *(index[k] for k in dims))
                 part = cache.get(key)
+                if part is None and name == "vehicle" and by_speed:
+                    template = cache.get(("vehicle at a speed", gkey))
+                    if template is not None:
+                        speed = self.axes[dims[0]].values[index[dims[0]]]
+                        part = cache[key] = vehicle_at_speed(template, speed)
                 if part is None:
                     section = base[name]
                     if dims:
@@ -287,6 +298,8 @@ class Grid:
                             _set_copy_on_write(holder, axis.path, axis.values[index[k]], copied)
                         section = holder[name]
                     part = cache[key] = SECTION_BUILDERS[name](section)
+                    if name == "vehicle" and by_speed:
+                        cache[("vehicle at a speed", gkey)] = part
                 parts[name] = part
             # tuned devices depend on the bridge's modes: built once per (bridge, layout)
             tkey = ("tmds", keys["bridge"], keys["tmd"])
