@@ -271,8 +271,9 @@ class Grid:
         # a vehicle whose only leaf axis is its speed is built once per group and copied
         # at each speed (vbi.config.vehicle_at_speed, what build_vehicle does after its
         # first build, without keying each patched section)
-        speed_axes = [k for k in by_section["vehicle"] if self.axes[k].path == ("vehicle", "speed")]
-        by_speed = speed_axes == by_section["vehicle"] and len(speed_axes) == 1
+        vehicle_dims = by_section["vehicle"]
+        by_speed = (len(vehicle_dims) == 1
+                    and self.axes[vehicle_dims[0]].path == ("vehicle", "speed"))
         out = []
         for index in itertools.product(*(range(s.start, s.stop) for s in region)):
             gkey = tuple(index[k] for k in group_dims)
