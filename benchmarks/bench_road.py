@@ -136,11 +136,12 @@ def engine_ratio(quick: bool, n_modes: int = 2, vehicle: str = "quarter_car",
     car = yaml.safe_load((VEHICLES / f"{vehicle}.yaml").read_text())
     solver = {"free_vibration": free_vibration}
 
-    def batch(road):
+    def batch(road, at=speeds):
+        """The case at the speeds ``at``, the i-th on the road ``road(i)``."""
         return [scenario_from_config({"bridge": {"n_modes": n_modes},
                                       "vehicle": {**car, "speed": float(v)}, "road": road(i),
                                       "tmd": {"devices": PAPER_TMD_DEVICES}, "solver": solver})
-                for i, v in enumerate(speeds)]
+                for i, v in enumerate(at)]
 
     cases = {
         "smooth": batch(lambda i: {"kind": "smooth"}),
@@ -153,10 +154,8 @@ def engine_ratio(quick: bool, n_modes: int = 2, vehicle: str = "quarter_car",
     runs["smooth, crossing"] = lambda s=cases["smooth"]: run_batch(s, vehicle_window="crossing")
     # the Monte Carlo rows' baseline: a smooth batch of as many scenarios (distinct speeds),
     # since a smooth scenario's cost falls with its batch's size (its set-up is shared)
-    mc_smooth = [scenario_from_config({"bridge": {"n_modes": n_modes},
-                                       "vehicle": {**car, "speed": float(v)},
-                                       "tmd": {"devices": PAPER_TMD_DEVICES}, "solver": solver})
-                 for v in np.linspace(20.0, 100.0, MC_SPEEDS * MC_SEEDS)]
+    mc_smooth = batch(lambda i: {"kind": "smooth"},
+                      np.linspace(20.0, 100.0, MC_SPEEDS * MC_SEEDS))
     mc_base = f"smooth, {len(mc_smooth)} speeds"
     runs[mc_base] = lambda: run_batch(mc_smooth)
     runs[f"{mc_base}, crossing"] = lambda: run_batch(mc_smooth, vehicle_window="crossing")
@@ -173,12 +172,8 @@ def engine_ratio(quick: bool, n_modes: int = 2, vehicle: str = "quarter_car",
     # a Monte Carlo batch: MC_SEEDS seeds at each of MC_SPEEDS speeds share per speed the
     # smooth run and the stationary starts' frequency response (a sweep's chunk of
     # 1000 speeds x 2 seeds shares them by two)
-    monte_carlo = [scenario_from_config({"bridge": {"n_modes": n_modes},
-                                         "vehicle": {**car, "speed": float(v)},
-                                         "road": {"kind": "iso8608", "class": "C", "seed": i},
-                                         "tmd": {"devices": PAPER_TMD_DEVICES},
-                                         "solver": solver})
-                   for i in range(MC_SEEDS) for v in np.linspace(20.0, 100.0, MC_SPEEDS)]
+    monte_carlo = batch(lambda i: {"kind": "iso8608", "class": "C", "seed": i // MC_SPEEDS},
+                        np.tile(np.linspace(20.0, 100.0, MC_SPEEDS), MC_SEEDS))
     runs[f"C, 2.83, {MC_SPEEDS} x {MC_SEEDS} seeds"] = lambda: run_batch(monte_carlo)
     # output.vehicle_window=crossing: after the exit the deck alone (no ride of the vehicle)
     runs["C, 2.83, crossing"] = lambda s=cases["C, band to 2.83"]: run_batch(
