@@ -71,12 +71,12 @@ class Lanes(NamedTuple):
 
     Parameters
     ----------
-    xr, xc, tmp, xdot, xcdot, vehicle : (2D, G) the ride, the feedback ride, scratch, their
-        rates, the whole vehicle state [m, m/s]
+    xr, xc, tmp, xdot, vehicle : (2D, G) the ride, the feedback ride, scratch, the rate (of
+        both rides' sum on the crossing, of xr after it), the whole vehicle state [m, m/s]
     vehicle_acc : (D, G) its accelerations
     r0, v0, r1, v1, e0, ev0, e1, ev1 : (A, G) road and deck motion under the axles [m, m/s]
     cell0, wrap : (A, G) the axles' road table cells at the entry, periods passed since
-    force_r, force_c, eta_r, eta_rd, eta : (n, G) modal forces, deck modes and rates
+    force_r, force_c, eta_r, eta_rd : (n, G) modal forces, deck modes and rates
     qr_re, qr_im, qc_re, qc_im, q_re, q_im : (K, G) the decks driven by the ride, by the
         feedback ride, their sum
     cr_re, cr_im, cc_re, cc_im : (K, G) the two decks' carries, w0 G F of the step's start
@@ -95,14 +95,14 @@ class Lanes(NamedTuple):
     shape, slope : (A, n) mode shapes and slopes under the axles, shared
     on : (A,) bool, the axle on the span
     sm, smd : (size,) the smooth state and its rate at a fine time, shared
-    ef_re, ef_im : (K,) e^{lambda elapsed} from one free deck sample to the next, shared
+    ef_re, ef_im : (K,) e^{lambda elapsed} from one free deck sample to the next, shared (on
+        the crossing: :func:`_stroke_contact`'s gains)
     """
 
     xr: np.ndarray
     xc: np.ndarray
     tmp: np.ndarray
     xdot: np.ndarray
-    xcdot: np.ndarray
     vehicle: np.ndarray
     vehicle_acc: np.ndarray
     r0: np.ndarray
@@ -119,7 +119,6 @@ class Lanes(NamedTuple):
     force_c: np.ndarray
     eta_r: np.ndarray
     eta_rd: np.ndarray
-    eta: np.ndarray
     qr_re: np.ndarray
     qr_im: np.ndarray
     qc_re: np.ndarray
@@ -179,8 +178,8 @@ def lanes(lay, kmax: int, order: np.ndarray, starts: np.ndarray) -> Lanes:
     def z(*shape, dtype=float):
         return np.zeros((*shape, g), dtype=dtype)
 
-    return Lanes(z(d2), z(d2), z(d2), z(d2), z(d2), z(d2), z(lay.d),
-                 *(z(na) for _ in range(10)), *(z(n) for _ in range(5)),
+    return Lanes(z(d2), z(d2), z(d2), z(d2), z(d2), z(lay.d),
+                 *(z(na) for _ in range(10)), *(z(n) for _ in range(4)),
                  *(z(kmax) for _ in range(10)), z(), z(), z(), z(),
                  z(nch), z(nch, 2), z(nch, 2), z(nch, dtype=np.int64), z(nch), z(dtype=np.bool_),
                  z(2, lay.nbody),
@@ -437,59 +436,87 @@ def _re_dot_l(gain, r, q_re, q_im, nk, out, ng, before=0.0, add=False):
 
 
 @njit(cache=True, inline="always")
-def _re_dot2_l(ga, ra, gb, rb, q_re, q_im, nk, out_a, out_b, ng):
+def _re_dot2_l(ga, ra, gb, rb, q_re, q_im, nk, out_a, out_b, ng, plus_a=0.0, plus_b=0.0,
+               add=False):
     """:func:`_re_dot_l` of two gain rows on the same coordinates in one pass over them
-    (each sum in its order: the same numbers)."""
+    (each sum in its order: the same numbers); with ``add``, plus_a and plus_b added to
+    the sums in their last pass (a sum + plus, as rough's scalar code adds them)."""
     if nk == 0:
         for g in range(ng):
-            out_a[g] = 0.0
-            out_b[g] = 0.0
+            out_a[g] = 0.0 + plus_a if add else 0.0
+            out_b[g] = 0.0 + plus_b if add else 0.0
         return
-    a, b = ga[ra, 0].real, ga[ra, 0].imag
-    c, e = gb[rb, 0].real, gb[rb, 0].imag
-    for g in range(ng):
-        qr = q_re[0, g]
-        qi = q_im[0, g]
-        out_a[g] = 0.0 + (a * qr - b * qi)
-        out_b[g] = 0.0 + (c * qr - e * qi)
-    for k in range(1, nk):
+    for k in range(nk):
         a, b = ga[ra, k].real, ga[ra, k].imag
         c, e = gb[rb, k].real, gb[rb, k].imag
-        for g in range(ng):
-            qr = q_re[k, g]
-            qi = q_im[k, g]
-            out_a[g] += a * qr - b * qi
-            out_b[g] += c * qr - e * qi
+        if k == 0 and nk == 1 and add:
+            for g in range(ng):
+                qr = q_re[0, g]
+                qi = q_im[0, g]
+                out_a[g] = (0.0 + (a * qr - b * qi)) + plus_a
+                out_b[g] = (0.0 + (c * qr - e * qi)) + plus_b
+        elif k == 0:
+            for g in range(ng):
+                qr = q_re[0, g]
+                qi = q_im[0, g]
+                out_a[g] = 0.0 + (a * qr - b * qi)
+                out_b[g] = 0.0 + (c * qr - e * qi)
+        elif k == nk - 1 and add:
+            for g in range(ng):
+                qr = q_re[k, g]
+                qi = q_im[k, g]
+                out_a[g] = (out_a[g] + (a * qr - b * qi)) + plus_a
+                out_b[g] = (out_b[g] + (c * qr - e * qi)) + plus_b
+        else:
+            for g in range(ng):
+                qr = q_re[k, g]
+                qi = q_im[k, g]
+                out_a[g] += a * qr - b * qi
+                out_b[g] += c * qr - e * qi
 
 
 @njit(cache=True, inline="always")
-def _re_dot3_l(ga, gb, gc, r, q_re, q_im, nk, out_a, out_b, out_c, ng):
-    """:func:`_re_dot_l` of row r of three gains on the same coordinates in one pass."""
+def _re_dot3_l(ga, gb, gc, r, q_re, q_im, nk, out_a, out_b, out_c, ng, plus_a, plus_b):
+    """:func:`_re_dot_l` of row r of three gains on the same coordinates in one pass,
+    plus_a and plus_b added to the first two sums in their last pass."""
     if nk == 0:
         for g in range(ng):
-            out_a[g] = 0.0
-            out_b[g] = 0.0
+            out_a[g] = 0.0 + plus_a
+            out_b[g] = 0.0 + plus_b
             out_c[g] = 0.0
         return
-    a, b = ga[r, 0].real, ga[r, 0].imag
-    c, e = gb[r, 0].real, gb[r, 0].imag
-    f, h = gc[r, 0].real, gc[r, 0].imag
-    for g in range(ng):
-        qr = q_re[0, g]
-        qi = q_im[0, g]
-        out_a[g] = 0.0 + (a * qr - b * qi)
-        out_b[g] = 0.0 + (c * qr - e * qi)
-        out_c[g] = 0.0 + (f * qr - h * qi)
-    for k in range(1, nk):
+    for k in range(nk):
         a, b = ga[r, k].real, ga[r, k].imag
         c, e = gb[r, k].real, gb[r, k].imag
         f, h = gc[r, k].real, gc[r, k].imag
-        for g in range(ng):
-            qr = q_re[k, g]
-            qi = q_im[k, g]
-            out_a[g] += a * qr - b * qi
-            out_b[g] += c * qr - e * qi
-            out_c[g] += f * qr - h * qi
+        if k == 0 and nk == 1:
+            for g in range(ng):
+                qr = q_re[0, g]
+                qi = q_im[0, g]
+                out_a[g] = (0.0 + (a * qr - b * qi)) + plus_a
+                out_b[g] = (0.0 + (c * qr - e * qi)) + plus_b
+                out_c[g] = 0.0 + (f * qr - h * qi)
+        elif k == 0:
+            for g in range(ng):
+                qr = q_re[0, g]
+                qi = q_im[0, g]
+                out_a[g] = 0.0 + (a * qr - b * qi)
+                out_b[g] = 0.0 + (c * qr - e * qi)
+                out_c[g] = 0.0 + (f * qr - h * qi)
+        elif k == nk - 1:
+            for g in range(ng):
+                qr = q_re[k, g]
+                qi = q_im[k, g]
+                out_a[g] = (out_a[g] + (a * qr - b * qi)) + plus_a
+                out_b[g] = (out_b[g] + (c * qr - e * qi)) + plus_b
+                out_c[g] += f * qr - h * qi
+        else:
+            for g in range(ng):
+                qr = q_re[k, g]
+                qi = q_im[k, g]
+                out_a[g] += a * qr - b * qi
+                out_b[g] += c * qr - e * qi
+                out_c[g] += f * qr - h * qi
 
 
 @njit(cache=True, inline="always")
@@ -507,6 +534,25 @@ def _rate_l(am, bd, br, x, u, du, out, ng, first=0):
             c0, c1 = bd[i, a], br[i, a]
             for g in range(ng):
                 out[i, g] += c0 * u[a, g] + c1 * du[a, g]
+
+
+@njit(cache=True, inline="always")
+def _rate_sum_l(am, bd, br, x, y, u, e, du, de, out, ng, first):
+    """The acceleration rows (from ``first``) of rough._vehicle_outputs' rate of the two
+    rides' sum x + y under the inputs' sums u + e, du + de, on every lane."""
+    d2 = x.shape[0]
+    for i in range(first, d2):
+        c = am[i, 0]
+        for g in range(ng):
+            out[i, g] = 0.0 + c * (x[0, g] + y[0, g])
+        for j in range(1, d2):
+            c = am[i, j]
+            for g in range(ng):
+                out[i, g] += c * (x[j, g] + y[j, g])
+        for a in range(u.shape[0]):
+            c0, c1 = bd[i, a], br[i, a]
+            for g in range(ng):
+                out[i, g] += c0 * (u[a, g] + e[a, g]) + c1 * (du[a, g] + de[a, g])
 
 
 @njit(cache=True, inline="always")
@@ -669,38 +715,46 @@ def _join_exit(b0, lay, coarse, modes, w, ng):
 @njit(cache=True, inline="always")
 def _deck_outputs(b0, u, t, lay, deck, modes, w, ng, forced=True):
     """rough._deck_outputs for every lane: deck point and TMD stroke peaks at t (the forces'
-    direct term when ``forced``)."""
+    direct term when ``forced``). Each output's smooth part is one sum the lanes share,
+    added in the last pass of the lanes' sums."""
     nk = modes.n_keep[u]
     n = lay.n
     phi, phi_t = deck.phi_pts[b0], deck.phi_t[b0]
     gd, gr, ga, gf = modes.disp[u], modes.rate[u], modes.acc[u], modes.force_acc[u]
     disp, rate, acc = w.acc0, w.acc1, w.acc2
     for pt in range(lay.p):
-        _re_dot3_l(gd, gr, ga, pt, w.q_re, w.q_im, nk, disp, rate, acc, ng)
+        smooth_disp = 0.0
+        smooth_rate = 0.0
+        smooth_acc = 0.0
         for j in range(n):
-            cf, cp, s0, s1, s2 = gf[pt, j], phi[pt, j], w.sm[j], w.sm[n + j], w.smd[n + j]
-            if forced:
-                for g in range(ng):
-                    acc[g] += cf * (w.force_r[j, g] + w.force_c[j, g])
+            smooth_disp += phi[pt, j] * w.sm[j]
+            smooth_rate += phi[pt, j] * w.sm[n + j]
+            smooth_acc += phi[pt, j] * w.smd[n + j]
+        _re_dot3_l(gd, gr, ga, pt, w.q_re, w.q_im, nk, disp, rate, acc, ng, smooth_disp,
+                   smooth_rate)
+        if forced:
+            for j in range(n):
+                cf = gf[pt, j]
+                if j < n - 1:
+                    for g in range(ng):
+                        acc[g] += cf * (w.force_r[j, g] + w.force_c[j, g])
+                else:
+                    for g in range(ng):
+                        acc[g] = (acc[g] + cf * (w.force_r[j, g] + w.force_c[j, g])) + smooth_acc
+        else:
             for g in range(ng):
-                disp[g] += cp * s0
-                rate[g] += cp * s1
-                acc[g] += cp * s2
+                acc[g] += smooth_acc
         _track_smooth_lanes(lay.c_disp + pt, ng, disp, rate, t, w.peak, w.prev_s, w.prev_t,
                             w.count, w.hit)
         _track_lanes(lay.c_acc + pt, ng, acc, t, w.peak, w.prev_s, w.prev_t, w.prev_d, w.count)
     for i in range(lay.m):
-        _re_dot2_l(modes.stroke[u], i, modes.stroke_rate[u], i, w.q_re, w.q_im, nk, disp, rate,
-                   ng)
-        sz, szd = w.sm[lay.z + i], w.sm[lay.zd + i]
-        for g in range(ng):
-            disp[g] += sz
-            rate[g] += szd
+        smooth_stroke = w.sm[lay.z + i]
+        smooth_rate = w.sm[lay.zd + i]
         for j in range(n):
-            cp, s0, s1 = phi_t[i, j], w.sm[j], w.sm[n + j]
-            for g in range(ng):
-                disp[g] -= cp * s0
-                rate[g] -= cp * s1
+            smooth_stroke -= phi_t[i, j] * w.sm[j]
+            smooth_rate -= phi_t[i, j] * w.sm[n + j]
+        _re_dot2_l(modes.stroke[u], i, modes.stroke_rate[u], i, w.q_re, w.q_im, nk, disp, rate,
+                   ng, smooth_stroke, smooth_rate, True)
         _track_smooth_lanes(lay.c_tmd + i, ng, disp, rate, t, w.peak, w.prev_s, w.prev_t,
                             w.count, w.hit)
 
@@ -726,47 +780,85 @@ def _track_bodies(lay, car, x, acc, at, t, even, w, ng):
 
 
 @njit(cache=True, inline="always")
+def _stroke_contact(a, nk, n, gain, y, w, ng):
+    """y[g] -= road + deck under axle a for every lane (rough._vehicle_outputs' stroke that
+    ends on the contact): the deck by rough._deck_under, its gains summed over the modes
+    once for all lanes (into w.ef_re, w.ef_im: scratch until the free deck)."""
+    if not w.on[a]:
+        for g in range(ng):
+            y[g] -= w.r1[a, g]
+        return
+    for k in range(nk):
+        g_re = 0.0
+        g_im = 0.0
+        for j in range(n):
+            g_re += w.shape[a, j] * gain[j, k].real
+            g_im += w.shape[a, j] * gain[j, k].imag
+        w.ef_re[k] = g_re
+        w.ef_im[k] = g_im
+    smooth = 0.0
+    for j in range(n):
+        smooth += w.shape[a, j] * w.sm[j]
+    deck = w.acc1
+    if nk == 0:
+        for g in range(ng):
+            y[g] -= w.r1[a, g] + (0.0 + smooth)
+        return
+    for k in range(nk):
+        c, e = w.ef_re[k], w.ef_im[k]
+        if k == 0 and nk == 1:
+            for g in range(ng):
+                y[g] -= w.r1[a, g] + ((0.0 + (c * w.q_re[0, g] - e * w.q_im[0, g])) + smooth)
+        elif k == 0:
+            for g in range(ng):
+                deck[g] = 0.0 + (c * w.q_re[0, g] - e * w.q_im[0, g])
+        elif k == nk - 1:
+            for g in range(ng):
+                y[g] -= w.r1[a, g] + ((deck[g] + (c * w.q_re[k, g] - e * w.q_im[k, g]))
+                                      + smooth)
+        else:
+            for g in range(ng):
+                deck[g] += c * w.q_re[k, g] - e * w.q_im[k, g]
+
+
+@njit(cache=True, inline="always")
 def _vehicle_outputs(b0, u, t, lay, car, ride, modes, w, ng):
     """rough._vehicle_outputs for every lane: body peaks and suspension stroke peaks at t."""
     d = lay.d
     n = lay.n
     am, bd, br = ride.a[b0], ride.b_disp[b0], ride.b_rate[b0]
     # the accelerations only: the rates' first rows are the state's own velocities
-    _rate_l(am, bd, br, w.xr, w.r1, w.v1, w.xdot, ng, d)
-    _rate_l(am, bd, br, w.xc, w.e1, w.ev1, w.xcdot, ng, d)
+    _rate_sum_l(am, bd, br, w.xr, w.xc, w.r1, w.e1, w.v1, w.ev1, w.xdot, ng, d)
     for i in range(d):
         a0, a1, a2 = w.sm[lay.q + i], w.sm[lay.qd + i], w.smd[lay.qd + i]
         for g in range(ng):
             w.vehicle[i, g] = w.xr[i, g] + w.xc[i, g] + a0
             w.vehicle[d + i, g] = w.xr[d + i, g] + w.xc[d + i, g] + a1
-            w.vehicle_acc[i, g] = w.xdot[d + i, g] + w.xcdot[d + i, g] + a2
+            w.vehicle_acc[i, g] = w.xdot[d + i, g] + a2
     _track_bodies(lay, car, w.vehicle, w.vehicle_acc, 0, t, False, w, ng)
     nk = modes.n_keep[u]
-    for j in range(n):
-        _re_dot_l(modes.state[u], j, w.q_re, w.q_im, nk, w.eta[j], ng, w.sm[j], True)
     y, lo = w.acc0, w.acc1  # the suspensions' upper and lower ends, lane by lane
     for s in range(lay.s):
         contact = car.lower_is_contact[s]  # then the lower end is the road and deck
-        cu, cl = car.upper[b0, s, 0], car.lower[b0, s, 0]
+        cu = car.upper[b0, s, 0]
         for g in range(ng):
             y[g] = 0.0 + cu * w.vehicle[0, g]
-            lo[g] = 0.0 + cl * w.vehicle[0, g]
         for i in range(1, d):
-            cu, cl = car.upper[b0, s, i], car.lower[b0, s, i]
+            cu = car.upper[b0, s, i]
             for g in range(ng):
                 y[g] += cu * w.vehicle[i, g]
-                lo[g] += cl * w.vehicle[i, g]
         if contact:
-            a = car.susp_axle[s]
+            _stroke_contact(car.susp_axle[s], nk, n, modes.state[u], y, w, ng)
+        else:
+            cl = car.lower[b0, s, 0]
             for g in range(ng):
-                lo[g] = w.r1[a, g]
-            if w.on[a]:
-                for j in range(n):
-                    sh = w.shape[a, j]
-                    for g in range(ng):
-                        lo[g] += sh * w.eta[j, g]
-        for g in range(ng):
-            y[g] -= lo[g]
+                lo[g] = 0.0 + cl * w.vehicle[0, g]
+            for i in range(1, d):
+                cl = car.lower[b0, s, i]
+                for g in range(ng):
+                    lo[g] += cl * w.vehicle[i, g]
+            for g in range(ng):
+                y[g] -= lo[g]
         _track_lanes(lay.c_stroke + s, ng, y, t, w.peak, w.prev_s, w.prev_t, w.prev_d, w.count)
 
 

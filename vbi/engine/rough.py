@@ -384,12 +384,12 @@ class Scratch(NamedTuple):
     hold0, hold1 : (K, n) complex: the linear hold's weights times the modal force
         weights, w0 G and w1 G, per scenario (a step multiplies them by the real forces:
         its one complex product per coordinate is e^{lambda h} q)
-    xr, xc, tmp, xdot, xcdot, vehicle : (2D,) the ride, the feedback ride, scratch, their
-        rates, the whole vehicle state
+    xr, xc, tmp, xdot, vehicle : (2D,) the ride, the feedback ride, scratch, the rate (of
+        xr, or of both rides' sum on the crossing), the whole vehicle state
     vehicle_acc : (D,) its accelerations
     r0, v0, r1, v1, e0, ev0, e1, ev1 : (A,) road and deck motion under the axles [m, m/s]
     cell0, wrap : (A,) the axles' road table cells at a phase's start, periods passed since
-    force_r, force_c, eta_r, eta_rd, eta : (n,) modal forces, deck modes and rates
+    force_r, force_c, eta_r, eta_rd : (n,) modal forces, deck modes and rates
     shape, slope : (A, n) mode shapes and slopes under the axles
     on : (A,) bool, the axle on the span
     sm, smd : (size,) the smooth state and its rate at a fine time
@@ -409,7 +409,6 @@ class Scratch(NamedTuple):
     xc: np.ndarray
     tmp: np.ndarray
     xdot: np.ndarray
-    xcdot: np.ndarray
     vehicle: np.ndarray
     vehicle_acc: np.ndarray
     r0: np.ndarray
@@ -426,7 +425,6 @@ class Scratch(NamedTuple):
     force_c: np.ndarray
     eta_r: np.ndarray
     eta_rd: np.ndarray
-    eta: np.ndarray
     shape: np.ndarray
     slope: np.ndarray
     on: np.ndarray
@@ -452,9 +450,9 @@ def scratch(lay, kmax: int) -> Scratch:
     def zeros(k, count, dtype=float):
         return tuple(np.zeros(k, dtype=dtype) for _ in range(count))
 
-    return Scratch(*zeros(kmax, 6, complex), *zeros((kmax, n), 2, complex), *zeros(d2, 6),
+    return Scratch(*zeros(kmax, 6, complex), *zeros((kmax, n), 2, complex), *zeros(d2, 5),
                    np.zeros(lay.d), *zeros(na, 10),
-                   *zeros(n, 5), *zeros((na, n), 2), np.zeros(na, dtype=np.bool_),
+                   *zeros(n, 4), *zeros((na, n), 2), np.zeros(na, dtype=np.bool_),
                    *zeros(lay.size, 2), np.zeros(nch), *zeros((nch, 2), 2),
                    np.zeros(nch, dtype=np.int64), np.zeros((2, lay.nbody)))
 
@@ -696,48 +694,83 @@ def _smooth_at(b, t, i, coarse, w):
 @njit(cache=True, inline="always")
 def _deck_outputs(b, u, t, lay, deck, modes, w, forced):
     """Deck point and TMD stroke peaks at t: the road part (w.q, with the forces' direct
-    term when ``forced``) plus the smooth part (w.sm, w.smd)."""
+    term when ``forced``) plus the smooth part (w.sm, w.smd). The smooth part of each
+    output is summed first, on its own, and added once: it does not depend on the road,
+    so the seeds of a speed share it (vbi.engine.lanes)."""
     nk = modes.n_keep[u]
     n = lay.n
     phi, phi_t = deck.phi_pts[b], deck.phi_t[b]
     gd, gr, ga, gf = modes.disp[u], modes.rate[u], modes.acc[u], modes.force_acc[u]
     for pt in range(lay.p):
-        disp = _re_dot(gd, pt, w.q, nk)
-        rate = _re_dot(gr, pt, w.q, nk)
-        acc = _re_dot(ga, pt, w.q, nk)
+        smooth_disp = 0.0
+        smooth_rate = 0.0
+        smooth_acc = 0.0
         for j in range(n):
-            if forced:
+            smooth_disp += phi[pt, j] * w.sm[j]
+            smooth_rate += phi[pt, j] * w.sm[n + j]
+            smooth_acc += phi[pt, j] * w.smd[n + j]
+        disp = _re_dot(gd, pt, w.q, nk) + smooth_disp
+        rate = _re_dot(gr, pt, w.q, nk) + smooth_rate
+        acc = _re_dot(ga, pt, w.q, nk)
+        if forced:
+            for j in range(n):
                 acc += gf[pt, j] * (w.force_r[j] + w.force_c[j])
-            disp += phi[pt, j] * w.sm[j]
-            rate += phi[pt, j] * w.sm[n + j]
-            acc += phi[pt, j] * w.smd[n + j]
+        acc += smooth_acc
         _track_smooth(lay.c_disp + pt, disp, rate, t, w.peak, w.prev_s, w.prev_t, w.count)
         _track(lay.c_acc + pt, acc, t, w.peak, w.prev_s, w.prev_t, w.count)
     for i in range(lay.m):
-        stroke = _re_dot(modes.stroke[u], i, w.q, nk) + w.sm[lay.z + i]
-        rate = _re_dot(modes.stroke_rate[u], i, w.q, nk) + w.sm[lay.zd + i]
+        smooth_stroke = w.sm[lay.z + i]
+        smooth_rate = w.sm[lay.zd + i]
         for j in range(n):
-            stroke -= phi_t[i, j] * w.sm[j]
-            rate -= phi_t[i, j] * w.sm[n + j]
+            smooth_stroke -= phi_t[i, j] * w.sm[j]
+            smooth_rate -= phi_t[i, j] * w.sm[n + j]
+        stroke = _re_dot(modes.stroke[u], i, w.q, nk) + smooth_stroke
+        rate = _re_dot(modes.stroke_rate[u], i, w.q, nk) + smooth_rate
         _track_smooth(lay.c_tmd + i, stroke, rate, t, w.peak, w.prev_s, w.prev_t, w.count)
+
+
+@njit(cache=True, inline="always")
+def _deck_under(gain, shape, a, sm, q, n, nk):
+    """The deck's displacement [m] under axle a: the mode shapes there times the modes'
+    gains (``gain``, modes.state: rows 0..n-1 the modes), summed into one gain per
+    eigen-coordinate first, then applied to q, plus the shapes times the smooth modes
+    ``sm`` (one sum per output, not one per mode: vbi.engine.lanes shares the gains)."""
+    out = 0.0
+    for k in range(nk):
+        g_re = 0.0
+        g_im = 0.0
+        for j in range(n):
+            g_re += shape[a, j] * gain[j, k].real
+            g_im += shape[a, j] * gain[j, k].imag
+        out += g_re * q[k].real - g_im * q[k].imag
+    smooth = 0.0
+    for j in range(n):
+        smooth += shape[a, j] * sm[j]
+    return out + smooth
 
 
 @njit(cache=True, inline="always")
 def _vehicle_outputs(b, u, t, lay, car, ride, modes, w):
     """Body peaks and (on the crossing) suspension stroke peaks at t: both rides plus the
-    smooth part; the strokes ending on the contact see road + deck under their axle."""
+    smooth part; the strokes ending on the contact see road + deck under their axle. The
+    accelerations are the ride's rate of the two rides' sum under the sum of their inputs
+    (the rate is linear: one rate, not one a ride)."""
     d = lay.d
     n = lay.n
-    _rate(ride.a[b], ride.b_disp[b], ride.b_rate[b], w.xr, w.r1, w.v1, w.xdot)
-    _rate(ride.a[b], ride.b_disp[b], ride.b_rate[b], w.xc, w.e1, w.ev1, w.xcdot)
+    am, bd, br = ride.a[b], ride.b_disp[b], ride.b_rate[b]
+    for i in range(d, 2 * d):
+        acc = 0.0
+        for j in range(2 * d):
+            acc += am[i, j] * (w.xr[j] + w.xc[j])
+        for a in range(lay.a):
+            acc += bd[i, a] * (w.r1[a] + w.e1[a]) + br[i, a] * (w.v1[a] + w.ev1[a])
+        w.xdot[i] = acc
     for i in range(d):
         w.vehicle[i] = w.xr[i] + w.xc[i] + w.sm[lay.q + i]
         w.vehicle[d + i] = w.xr[d + i] + w.xc[d + i] + w.sm[lay.qd + i]
-        w.vehicle_acc[i] = w.xdot[d + i] + w.xcdot[d + i] + w.smd[lay.qd + i]
+        w.vehicle_acc[i] = w.xdot[d + i] + w.smd[lay.qd + i]
     _track_bodies(lay, car.body_dofs, w, t, False)
     nk = modes.n_keep[u]
-    for j in range(n):
-        w.eta[j] = w.sm[j] + _re_dot(modes.state[u], j, w.q, nk)
     for s in range(lay.s):
         y = 0.0
         lo = 0.0
@@ -748,8 +781,7 @@ def _vehicle_outputs(b, u, t, lay, car, ride, modes, w):
             a = car.susp_axle[s]
             lo = w.r1[a]
             if w.on[a]:
-                for j in range(n):
-                    lo += w.shape[a, j] * w.eta[j]
+                lo += _deck_under(modes.state[u], w.shape, a, w.sm, w.q, n, nk)
         _track(lay.c_stroke + s, y - lo, t, w.peak, w.prev_s, w.prev_t, w.count)
 
 

@@ -442,24 +442,31 @@ def _deck_outputs_unrolled(e: _Lines, key: Key, level: int) -> None:
     lay = key.lay
     n = lay.n
     for pt in range(lay.p):
-        for gain, name in (("gd", "disp"), ("gr", "rate_"), ("ga", "dacc")):
+        for name in ("smooth_d", "smooth_r", "smooth_a"):
+            e(f"{name} = 0.0", level)
+        for j in range(n):
+            e(f"smooth_d += phi_{pt}_{j} * sm[{j}]", level)
+            e(f"smooth_r += phi_{pt}_{j} * sm[{n + j}]", level)
+            e(f"smooth_a += phi_{pt}_{j} * smd[{n + j}]", level)
+        for gain, name, smooth in (("gd", "disp", " + smooth_d"), ("gr", "rate_", " + smooth_r"),
+                                   ("ga", "dacc", "")):
             _re_dot(e, key, gain, pt, "q", level)
-            e(f"{name} = acc", level)
+            e(f"{name} = acc{smooth}", level)
         for j in range(n):
             e(f"dacc += gf_{pt}_{j} * (fr_{j} + fc_{j})", level)
-            e(f"disp += phi_{pt}_{j} * sm[{j}]", level)
-            e(f"rate_ += phi_{pt}_{j} * sm[{n + j}]", level)
-            e(f"dacc += phi_{pt}_{j} * smd[{n + j}]", level)
+        e("dacc += smooth_a", level)
         e(f"_track_smooth({lay.c_disp + pt}, disp, rate_, t, peak, prev_s, prev_t, count)", level)
         e(f"_track({lay.c_acc + pt}, dacc, t, peak, prev_s, prev_t, count)", level)
     for i in range(lay.m):
-        _re_dot(e, key, "st", i, "q", level)
-        e(f"stroke = acc + sm[{lay.z + i}]", level)
-        _re_dot(e, key, "sr", i, "q", level)
-        e(f"srate = acc + sm[{lay.zd + i}]", level)
+        e(f"smooth_s = sm[{lay.z + i}]", level)
+        e(f"smooth_v = sm[{lay.zd + i}]", level)
         for j in range(n):
-            e(f"stroke -= pht_{i}_{j} * sm[{j}]", level)
-            e(f"srate -= pht_{i}_{j} * sm[{n + j}]", level)
+            e(f"smooth_s -= pht_{i}_{j} * sm[{j}]", level)
+            e(f"smooth_v -= pht_{i}_{j} * sm[{n + j}]", level)
+        _re_dot(e, key, "st", i, "q", level)
+        e("stroke = acc + smooth_s", level)
+        _re_dot(e, key, "sr", i, "q", level)
+        e("srate = acc + smooth_v", level)
         e(f"_track_smooth({lay.c_tmd + i}, stroke, srate, t, peak, prev_s, prev_t, count)", level)
 
 
@@ -478,20 +485,22 @@ def _rates(e: _Lines, key: Key, out: str, x: str, u: str, du: str, level: int) -
 def _vehicle_outputs_unrolled(e: _Lines, key: Key, level: int) -> None:
     """rough._vehicle_outputs and the crossing's rms integral."""
     lay = key.lay
-    d, n = lay.d, lay.n
-    _rates(e, key, "xd", "xr", "r1", "v1", level)
-    _rates(e, key, "xcd", "xc", "e1", "ev1", level)
+    d = lay.d
+    for i in range(d, 2 * d):  # the rate of both rides' sum under their inputs' sums
+        e("acc = 0.0", level)
+        for j in range(2 * d):
+            e(f"acc += am_{i}_{j} * (xr_{j} + xc_{j})", level)
+        for a in range(lay.a):
+            e(f"acc += bd_{i}_{a} * (r1_{a} + e1_{a}) + br_{i}_{a} * (v1_{a} + ev1_{a})", level)
+        e(f"xd_{i} = acc", level)
     for i in range(d):
         e(f"veh_{i} = xr_{i} + xc_{i} + sm[{lay.q + i}]", level)
         e(f"veh_{d + i} = xr_{d + i} + xc_{d + i} + sm[{lay.qd + i}]", level)
-        e(f"vacc_{i} = xd_{d + i} + xcd_{d + i} + smd[{lay.qd + i}]", level)
+        e(f"vacc_{i} = xd_{d + i} + smd[{lay.qd + i}]", level)
     for dof, channel in _body_channels(key):
         e(f"_track_smooth({channel}, veh_{dof}, veh_{d + dof}, t, peak, prev_s, prev_t, count)",
           level)
         e(f"_track({channel + 1}, vacc_{dof}, t, peak, prev_s, prev_t, count)", level)
-    for j in range(n):
-        _re_dot(e, key, "gs", j, "q", level)
-        e(f"eta_{j} = sm[{j}] + acc", level)
     for s in range(lay.s):
         e("y = 0.0", level)
         e("lo = 0.0", level)
@@ -502,14 +511,30 @@ def _vehicle_outputs_unrolled(e: _Lines, key: Key, level: int) -> None:
             a = key.susp_axle[s]
             e(f"lo = r1_{a}", level)
             e(f"if on_{a}:", level)
-            for j in range(n):
-                e(f"lo += shape_{a}_{j} * eta_{j}", level + 1)
+            _deck_under(e, key, a, level + 1)
+            e("lo += acc + smooth", level + 1)
         e(f"_track({lay.c_stroke + s}, y - lo, t, peak, prev_s, prev_t, count)", level)
     for kb in range(lay.nbody):
         e(f"sq = vacc_{key.body_dofs[kb][0]} ** 2", level)
         e("if step > 0:", level)
         e(f"rms0_{kb} += 0.5 * (rms1_{kb} + sq) * hb", level + 1)
         e(f"rms1_{kb} = sq", level)
+
+
+def _deck_under(e: _Lines, key: Key, a: int, level: int) -> None:
+    """rough._deck_under for axle a: its q part into ``acc``, its smooth part ``smooth``."""
+    n = key.lay.n
+    e("acc = 0.0", level)
+    for k in range(key.nk):
+        e("g_re = 0.0", level)
+        e("g_im = 0.0", level)
+        for j in range(n):
+            e(f"g_re += shape_{a}_{j} * gsr_{j}_{k}", level)
+            e(f"g_im += shape_{a}_{j} * gsi_{j}_{k}", level)
+        e(f"acc += g_re * q_{k}.real - g_im * q_{k}.imag", level)
+    e("smooth = 0.0", level)
+    for j in range(n):
+        e(f"smooth += shape_{a}_{j} * sm[{j}]", level)
 
 
 def _body_channels(key: Key) -> list[tuple[int, int]]:
