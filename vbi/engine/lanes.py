@@ -81,7 +81,8 @@ class Lanes(NamedTuple):
         feedback ride, their sum
     cr_re, cr_im, cc_re, cc_im : (K, G) the two decks' carries, w0 G F of the step's start
     acc0, acc1, acc2, acc3 : (G,) per-lane sums
-    peak, prev_s, prev_t, count : (channels, [2,] G) the trackers (kernel.Trackers)
+    peak, prev_s, prev_t, count : (channels, [2,] G) the trackers (kernel.Trackers); the
+        sample times and counts, which the lanes share, in lane 0 only
     prev_d : (channels, G) :func:`_track_lanes`' last difference quotient
     hit : (G,) bool, the lanes whose smooth channel's rate changed sign (scratch)
     rms : (2, bodies, G) the rms integrals and the previous squares
@@ -217,13 +218,15 @@ def _track_lanes(c, ng, s, t, peak, prev_s, prev_t, prev_d, count):
     lane, indexed by the lane (kernel._track itself on column views was 1.4x slower).
     kernel._track's first difference quotient (y1 - y0) / h1 is the previous sample's
     second, the same operands: it is carried in ``prev_d`` (channels, G) instead of
-    divided again. The lanes share their times, so the steps are read from lane 0.
+    divided again. The lanes share their times and sample counts: those are kept in
+    lane 0 only (``prev_t[c, :, 0]``, ``count[c, 0]``).
     The functions that inline it compile with numba's numpy error model: before a lane's
     second sample it divides by a zero step and discards the result, which Python's model
     would raise on."""
     t1 = prev_t[c, 1, 0]
     h1 = t1 - prev_t[c, 0, 0]
     h2 = t - t1
+    seen = count[c, 0] >= 2
     for g in range(ng):
         sg = s[g]
         y0 = prev_s[c, 0, g]
@@ -236,17 +239,17 @@ def _track_lanes(c, ng, s, t, peak, prev_s, prev_t, prev_d, count):
         val = abs(y1 + b * sv + curv * sv * sv)
         a1 = abs(y1)
         p = peak[c, g]
-        keep = ((count[c, g] >= 2) & (a1 >= abs(y0)) & (a1 >= abs(sg)) & (curv != 0.0)
+        keep = (seen & (a1 >= abs(y0)) & (a1 >= abs(sg)) & (curv != 0.0)
                 & (-h1 <= sv) & (sv <= h2) & (val > p))
         p = val if keep else p
         a = abs(sg)
         peak[c, g] = a if a > p else p
         prev_s[c, 0, g] = y1
-        prev_t[c, 0, g] = t1
         prev_s[c, 1, g] = sg
-        prev_t[c, 1, g] = t
         prev_d[c, g] = d2
-        count[c, g] += 1
+    prev_t[c, 0, 0] = t1
+    prev_t[c, 1, 0] = t
+    count[c, 0] += 1
 
 
 @njit(cache=True, inline="always")
@@ -255,13 +258,15 @@ def _track_smooth_lanes(c, ng, s, ds, t, peak, prev_s, prev_t, count, hit):
     peaks of |s| and the shift across the lanes (vectorised), the cubic's interior extrema
     (:func:`_interior_l`) only on the lanes whose rate changed sign, marked in ``hit`` (G,)
     in the vectorised pass (not every lane's rates reloaded whenever one lane turned), in
-    kernel._track_smooth's arithmetic: bit-identical."""
+    kernel._track_smooth's arithmetic: bit-identical. The sample time and count are
+    lane 0's (:func:`_track_lanes`); ``prev_t[c, 0]`` holds each lane's previous rate."""
     rare = False
+    seen = count[c, 0] >= 1
     for g in range(ng):
         a = abs(s[g])
         p = peak[c, g]
         peak[c, g] = a if a > p else p
-        turned = (count[c, g] >= 1) & (prev_t[c, 0, g] * ds[g] <= 0.0)
+        turned = seen & (prev_t[c, 0, g] * ds[g] <= 0.0)
         hit[g] = turned
         rare |= turned
     if rare:
@@ -270,16 +275,16 @@ def _track_smooth_lanes(c, ng, s, ds, t, peak, prev_s, prev_t, count, hit):
                 _interior_l(c, g, s[g], ds[g], t, peak, prev_s, prev_t)
     for g in range(ng):
         prev_s[c, 1, g] = s[g]
-        prev_t[c, 1, g] = t
         prev_t[c, 0, g] = ds[g]
-        count[c, g] += 1
+    prev_t[c, 1, 0] = t
+    count[c, 0] += 1
 
 
 @njit(cache=True, inline="always")
 def _interior_l(c, g, s, ds, t, peak, prev_s, prev_t):
     """The interior extrema of kernel._track_smooth's cubic for lane g (before the shift),
     whose rates :func:`_track_smooth_lanes` found of opposite signs or zero."""
-    h = t - prev_t[c, 1, g]
+    h = t - prev_t[c, 1, 0]
     if h > 0.0:
         peak[c, g] = _cubic_peak(prev_s[c, 1, g], prev_t[c, 0, g], s, ds, h, peak[c, g])
 
