@@ -298,30 +298,45 @@ def _track_even_lanes(c, ng, s, peak, prev_s):
 
 @njit(cache=True, inline="always")
 def _ride_step_l(tr, hd, x, tmp, u0, du0, u1, du1, ng):
-    """rough._ride_step on every lane."""
+    """rough._ride_step on every lane, two rows in each pass over the lanes (a state has
+    2D rows; each row's sum in rough's order)."""
     d2 = x.shape[0]
     na = u0.shape[0]
-    for i in range(d2):
-        c = tr[i, 0]
+    for i in range(0, d2, 2):
+        r = i + 1
+        c, e = tr[i, 0], tr[r, 0]
         for g in range(ng):
-            tmp[i, g] = 0.0 + c * x[0, g]
+            xg = x[0, g]
+            tmp[i, g] = 0.0 + c * xg
+            tmp[r, g] = 0.0 + e * xg
         for j in range(1, d2 - 1 if na else d2):
-            c = tr[i, j]
+            c, e = tr[i, j], tr[r, j]
             for g in range(ng):
-                tmp[i, g] += c * x[j, g]
+                xg = x[j, g]
+                tmp[i, g] += c * xg
+                tmp[r, g] += e * xg
         if na:  # the last column and the first axle's hold in one pass
-            c = tr[i, d2 - 1]
+            c, e = tr[i, d2 - 1], tr[r, d2 - 1]
             c0, c1, c2, c3 = hd[0, i, 0], hd[1, i, 0], hd[2, i, 0], hd[3, i, 0]
+            e0, e1, e2, e3 = hd[0, r, 0], hd[1, r, 0], hd[2, r, 0], hd[3, r, 0]
             for g in range(ng):
-                v = tmp[i, g] + c * x[d2 - 1, g]
-                tmp[i, g] = v + (c0 * u0[0, g] + c1 * du0[0, g] + c2 * u1[0, g] + c3 * du1[0, g])
+                xg = x[d2 - 1, g]
+                p0, p1, p2, p3 = u0[0, g], du0[0, g], u1[0, g], du1[0, g]
+                v = tmp[i, g] + c * xg
+                tmp[i, g] = v + (c0 * p0 + c1 * p1 + c2 * p2 + c3 * p3)
+                v = tmp[r, g] + e * xg
+                tmp[r, g] = v + (e0 * p0 + e1 * p1 + e2 * p2 + e3 * p3)
         for a in range(1, na):
             c0, c1, c2, c3 = hd[0, i, a], hd[1, i, a], hd[2, i, a], hd[3, i, a]
+            e0, e1, e2, e3 = hd[0, r, a], hd[1, r, a], hd[2, r, a], hd[3, r, a]
             for g in range(ng):
-                tmp[i, g] += c0 * u0[a, g] + c1 * du0[a, g] + c2 * u1[a, g] + c3 * du1[a, g]
-    for i in range(d2):
+                p0, p1, p2, p3 = u0[a, g], du0[a, g], u1[a, g], du1[a, g]
+                tmp[i, g] += c0 * p0 + c1 * p1 + c2 * p2 + c3 * p3
+                tmp[r, g] += e0 * p0 + e1 * p1 + e2 * p2 + e3 * p3
+    for i in range(0, d2, 2):
         for g in range(ng):
             x[i, g] = tmp[i, g]
+            x[i + 1, g] = tmp[i + 1, g]
 
 
 @njit(cache=True, inline="always")
@@ -522,6 +537,65 @@ def _re_dot3_l(ga, gb, gc, r, q_re, q_im, nk, out_a, out_b, out_c, ng, plus_a, p
                 out_a[g] += a * qr - b * qi
                 out_b[g] += c * qr - e * qi
                 out_c[g] += f * qr - h * qi
+
+
+@njit(cache=True, inline="always")
+def _rate_l(am, bd, br, x, u, du, out, ng, first=0):
+    """rough._rate on every lane, its rows from ``first`` (the accelerations: ``d``)."""
+    d2 = x.shape[0]
+    for i in range(first, d2):
+        for g in range(ng):
+            out[i, g] = 0.0
+        for j in range(d2):
+            c = am[i, j]
+            for g in range(ng):
+                out[i, g] += c * x[j, g]
+        for a in range(u.shape[0]):
+            c0, c1 = bd[i, a], br[i, a]
+            for g in range(ng):
+                out[i, g] += c0 * u[a, g] + c1 * du[a, g]
+
+
+@njit(cache=True, inline="always")
+def _rate_sum_l(am, bd, br, x, y, u, e, du, de, out, ng, first):
+    """The acceleration rows (from ``first``) of rough._vehicle_outputs' rate of the two
+    rides' sum x + y under the inputs' sums u + e, du + de, on every lane: two rows in
+    each pass over the lanes (the sums computed once for both), each in rough's order."""
+    d2 = x.shape[0]
+    i = first
+    while i + 1 < d2:
+        r = i + 1
+        c, f = am[i, 0], am[r, 0]
+        for g in range(ng):
+            xy = x[0, g] + y[0, g]
+            out[i, g] = 0.0 + c * xy
+            out[r, g] = 0.0 + f * xy
+        for j in range(1, d2):
+            c, f = am[i, j], am[r, j]
+            for g in range(ng):
+                xy = x[j, g] + y[j, g]
+                out[i, g] += c * xy
+                out[r, g] += f * xy
+        for a in range(u.shape[0]):
+            c0, c1, f0, f1 = bd[i, a], br[i, a], bd[r, a], br[r, a]
+            for g in range(ng):
+                ue = u[a, g] + e[a, g]
+                dd = du[a, g] + de[a, g]
+                out[i, g] += c0 * ue + c1 * dd
+                out[r, g] += f0 * ue + f1 * dd
+        i += 2
+    if i < d2:  # an odd last row
+        c = am[i, 0]
+        for g in range(ng):
+            out[i, g] = 0.0 + c * (x[0, g] + y[0, g])
+        for j in range(1, d2):
+            c = am[i, j]
+            for g in range(ng):
+                out[i, g] += c * (x[j, g] + y[j, g])
+        for a in range(u.shape[0]):
+            c0, c1 = bd[i, a], br[i, a]
+            for g in range(ng):
+                out[i, g] += c0 * (u[a, g] + e[a, g]) + c1 * (du[a, g] + de[a, g])
 
 
 @njit(cache=True, inline="always")
