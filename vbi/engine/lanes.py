@@ -486,11 +486,13 @@ def _re_dot_l(gain, r, q_re, q_im, nk, out, ng, before=0.0, add=False):
 
 
 @njit(cache=True, inline="always")
-def _re_dot2_l(ga, ra, gb, rb, q_re, q_im, nk, out_a, out_b, ng, plus_a=0.0, plus_b=0.0,
+def _re_dot2_l(ga, ra, gb, rb, q_re, q_im, nk, out_a, out_b, ng, plus=(0.0, 0.0),
                add=False):
     """:func:`_re_dot_l` of two gain rows on the same coordinates in one pass over them
-    (each sum in its order: the same numbers); with ``add``, plus_a and plus_b added to
-    the sums in their last pass (a sum + plus, as rough's scalar code adds them)."""
+    (each sum in its order: the same numbers); with ``add``, plus = (plus_a, plus_b)
+    added to the sums in their last pass (a sum + plus, as rough's scalar code adds
+    them)."""
+    plus_a, plus_b = plus
     if nk == 0:
         for g in range(ng):
             out_a[g] = 0.0 + plus_a if add else 0.0
@@ -526,9 +528,10 @@ def _re_dot2_l(ga, ra, gb, rb, q_re, q_im, nk, out_a, out_b, ng, plus_a=0.0, plu
 
 
 @njit(cache=True, inline="always")
-def _re_dot3_l(ga, gb, gc, r, q_re, q_im, nk, out_a, out_b, out_c, ng, plus_a, plus_b):
+def _re_dot3_l(ga, gb, gc, r, q_re, q_im, nk, out_a, out_b, out_c, ng, plus):
     """:func:`_re_dot_l` of row r of three gains on the same coordinates in one pass,
-    plus_a and plus_b added to the first two sums in their last pass."""
+    plus = (plus_a, plus_b) added to the first two sums in their last pass."""
+    plus_a, plus_b = plus
     if nk == 0:
         for g in range(ng):
             out_a[g] = 0.0 + plus_a
@@ -839,8 +842,8 @@ def _deck_outputs(b0, u, t, lay, deck, modes, w, ng, forced=True):
             smooth_disp += phi[pt, j] * w.sm[j]
             smooth_rate += phi[pt, j] * w.sm[n + j]
             smooth_acc += phi[pt, j] * w.smd[n + j]
-        _re_dot3_l(gd, gr, ga, pt, w.q_re, w.q_im, nk, disp, rate, acc, ng, smooth_disp,
-                   smooth_rate)
+        _re_dot3_l(gd, gr, ga, pt, w.q_re, w.q_im, nk, disp, rate, acc, ng,
+                   (smooth_disp, smooth_rate))
         if forced:
             for j in range(n):
                 cf = gf[pt, j]
@@ -863,7 +866,7 @@ def _deck_outputs(b0, u, t, lay, deck, modes, w, ng, forced=True):
             smooth_stroke -= phi_t[i, j] * w.sm[j]
             smooth_rate -= phi_t[i, j] * w.sm[n + j]
         _re_dot2_l(modes.stroke[u], i, modes.stroke_rate[u], i, w.q_re, w.q_im, nk, disp, rate,
-                   ng, smooth_stroke, smooth_rate, True)
+                   ng, (smooth_stroke, smooth_rate), True)
         _track_smooth_lanes(lay.c_tmd + i, ng, disp, rate, t, w.peak, w.prev_s, w.prev_t,
                             w.count, w.hit)
 
