@@ -3,8 +3,10 @@ superposition (rough.superpose), so a seed's peaks do not depend on the path or 
 
 Validated: every peak array, the rms and the final states ``array_equal`` to
 rough.superpose under both ``output.vehicle_window`` settings for the paper's car with its
-TMDs on class C and a half car on two axles with three modes and two output points (with
-and without a free phase), groups split into parts and groups of different sizes, and roads whose lanes sit
+TMDs on class C (one dof: the lanes' one-pass ride step of 2 rows and their odd
+acceleration row), a half car on two axles with three modes and two output points (with
+and without a free phase), a body on one axle with a wheel mass (2 dofs: the one-pass
+ride step of 4 rows) and a half car without its second wheel mass (3 dofs), groups split into parts and groups of different sizes, and roads whose lanes sit
 at different table cells (both cars) or whose crossing runs across their tables' end (both
 windows); a seed run alone equals the same seed among 20 at its speed; the
 dispatch: lanes only with enough seeds a speed, fewer against the generic scalar path than
@@ -80,6 +82,29 @@ def test_lanes_equal_the_scalar_superposition_on_a_half_car_with_two_points(wind
                       bridge={"length": 30.0, "n_modes": 3}, solver={"free_vibration": free})
     assert_identical(scalar(batch, (0.25, 0.5), window), as_lanes(batch, (0.25, 0.5),
                                                                    window=window))
+
+
+#: a body on one axle with a wheel mass: 2 dofs (the lanes' one-pass ride step of 4 rows)
+WHEELED = {"model": "half_car",
+           "axles": [{"offset": 0.0, **{k: HALF_CAR["axles"][0][k]
+                                        for k in ("suspension", "wheel")}}],
+           "bodies": [{"mass": 2000.0, "position": 0.0, "axles": [0]}]}
+#: the half car without its second wheel mass: 3 dofs, an odd number of acceleration rows
+THREE_DOF = {**HALF_CAR, "axles": [HALF_CAR["axles"][0],
+                                   {k: v for k, v in HALF_CAR["axles"][1].items()
+                                    if k != "wheel"}]}
+
+
+@pytest.mark.parametrize("window", [CROSSING, "run"])
+@pytest.mark.parametrize(("vehicle", "dofs"), [(WHEELED, 2), (THREE_DOF, 3)],
+                         ids=["wheeled_quarter_car", "three_dofs"])
+def test_lanes_equal_the_scalar_superposition_on_other_cars(vehicle, dofs, window):
+    batch = scenarios([25.0], range(4), vehicle=vehicle, tmd={"devices": []},
+                      bridge={"length": 30.0, "n_modes": 2})
+    assert batch[0].vehicle.matrices.n_dofs == dofs
+    new = as_lanes(batch, window=window)
+    assert_identical(scalar(batch, window=window), new)
+    assert np.all(new.peaks["body_acc_max"] > 0.0)
 
 
 def test_groups_split_and_of_different_sizes():

@@ -297,11 +297,23 @@ def _track_even_lanes(c, ng, s, peak, prev_s):
 
 
 @njit(cache=True, inline="always")
+def _ride_step2_l(tr, hd, x, u0, du0, u1, du1, ng):
+    """:func:`_ride_step_l` for a state of 2 rows and one axle, as :func:`_ride_step4_l`."""
+    a00, a01, a10, a11 = tr[0, 0], tr[0, 1], tr[1, 0], tr[1, 1]
+    h00, h01, h02, h03 = hd[0, 0, 0], hd[1, 0, 0], hd[2, 0, 0], hd[3, 0, 0]
+    h10, h11, h12, h13 = hd[0, 1, 0], hd[1, 1, 0], hd[2, 1, 0], hd[3, 1, 0]
+    for g in range(ng):
+        x0, x1 = x[0, g], x[1, g]
+        p0, p1, p2, p3 = u0[0, g], du0[0, g], u1[0, g], du1[0, g]
+        x[0, g] = ((0.0 + a00 * x0) + a01 * x1) + (h00 * p0 + h01 * p1 + h02 * p2 + h03 * p3)
+        x[1, g] = ((0.0 + a10 * x0) + a11 * x1) + (h10 * p0 + h11 * p1 + h12 * p2 + h13 * p3)
+
+
+@njit(cache=True, inline="always")
 def _ride_step4_l(tr, hd, x, u0, du0, u1, du1, ng):
     """:func:`_ride_step_l` for a state of 4 rows and one axle: each lane's new state from
-    its old one in registers, one pass over the lanes and no scratch (each pass of the
-    general form stores its sums, and the stores bound these loops), the same sums in the
-    same order."""
+    its old one in registers, one pass over the lanes and no scratch (the general form
+    stores its sums after each pass), the same sums in the same order."""
     a00, a01, a02, a03 = tr[0, 0], tr[0, 1], tr[0, 2], tr[0, 3]
     a10, a11, a12, a13 = tr[1, 0], tr[1, 1], tr[1, 2], tr[1, 3]
     a20, a21, a22, a23 = tr[2, 0], tr[2, 1], tr[2, 2], tr[2, 3]
@@ -329,7 +341,10 @@ def _ride_step_l(tr, hd, x, tmp, u0, du0, u1, du1, ng):
     2D rows; each row's sum in rough's order)."""
     d2 = x.shape[0]
     na = u0.shape[0]
-    if d2 == 4 and na == 1:  # a quarter car: the whole step in one pass, in place
+    if na == 1 and d2 == 2:  # one dof on one axle (the paper's car): one pass, in place
+        _ride_step2_l(tr, hd, x, u0, du0, u1, du1, ng)
+        return
+    if na == 1 and d2 == 4:  # two dofs on one axle (a wheel mass): one pass, in place
         _ride_step4_l(tr, hd, x, u0, du0, u1, du1, ng)
         return
     for i in range(0, d2, 2):
@@ -574,12 +589,35 @@ def _re_dot3_l(ga, gb, gc, r, q_re, q_im, nk, out_a, out_b, out_c, ng, plus):
 
 @njit(cache=True, inline="always")
 def _rate_l(am, bd, br, x, u, du, out, ng, first=0):
-    """rough._rate on every lane, its rows from ``first`` (the accelerations: ``d``)."""
+    """rough._rate on every lane, its rows from ``first`` (the accelerations: ``d``), two
+    rows in each pass over the lanes, each in rough's order."""
     d2 = x.shape[0]
-    for i in range(first, d2):
+    i = first
+    while i + 1 < d2:
+        r = i + 1
+        c, f = am[i, 0], am[r, 0]
         for g in range(ng):
-            out[i, g] = 0.0
-        for j in range(d2):
+            xg = x[0, g]
+            out[i, g] = 0.0 + c * xg
+            out[r, g] = 0.0 + f * xg
+        for j in range(1, d2):
+            c, f = am[i, j], am[r, j]
+            for g in range(ng):
+                xg = x[j, g]
+                out[i, g] += c * xg
+                out[r, g] += f * xg
+        for a in range(u.shape[0]):
+            c0, c1, f0, f1 = bd[i, a], br[i, a], bd[r, a], br[r, a]
+            for g in range(ng):
+                ug, dg = u[a, g], du[a, g]
+                out[i, g] += c0 * ug + c1 * dg
+                out[r, g] += f0 * ug + f1 * dg
+        i += 2
+    if i < d2:  # an odd last row
+        c = am[i, 0]
+        for g in range(ng):
+            out[i, g] = 0.0 + c * x[0, g]
+        for j in range(1, d2):
             c = am[i, j]
             for g in range(ng):
                 out[i, g] += c * x[j, g]
