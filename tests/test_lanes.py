@@ -3,10 +3,10 @@ superposition (rough.superpose), so a seed's peaks do not depend on the path or 
 
 Validated: every peak array, the rms and the final states ``array_equal`` to
 rough.superpose under both ``output.vehicle_window`` settings for the paper's car with its
-TMDs on class C (one dof: the lanes' one-pass ride step of 2 rows and their odd
-acceleration row), a half car on two axles with three modes and two output points (with
-and without a free phase), a body on one axle with a wheel mass (2 dofs: the one-pass
-ride step of 4 rows) and a half car without its second wheel mass (3 dofs), groups split into parts and groups of different sizes, and roads whose lanes sit
+TMDs on class C (one dof: the lanes' rates' odd acceleration row), a half car on two
+axles with three modes and two output points (with and without a free phase), a body on
+one axle with a wheel mass (2 dofs) and a half car without its second wheel mass (3 dofs:
+two rows a pass and an odd one), groups split into parts and groups of different sizes, and roads whose lanes sit
 at different table cells (both cars) or whose crossing runs across their tables' end (both
 windows); a seed run alone equals the same seed among 20 at its speed; the
 dispatch: lanes only with enough seeds a speed, fewer against the generic scalar path than
@@ -84,7 +84,7 @@ def test_lanes_equal_the_scalar_superposition_on_a_half_car_with_two_points(wind
                                                                    window=window))
 
 
-#: a body on one axle with a wheel mass: 2 dofs (the lanes' one-pass ride step of 4 rows)
+#: a body on one axle with a wheel mass: 2 dofs
 WHEELED = {"model": "half_car",
            "axles": [{"offset": 0.0, **{k: HALF_CAR["axles"][0][k]
                                         for k in ("suspension", "wheel")}}],

@@ -297,56 +297,11 @@ def _track_even_lanes(c, ng, s, peak, prev_s):
 
 
 @njit(cache=True, inline="always")
-def _ride_step2_l(tr, hd, x, u0, du0, u1, du1, ng):
-    """:func:`_ride_step_l` for a state of 2 rows and one axle, as :func:`_ride_step4_l`."""
-    a00, a01, a10, a11 = tr[0, 0], tr[0, 1], tr[1, 0], tr[1, 1]
-    h00, h01, h02, h03 = hd[0, 0, 0], hd[1, 0, 0], hd[2, 0, 0], hd[3, 0, 0]
-    h10, h11, h12, h13 = hd[0, 1, 0], hd[1, 1, 0], hd[2, 1, 0], hd[3, 1, 0]
-    for g in range(ng):
-        x0, x1 = x[0, g], x[1, g]
-        p0, p1, p2, p3 = u0[0, g], du0[0, g], u1[0, g], du1[0, g]
-        x[0, g] = ((0.0 + a00 * x0) + a01 * x1) + (h00 * p0 + h01 * p1 + h02 * p2 + h03 * p3)
-        x[1, g] = ((0.0 + a10 * x0) + a11 * x1) + (h10 * p0 + h11 * p1 + h12 * p2 + h13 * p3)
-
-
-@njit(cache=True, inline="always")
-def _ride_step4_l(tr, hd, x, u0, du0, u1, du1, ng):
-    """:func:`_ride_step_l` for a state of 4 rows and one axle: each lane's new state from
-    its old one in registers, one pass over the lanes and no scratch (the general form
-    stores its sums after each pass), the same sums in the same order."""
-    a00, a01, a02, a03 = tr[0, 0], tr[0, 1], tr[0, 2], tr[0, 3]
-    a10, a11, a12, a13 = tr[1, 0], tr[1, 1], tr[1, 2], tr[1, 3]
-    a20, a21, a22, a23 = tr[2, 0], tr[2, 1], tr[2, 2], tr[2, 3]
-    a30, a31, a32, a33 = tr[3, 0], tr[3, 1], tr[3, 2], tr[3, 3]
-    h00, h01, h02, h03 = hd[0, 0, 0], hd[1, 0, 0], hd[2, 0, 0], hd[3, 0, 0]
-    h10, h11, h12, h13 = hd[0, 1, 0], hd[1, 1, 0], hd[2, 1, 0], hd[3, 1, 0]
-    h20, h21, h22, h23 = hd[0, 2, 0], hd[1, 2, 0], hd[2, 2, 0], hd[3, 2, 0]
-    h30, h31, h32, h33 = hd[0, 3, 0], hd[1, 3, 0], hd[2, 3, 0], hd[3, 3, 0]
-    for g in range(ng):
-        x0, x1, x2, x3 = x[0, g], x[1, g], x[2, g], x[3, g]
-        p0, p1, p2, p3 = u0[0, g], du0[0, g], u1[0, g], du1[0, g]
-        x[0, g] = ((((0.0 + a00 * x0) + a01 * x1) + a02 * x2) + a03 * x3) + (
-            h00 * p0 + h01 * p1 + h02 * p2 + h03 * p3)
-        x[1, g] = ((((0.0 + a10 * x0) + a11 * x1) + a12 * x2) + a13 * x3) + (
-            h10 * p0 + h11 * p1 + h12 * p2 + h13 * p3)
-        x[2, g] = ((((0.0 + a20 * x0) + a21 * x1) + a22 * x2) + a23 * x3) + (
-            h20 * p0 + h21 * p1 + h22 * p2 + h23 * p3)
-        x[3, g] = ((((0.0 + a30 * x0) + a31 * x1) + a32 * x2) + a33 * x3) + (
-            h30 * p0 + h31 * p1 + h32 * p2 + h33 * p3)
-
-
-@njit(cache=True, inline="always")
 def _ride_step_l(tr, hd, x, tmp, u0, du0, u1, du1, ng):
     """rough._ride_step on every lane, two rows in each pass over the lanes (a state has
     2D rows; each row's sum in rough's order)."""
     d2 = x.shape[0]
     na = u0.shape[0]
-    if na == 1 and d2 == 2:  # one dof on one axle (the paper's car): one pass, in place
-        _ride_step2_l(tr, hd, x, u0, du0, u1, du1, ng)
-        return
-    if na == 1 and d2 == 4:  # two dofs on one axle (a wheel mass): one pass, in place
-        _ride_step4_l(tr, hd, x, u0, du0, u1, du1, ng)
-        return
     for i in range(0, d2, 2):
         r = i + 1
         c, e = tr[i, 0], tr[r, 0]
