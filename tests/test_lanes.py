@@ -3,10 +3,10 @@ superposition (rough.superpose), so a seed's peaks do not depend on the path or 
 
 Validated: every peak array, the rms and the final states ``array_equal`` to
 rough.superpose under both ``output.vehicle_window`` settings for the paper's car with its
-TMDs on class C (one dof: the lanes' rates' odd acceleration row), a half car on two
-axles with three modes and two output points (with and without a free phase), a body on
-one axle with a wheel mass (2 dofs) and a half car without its second wheel mass (3 dofs:
-two rows a pass and an odd one), groups split into parts and groups of different sizes, and roads whose lanes sit
+TMDs on class C (one dof), a half car on two axles with three modes and two output
+points (with and without a free phase), a body on one axle with a wheel mass (2 dofs) and
+a half car without its second wheel mass (3 dofs; both windows for these two), groups
+split into parts and groups of different sizes, and roads whose lanes sit
 at different table cells (both cars) or whose crossing runs across their tables' end (both
 windows); a seed run alone equals the same seed among 20 at its speed; the
 dispatch: lanes only with enough seeds a speed, fewer against the generic scalar path than
