@@ -4,9 +4,9 @@ superposition (rough.superpose), so a seed's peaks do not depend on the path or 
 Validated: every peak array, the rms and the final states ``array_equal`` to
 rough.superpose under both ``output.vehicle_window`` settings for the paper's car with its
 TMDs on class C (one dof), a half car on two axles with three modes and two output
-points (with and without a free phase), a body on one axle with a wheel mass (2 dofs) and
-a half car without its second wheel mass (3 dofs; both windows for these two), groups
-split into parts and groups of different sizes, and roads whose lanes sit
+points (with and without a free phase), a body on one axle with a wheel mass (2 dofs, one
+mode) and a half car without its second wheel mass (3 dofs, four modes; both windows for
+these two), groups split into parts and groups of different sizes, and roads whose lanes sit
 at different table cells (both cars) or whose crossing runs across their tables' end (both
 windows); a seed run alone equals the same seed among 20 at its speed; the
 dispatch: lanes only with enough seeds a speed, fewer against the generic scalar path than
@@ -96,11 +96,13 @@ THREE_DOF = {**HALF_CAR, "axles": [HALF_CAR["axles"][0],
 
 
 @pytest.mark.parametrize("window", [CROSSING, "run"])
-@pytest.mark.parametrize(("vehicle", "dofs"), [(WHEELED, 2), (THREE_DOF, 3)],
-                         ids=["wheeled_quarter_car", "three_dofs"])
-def test_lanes_equal_the_scalar_superposition_on_other_cars(vehicle, dofs, window):
+@pytest.mark.parametrize(("vehicle", "dofs", "modes"), [(WHEELED, 2, 1), (THREE_DOF, 3, 4)],
+                         ids=["wheeled_quarter_car_one_mode", "three_dofs_four_modes"])
+def test_lanes_equal_the_scalar_superposition_on_other_cars(vehicle, dofs, modes, window):
+    """Also a deck of one mode and one of four (the paper's case has two, the half car
+    above three)."""
     batch = scenarios([25.0], range(4), vehicle=vehicle, tmd={"devices": []},
-                      bridge={"length": 30.0, "n_modes": 2})
+                      bridge={"length": 30.0, "n_modes": modes})
     assert batch[0].vehicle.matrices.n_dofs == dofs
     new = as_lanes(batch, window=window)
     assert_identical(scalar(batch, window=window), new)
