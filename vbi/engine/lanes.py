@@ -379,7 +379,7 @@ def _deck_forces_l(kc, cc, contact, x, u, du, force, w, ng):
 @njit(cache=True, inline="always")
 def _deck_step_l(q_re, q_im, w, cr_re, cr_im, force, nk, step, ng):
     """rough._deck_step on every lane: numba's complex product written out. Per coordinate
-    the force terms' sums start in the first mode's pass (:func:`_re_dot_l`) and the
+    the force terms' sums start in the first mode's pass (as :func:`_re_dot2_l`'s) and the
     recurrence and the new carry are written in the last one: the same numbers."""
     n = force.shape[0]  # a deck has a mode at least
     p_re, p_im, c_re, c_im = w.acc0, w.acc1, w.acc2, w.acc3
@@ -428,40 +428,14 @@ def _deck_step_l(q_re, q_im, w, cr_re, cr_im, force, nk, step, ng):
 
 
 @njit(cache=True, inline="always")
-def _re_dot_l(gain, r, q_re, q_im, nk, out, ng, before=0.0, add=False):
-    """out[g] = moving_force._re(gain, r, q of lane g, nk). The sums start from 0.0 + the
-    first term, in the pass that computes it (0.0 + x is not x for x = -0.0, so this is
-    the arithmetic of a zeroed sum, one pass fewer); so do the other lane sums. With
-    ``add``, out[g] = before + that sum, added in the last pass."""
-    if nk == 0:
-        for g in range(ng):
-            out[g] = before + 0.0 if add else 0.0
-        return
-    a, b = gain[r, 0].real, gain[r, 0].imag
-    last = nk - 1 if add else nk
-    if add and nk == 1:
-        for g in range(ng):
-            out[g] = before + (0.0 + (a * q_re[0, g] - b * q_im[0, g]))
-        return
-    for g in range(ng):
-        out[g] = 0.0 + (a * q_re[0, g] - b * q_im[0, g])
-    for k in range(1, last):
-        a, b = gain[r, k].real, gain[r, k].imag
-        for g in range(ng):
-            out[g] += a * q_re[k, g] - b * q_im[k, g]
-    if add:
-        a, b = gain[r, nk - 1].real, gain[r, nk - 1].imag
-        for g in range(ng):
-            out[g] = before + (out[g] + (a * q_re[nk - 1, g] - b * q_im[nk - 1, g]))
-
-
-@njit(cache=True, inline="always")
 def _re_dot2_l(ga, ra, gb, rb, q_re, q_im, nk, out_a, out_b, ng, plus=(0.0, 0.0),
                add=False):
-    """:func:`_re_dot_l` of two gain rows on the same coordinates in one pass over them
-    (each sum in its order: the same numbers); with ``add``, plus = (plus_a, plus_b)
-    added to the sums in their last pass (a sum + plus, as rough's scalar code adds
-    them)."""
+    """moving_force._re of two gain rows for every lane, on the same coordinates in one
+    pass over them (each sum in its order: the same numbers). The sums start from 0.0 +
+    the first term, in the pass that computes it (0.0 + x is not x for x = -0.0, so this
+    is the arithmetic of a zeroed sum, one pass fewer); so do the other lane sums. With
+    ``add``, plus = (plus_a, plus_b) added to the sums in their last pass (a sum + plus,
+    as rough's scalar code adds them)."""
     plus_a, plus_b = plus
     if nk == 0:
         for g in range(ng):
@@ -499,7 +473,7 @@ def _re_dot2_l(ga, ra, gb, rb, q_re, q_im, nk, out_a, out_b, ng, plus=(0.0, 0.0)
 
 @njit(cache=True, inline="always")
 def _re_dot3_l(ga, gb, gc, r, q_re, q_im, nk, out_a, out_b, out_c, ng, plus):
-    """:func:`_re_dot_l` of row r of three gains on the same coordinates in one pass,
+    """:func:`_re_dot2_l` of row r of three gains on the same coordinates in one pass,
     plus = (plus_a, plus_b) added to the first two sums in their last pass."""
     plus_a, plus_b = plus
     if nk == 0:
@@ -746,13 +720,7 @@ def _deck_outputs(b0, u, t, lay, deck, modes, w, ng, forced=True):
     gd, gr, ga, gf = modes.disp[u], modes.rate[u], modes.acc[u], modes.force_acc[u]
     disp, rate, acc = w.acc0, w.acc1, w.acc2
     for pt in range(lay.p):
-        smooth_disp = 0.0
-        smooth_rate = 0.0
-        smooth_acc = 0.0
-        for j in range(n):
-            smooth_disp += phi[pt, j] * w.sm[j]
-            smooth_rate += phi[pt, j] * w.sm[n + j]
-            smooth_acc += phi[pt, j] * w.smd[n + j]
+        smooth_disp, smooth_rate, smooth_acc = rough._smooth_at_point(phi, pt, w.sm, w.smd, n)
         _re_dot3_l(gd, gr, ga, pt, w.q_re, w.q_im, nk, disp, rate, acc, ng,
                    (smooth_disp, smooth_rate))
         if forced:
@@ -771,11 +739,7 @@ def _deck_outputs(b0, u, t, lay, deck, modes, w, ng, forced=True):
                             w.count, w.hit)
         _track_lanes(lay.c_acc + pt, ng, acc, t, w.peak, w.prev_s, w.prev_t, w.prev_d, w.count)
     for i in range(lay.m):
-        smooth_stroke = w.sm[lay.z + i]
-        smooth_rate = w.sm[lay.zd + i]
-        for j in range(n):
-            smooth_stroke -= phi_t[i, j] * w.sm[j]
-            smooth_rate -= phi_t[i, j] * w.sm[n + j]
+        smooth_stroke, smooth_rate = rough._smooth_stroke(phi_t, i, w.sm, lay, n)
         _re_dot2_l(modes.stroke[u], i, modes.stroke_rate[u], i, w.q_re, w.q_im, nk, disp, rate,
                    ng, (smooth_stroke, smooth_rate), True)
         _track_smooth_lanes(lay.c_tmd + i, ng, disp, rate, t, w.peak, w.prev_s, w.prev_t,
@@ -812,16 +776,8 @@ def _stroke_contact(a, nk, n, gain, y, w, ng):
             y[g] -= w.r1[a, g]
         return
     for k in range(nk):
-        g_re = 0.0
-        g_im = 0.0
-        for j in range(n):
-            g_re += w.shape[a, j] * gain[j, k].real
-            g_im += w.shape[a, j] * gain[j, k].imag
-        w.ef_re[k] = g_re
-        w.ef_im[k] = g_im
-    smooth = 0.0
-    for j in range(n):
-        smooth += w.shape[a, j] * w.sm[j]
+        w.ef_re[k], w.ef_im[k] = rough._shape_gain(gain, w.shape, a, k, n)
+    smooth = rough._shape_sum(w.shape, a, w.sm, n)
     deck = w.acc1
     if nk == 0:
         for g in range(ng):

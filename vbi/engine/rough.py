@@ -702,13 +702,7 @@ def _deck_outputs(b, u, t, lay, deck, modes, w, forced):
     phi, phi_t = deck.phi_pts[b], deck.phi_t[b]
     gd, gr, ga, gf = modes.disp[u], modes.rate[u], modes.acc[u], modes.force_acc[u]
     for pt in range(lay.p):
-        smooth_disp = 0.0
-        smooth_rate = 0.0
-        smooth_acc = 0.0
-        for j in range(n):
-            smooth_disp += phi[pt, j] * w.sm[j]
-            smooth_rate += phi[pt, j] * w.sm[n + j]
-            smooth_acc += phi[pt, j] * w.smd[n + j]
+        smooth_disp, smooth_rate, smooth_acc = _smooth_at_point(phi, pt, w.sm, w.smd, n)
         disp = _re_dot(gd, pt, w.q, nk) + smooth_disp
         rate = _re_dot(gr, pt, w.q, nk) + smooth_rate
         acc = _re_dot(ga, pt, w.q, nk)
@@ -719,34 +713,71 @@ def _deck_outputs(b, u, t, lay, deck, modes, w, forced):
         _track_smooth(lay.c_disp + pt, disp, rate, t, w.peak, w.prev_s, w.prev_t, w.count)
         _track(lay.c_acc + pt, acc, t, w.peak, w.prev_s, w.prev_t, w.count)
     for i in range(lay.m):
-        smooth_stroke = w.sm[lay.z + i]
-        smooth_rate = w.sm[lay.zd + i]
-        for j in range(n):
-            smooth_stroke -= phi_t[i, j] * w.sm[j]
-            smooth_rate -= phi_t[i, j] * w.sm[n + j]
+        smooth_stroke, smooth_rate = _smooth_stroke(phi_t, i, w.sm, lay, n)
         stroke = _re_dot(modes.stroke[u], i, w.q, nk) + smooth_stroke
         rate = _re_dot(modes.stroke_rate[u], i, w.q, nk) + smooth_rate
         _track_smooth(lay.c_tmd + i, stroke, rate, t, w.peak, w.prev_s, w.prev_t, w.count)
 
 
 @njit(cache=True, inline="always")
+def _smooth_at_point(phi, pt, sm, smd, n):
+    """The smooth part (displacement, rate, acceleration) of output point pt: its mode
+    shapes ``phi`` (P, n) times the smooth modes, rates and accelerations (sm, smd), one
+    sum each (the seeds of a speed share it, vbi.engine.lanes)."""
+    disp = 0.0
+    rate = 0.0
+    acc = 0.0
+    for j in range(n):
+        disp += phi[pt, j] * sm[j]
+        rate += phi[pt, j] * sm[n + j]
+        acc += phi[pt, j] * smd[n + j]
+    return disp, rate, acc
+
+
+@njit(cache=True, inline="always")
+def _smooth_stroke(phi_t, i, sm, lay, n):
+    """The smooth part (stroke, rate) of TMD i: its own coordinates less the deck's under
+    it (mode shapes ``phi_t`` (M, n))."""
+    stroke = sm[lay.z + i]
+    rate = sm[lay.zd + i]
+    for j in range(n):
+        stroke -= phi_t[i, j] * sm[j]
+        rate -= phi_t[i, j] * sm[n + j]
+    return stroke, rate
+
+
+@njit(cache=True, inline="always")
+def _shape_gain(gain, shape, a, k, n):
+    """(real, imaginary) of eigen-coordinate k's gain (``gain``, modes.state: rows 0..n-1
+    the modes) summed over the mode shapes under axle a (``shape`` (A, n))."""
+    g_re = 0.0
+    g_im = 0.0
+    for j in range(n):
+        g_re += shape[a, j] * gain[j, k].real
+        g_im += shape[a, j] * gain[j, k].imag
+    return g_re, g_im
+
+
+@njit(cache=True, inline="always")
+def _shape_sum(shape, a, values, n):
+    """The mode shapes under axle a times ``values`` (n,) (e.g. the smooth modes)."""
+    out = 0.0
+    for j in range(n):
+        out += shape[a, j] * values[j]
+    return out
+
+
+@njit(cache=True, inline="always")
 def _deck_under(gain, shape, a, sm, q, n, nk):
     """The deck's displacement [m] under axle a: the mode shapes there times the modes'
-    gains (``gain``, modes.state: rows 0..n-1 the modes), summed into one gain per
-    eigen-coordinate first, then applied to q, plus the shapes times the smooth modes
-    ``sm`` (one sum per output, not one per mode: vbi.engine.lanes shares the gains)."""
+    gains, summed into one gain per eigen-coordinate first (:func:`_shape_gain`), then
+    applied to q, plus the shapes times the smooth modes ``sm`` (one sum per output, not
+    one per mode: vbi.engine.lanes shares the gains)."""
     out = 0.0
     for k in range(nk):
-        g_re = 0.0
-        g_im = 0.0
-        for j in range(n):
-            g_re += shape[a, j] * gain[j, k].real
-            g_im += shape[a, j] * gain[j, k].imag
+        g_re, g_im = _shape_gain(gain, shape, a, k, n)
         out += g_re * q[k].real - g_im * q[k].imag
-    smooth = 0.0
-    for j in range(n):
-        smooth += shape[a, j] * sm[j]
-    return out + smooth
+    return out + _shape_sum(shape, a, sm, n)
 
 
 @njit(cache=True, inline="always")
