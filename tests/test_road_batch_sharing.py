@@ -3,7 +3,8 @@ changes no number (issue 10).
 
 - the stationary starts (vbi.engine.ride.stationary_states): each component's frequency
   response is computed once per (vehicle, speed, position) and shared by the seeds; every
-  scenario's state is bit-identical to its own stationary_state, for a two-axle car at an
+  scenario's state is bit-identical to its own stationary_state (one call for the speeds
+  that share their roads, which reads their components once), for a two-axle car at an
   axle position off zero and mixed speeds, seeds, an ISO 8608 and a harmonic road, with 3
   seeds a speed (summed one road after another) and 10 (side by side), and agrees with
   one linear solve per component (1e-10 of the state);
@@ -63,15 +64,15 @@ def test_stationary_starts_are_shared_and_bit_identical(seeds):
     real = ride._stationary_sums
 
     def counted(*args):
-        calls.append(args[8].shape[0])  # the roads of the call
+        calls.append((args[2].size, args[8].shape[0]))  # the speeds and roads of the call
         return real(*args)
 
     with mock.patch.object(ride, "_stationary_sums", counted):
         got = ride.stationary_states([vehicle.matrices] * len(cases),
                                      [vehicle.offsets] * len(cases), [r for r, _ in cases],
                                      [v for _, v in cases], [-3.5] * len(cases))
-    # one response per speed for the three seeds, one per speed for the harmonic road
-    assert sorted(calls) == [1, 1, seeds, seeds]
+    # the two speeds' responses for the seeds in one call, for the harmonic road in another
+    assert sorted(calls) == [(2, 1), (2, seeds)]
     for b, (road, speed) in enumerate(cases):
         alone = ride.stationary_state(vehicle.matrices, vehicle.offsets, road, speed, -3.5)
         np.testing.assert_array_equal(got[b], alone)

@@ -435,15 +435,24 @@ def stationary_states(matrices: Sequence[VehicleMatrices], offsets: Sequence[np.
                float(speeds[b]), float(x_first[b]), _grid_key(n, even))
         groups.setdefault(key, []).append(b)
     stacked = {grid: np.array(rows) for grid, rows in by_grid.items()}
-    for key, members in groups.items():  # one group's responses alive at a time
+    # the groups on one grid that sum the same roads (a Monte Carlo batch's speeds) in one
+    # pass over the roads' components, which their sums would otherwise each stream
+    passes: dict[tuple, list] = {}
+    for key, members in groups.items():
         first = members[0]
         _, lam, vec, w_disp, w_rate = ride_eigen(matrices[first])
-        n, _, even = components[roads[first]]
         x_axles = float(x_first[first]) - np.asarray(offsets[first], dtype=float)
         rows = np.array([row_of[roads[b]] for b in members], dtype=np.int64)
-        modal = _stationary_sums(n, even, float(speeds[first]), x_axles, w_disp, w_rate,
-                                 lam, stacked[key[-1]], rows)
-        out[members] = _to_states(vec, modal)
+        passes.setdefault((key[-1], rows.tobytes(), lam.size, x_axles.size), []).append(
+            (members, float(speeds[first]), x_axles, w_disp, w_rate, lam, vec, rows))
+    for (grid, *_), part in passes.items():
+        n, _, even = components[roads[part[0][0][0]]]
+        modal = _stationary_sums(n, even, np.array([p[1] for p in part]),
+                                 np.array([p[2] for p in part]), np.array([p[3] for p in part]),
+                                 np.array([p[4] for p in part]), np.array([p[5] for p in part]),
+                                 stacked[grid], part[0][7])
+        for (members, *_, vec, _rows), sums in zip(part, modal, strict=True):
+            out[members] = _to_states(vec, sums)
     return out
 
 
@@ -459,39 +468,42 @@ _SIDE_BY_SIDE = 8
 
 
 @numba.njit(cache=True)
-def _stationary_sums(n: np.ndarray, even: bool, speed: float, x_axles: np.ndarray,
+def _stationary_sums(n: np.ndarray, even: bool, speeds: np.ndarray, x_axles: np.ndarray,
                      w_disp: np.ndarray, w_rate: np.ndarray, lam: np.ndarray,
                      components: np.ndarray, rows: np.ndarray) -> np.ndarray:
-    """(S, 2D) sum_k (i w_k - lam)^-1 sum_a (W0 + i w_k W1) e^{2 pi i n_k x_a} u_sk in the
-    eigenbasis, for S roads u on one wavenumber grid (numba): each component's response is
-    computed once for all of them, and each road's sum runs in k order (two partial sums),
-    so a road's numbers do not depend on the others; the roads' sums are stepped side by
-    side from _SIDE_BY_SIDE roads on (0.75 of the time of one road after another at 64).
+    """(G, S, 2D) sum_k (i w_k - lam)^-1 sum_a (W0 + i w_k W1) e^{2 pi i n_k x_a} u_sk in
+    the eigenbasis, for G vehicles (speeds, positions) and S roads u on one wavenumber grid
+    (numba): each component's response is computed once for all the roads, and each (vehicle,
+    road)'s sum runs in k order (two partial sums), so its numbers depend on neither the
+    other roads nor the other vehicles; the roads' sums are stepped side by side from
+    _SIDE_BY_SIDE roads on (0.75 of the time of one road after another at 64), and each block
+    of the roads' components is read once for all G vehicles (a Monte Carlo batch's speeds:
+    the components of 64 roads, 6 MB, no longer streamed once per speed).
 
     Parameters
     ----------
     n : the roads' wavenumbers (K,) [cycle/m]
     even : n evenly spaced: the phase factors e^{2 pi i n_k x} by recurrence (re-anchored
         every _ANCHOR components) instead of a cosine and a sine each
-    speed : vehicle speed v [m/s]
-    x_axles : the axles' positions (A,) [m]
-    w_disp, w_rate : B0 and B1 in the eigenbasis (2D, A)
-    lam : eigenvalues of A (2D,) [1/s]
+    speeds : vehicle speed v (G,) [m/s]
+    x_axles : the axles' positions (G, A) [m]
+    w_disp, w_rate : B0 and B1 in the eigenbasis (G, 2D, A)
+    lam : eigenvalues of A (G, 2D) [1/s]
     components : (R, K) roads' A e^{i phase} [m], a row each
     rows : (S,) the S roads' rows in ``components``
     """
-    d2 = lam.size
-    na = x_axles.size
+    nv, d2 = lam.shape
+    na = x_axles.shape[1]
     ns = rows.size
     # re, im of the even and of the odd k, the roads side by side: each road's sums are
     # its own, in k order, and the loops over the roads vectorise
-    sums = np.zeros((d2, 4, ns))
+    sums = np.zeros((nv, d2, 4, ns))
     # per block of _ANCHOR components: their frequencies, the axles' phase factors and the
-    # responses, in loops over k that LLVM vectorises, and the roads' components with the
-    # road index last
+    # responses, in loops over k that LLVM vectorises (a vehicle's factors its own: an axle
+    # at zero keeps its initial ones), and the roads' components with the road index last
     omega = np.empty(_ANCHOR)
-    f_re = np.ones((na, _ANCHOR))
-    f_im = np.zeros((na, _ANCHOR))
+    f_re = np.ones((nv, na, _ANCHOR))
+    f_im = np.zeros((nv, na, _ANCHOR))
     t_re = np.empty((d2, _ANCHOR))
     t_im = np.empty((d2, _ANCHOR))
     u_re = np.empty((_ANCHOR, ns))
@@ -499,23 +511,28 @@ def _stationary_sums(n: np.ndarray, even: bool, speed: float, x_axles: np.ndarra
     dn = n[1] - n[0] if even else 0.0
     for k0 in range(0, n.size, _ANCHOR):
         m = min(n.size - k0, _ANCHOR)
-        _block_responses(k0, m, (n, even, dn, speed), (x_axles, w_disp, w_rate, lam),
-                         (omega, f_re, f_im, t_re, t_im))
-        if ns < _SIDE_BY_SIDE:
+        if ns >= _SIDE_BY_SIDE:
             for s in range(ns):
-                _road_sums(m, t_re, t_im, components[rows[s], k0:k0 + m], sums[:, :, s])
-            continue
+                r = rows[s]
+                for i in range(m):
+                    u_re[i, s] = components[r, k0 + i].real
+                    u_im[i, s] = components[r, k0 + i].imag
+        for g in range(nv):
+            _block_responses(k0, m, (n, even, dn, speeds[g]),
+                             (x_axles[g], w_disp[g], w_rate[g], lam[g]),
+                             (omega, f_re[g], f_im[g], t_re, t_im))
+            if ns < _SIDE_BY_SIDE:
+                for s in range(ns):
+                    _road_sums(m, t_re, t_im, components[rows[s], k0:k0 + m], sums[g, :, :, s])
+                continue
+            for j in range(d2):
+                _block_sums(m, t_re[j], t_im[j], u_re, u_im, sums[g, j])
+    out = np.empty((nv, ns, d2), dtype=np.complex128)
+    for g in range(nv):
         for s in range(ns):
-            r = rows[s]
-            for i in range(m):
-                u_re[i, s] = components[r, k0 + i].real
-                u_im[i, s] = components[r, k0 + i].imag
-        for j in range(d2):
-            _block_sums(m, t_re[j], t_im[j], u_re, u_im, sums[j])
-    out = np.empty((ns, d2), dtype=np.complex128)
-    for s in range(ns):
-        for j in range(d2):
-            out[s, j] = complex(sums[j, 0, s] + sums[j, 2, s], sums[j, 1, s] + sums[j, 3, s])
+            for j in range(d2):
+                out[g, s, j] = complex(sums[g, j, 0, s] + sums[g, j, 2, s],
+                                       sums[g, j, 1, s] + sums[g, j, 3, s])
     return out
 
 
