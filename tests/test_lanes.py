@@ -18,12 +18,13 @@ from __future__ import annotations
 from pathlib import Path
 from unittest import mock
 
+import numba
 import numpy as np
 import pytest
 import yaml
 
 from vbi.config import PAPER_TMD_DEVICES, scenario_from_config
-from vbi.engine import lanes, rough, run_batch, unrolled
+from vbi.engine import kernel, lanes, rough, run_batch, unrolled
 
 CROSSING = "crossing"
 HALF_CAR = yaml.safe_load((Path(__file__).resolve().parents[1] / "vbi" / "conf" / "vehicle"
@@ -204,3 +205,56 @@ def test_run_rough_needs_fewer_seeds_for_the_lanes_against_the_generic_path(batc
             mock.patch.object(rough, "superpose", record("generic")):
         rough.run_rough(batch, vehicle_window=CROSSING)
     assert taken == [path]
+
+
+def _signals(rng, lanes_n, n):
+    """Samples (n, lanes_n) at times (n,) that stress the parabola tracker: noisy tones of
+    many frequencies, slow tones a few samples a period, plateaus and ties, signs that
+    flip, zeros, and uneven steps (the exit's)."""
+    t = np.cumsum(rng.choice([1e-3, 1e-3, 1e-3, 7e-4, 2.2e-3], size=n))
+    f = rng.uniform(0.5, 400.0, lanes_n)
+    s = np.sin(2 * np.pi * f * t[:, None] + rng.uniform(0, 6, lanes_n))
+    s *= rng.uniform(0.2, 3.0, lanes_n) * (1 + 0.5 * np.sin(7 * t[:, None]))
+    s += rng.normal(0.0, rng.uniform(0.0, 0.3, lanes_n), s.shape)
+    s[:, 0] = np.round(s[:, 0], 1)  # plateaus and ties
+    s[:, 1] = 0.0
+    s[:, 2] = np.where(np.arange(n) % 7 == 3, 1.0, 0.99)  # the same local maximum again
+    return t, s
+
+
+@numba.njit(error_model="numpy")
+def _both_trackers(t, s):
+    """Every step's peaks (n, G) of lanes._track_lanes and of kernel._track lane by lane,
+    the lanes' vertex computations and the local maxima of |s| (numba, with the engine's
+    error model)."""
+    n, ng = s.shape
+    peak, prev_s = np.zeros((1, ng)), np.zeros((1, 2, ng))
+    prev_t, prev_d = np.zeros((1, 2, ng)), np.zeros((1, 2, ng))
+    count, hit = np.zeros((1, ng), dtype=np.int64), np.zeros(ng, dtype=np.bool_)
+    want = np.zeros((ng, 1))
+    w_s, w_t, w_count = np.zeros((ng, 1, 2)), np.zeros((ng, 1, 2)), np.zeros((ng, 1), np.int64)
+    got, ref = np.zeros((n, ng)), np.zeros((n, ng))
+    hits = maxima = 0
+    for i in range(n):
+        for g in range(ng):
+            y0, y1 = prev_s[0, 0, g], prev_s[0, 1, g]
+            if i >= 2 and abs(y1) >= abs(y0) and abs(y1) >= abs(s[i, g]):
+                maxima += 1
+        lanes._track_lanes(0, ng, s[i], t[i], peak, prev_s, prev_t, prev_d, count, hit)
+        hits += hit.sum() if i >= 2 else 0
+        for g in range(ng):
+            kernel._track(0, s[i, g], t[i], want[g], w_s[g], w_t[g], w_count[g])
+            ref[i, g] = want[g, 0]
+        got[i] = peak[0]
+    return got, ref, hits, maxima
+
+
+def test_the_lane_tracker_keeps_the_kernels_vertices_bit_for_bit():
+    """lanes._track_lanes skips the vertex where a bound says it cannot reach the peak:
+    every lane's peak array_equal to kernel._track's after every sample, and the bound does
+    skip most local maxima (else it would be no saving)."""
+    t, s = _signals(np.random.default_rng(7), 64, 3000)
+    got, ref, hits, maxima = _both_trackers(t, s)
+    assert np.array_equal(got, ref)
+    assert (ref[-1] > np.abs(s).max(axis=0)).sum() > 10  # peaks that are vertices, not samples
+    assert 0 < hits < 0.2 * maxima, (hits, maxima)

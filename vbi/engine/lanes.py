@@ -83,7 +83,7 @@ class Lanes(NamedTuple):
     acc0, acc1, acc2, acc3 : (G,) per-lane sums
     peak, prev_s, prev_t, count : (channels, [2,] G) the trackers (kernel.Trackers); the
         sample times and counts, which the lanes share, in lane 0 only
-    prev_d : (channels, G) :func:`_track_lanes`' last difference quotient
+    prev_d : (channels, 2, G) :func:`_track_lanes`' last two difference quotients
     hit : (G,) bool, the lanes whose smooth channel's rate changed sign (scratch)
     rms : (2, bodies, G) the rms integrals and the previous squares
     lane_b, first : (G,) the lanes' scenarios, their road tables' starts
@@ -182,7 +182,7 @@ def lanes(lay, kmax: int, order: np.ndarray, starts: np.ndarray) -> Lanes:
     return Lanes(z(d2), z(d2), z(d2), z(d2), z(d2), z(lay.d),
                  *(z(na) for _ in range(10)), *(z(n) for _ in range(4)),
                  *(z(kmax) for _ in range(10)), z(), z(), z(), z(),
-                 z(nch), z(nch, 2), z(nch, 2), z(nch, dtype=np.int64), z(nch), z(dtype=np.bool_),
+                 z(nch), z(nch, 2), z(nch, 2), z(nch, dtype=np.int64), z(nch, 2), z(dtype=np.bool_),
                  z(2, lay.nbody),
                  np.zeros(g, dtype=np.int64), np.zeros(g, dtype=np.int64),
                  z(na, WINDOW), z(na, WINDOW), np.zeros(na, dtype=np.int64),
@@ -209,17 +209,27 @@ def _track_even_l(c, g, s, peak, prev_s):
 
 
 @njit(cache=True, inline="always")
-def _track_lanes(c, ng, s, t, peak, prev_s, prev_t, prev_d, count):
-    """kernel._track for every lane, s (G,) the samples at t, without branches, so that LLVM
-    vectorises it across the lanes: each lane computes the parabola's vertex and keeps it
-    under kernel._track's conditions, the same numbers compared in the same way, so its
-    peak is bit-identical (a local maximum of |s| is about every third sample of a
-    broadband signal: a branch on it mispredicts). Before, a copy of kernel._track per
-    lane, indexed by the lane (kernel._track itself on column views was 1.4x slower).
-    kernel._track's first difference quotient (y1 - y0) / h1 is the previous sample's
-    second, the same operands: it is carried in ``prev_d`` (channels, G) instead of
-    divided again. The lanes share their times and sample counts: those are kept in
-    lane 0 only (``prev_t[c, :, 0]``, ``count[c, 0]``).
+def _track_lanes(c, ng, s, t, peak, prev_s, prev_t, prev_d, count, hit):
+    """kernel._track for every lane, s (G,) the samples at t, bit-identical: the peaks of
+    |s|, the shift and a bound on the parabola's vertex across the lanes without branches
+    (vectorised), the vertex itself (:func:`_vertex_l`) only on the lanes the bound lets
+    reach their peak, marked in ``hit`` (G,).
+
+    kernel._track keeps the vertex of the parabola through the last three samples when the
+    middle one is the largest |s|, the vertex lies between the outer ones and exceeds the
+    peak. Its value is |y1 - b^2 / (4 curv)|, and with the vertex within h = max(h1, h2) of
+    the middle sample, b^2 / (4 |curv|) = |b| |sv| / 2 <= |b| h / 2, where b, the rate at
+    the middle sample, is the mean of the two difference quotients d1, d2 weighted by
+    h2 / (h1 + h2) and h1 / (h1 + h2): so it is at most |y1| + |b| h / 2, b computed so
+    (its rounding against kernel._track's b bounded by 1e-12 (|d1| + |d2|), the vertex's
+    by the factor 1 + 1e-9), and where that
+    does not reach the peak kernel._track keeps nothing and the three divisions and the
+    vertex are skipped (a broadband signal's |s| has a local maximum about every third
+    sample, one near its running peak far more rarely). The first difference quotient is
+    the previous sample's second, the same operands: it is carried in ``prev_d[c, 0]``
+    (channels, 2, G) and the one before it kept in ``prev_d[c, 1]`` for the vertex. The
+    lanes share their times and sample counts: those are kept in lane 0 only
+    (``prev_t[c, :, 0]``, ``count[c, 0]``).
     The functions that inline it compile with numba's numpy error model: before a lane's
     second sample it divides by a zero step and discards the result, which Python's model
     would raise on."""
@@ -227,29 +237,54 @@ def _track_lanes(c, ng, s, t, peak, prev_s, prev_t, prev_d, count):
     h1 = t1 - prev_t[c, 0, 0]
     h2 = t - t1
     seen = count[c, 0] >= 2
+    reach = 0.5 * max(h1, h2)
+    w1 = h2 / (h1 + h2)
+    w2 = h1 / (h1 + h2)
+    rare = False
     for g in range(ng):
         sg = s[g]
         y0 = prev_s[c, 0, g]
         y1 = prev_s[c, 1, g]
-        d1 = prev_d[c, g]
+        d1 = prev_d[c, 0, g]
         d2 = (sg - y1) / h2
-        curv = (d2 - d1) / (h1 + h2)
-        b = d1 + curv * h1
-        sv = -b / (2.0 * curv)
-        val = abs(y1 + b * sv + curv * sv * sv)
         a1 = abs(y1)
         p = peak[c, g]
-        keep = (seen & (a1 >= abs(y0)) & (a1 >= abs(sg)) & (curv != 0.0)
-                & (-h1 <= sv) & (sv <= h2) & (val > p))
-        p = val if keep else p
+        rate = abs(d1 * w1 + d2 * w2) + 1e-12 * (abs(d1) + abs(d2))
+        near = (seen & (a1 >= abs(y0)) & (a1 >= abs(sg))
+                & ((a1 + reach * rate) * (1.0 + 1e-9) >= p))
+        hit[g] = near
+        rare |= near
         a = abs(sg)
         peak[c, g] = a if a > p else p
         prev_s[c, 0, g] = y1
         prev_s[c, 1, g] = sg
-        prev_d[c, g] = d2
+        prev_d[c, 1, g] = d1
+        prev_d[c, 0, g] = d2
+    if rare:
+        for g in range(ng):
+            if hit[g]:
+                _vertex_l(c, g, h1, h2, peak, prev_s, prev_d)
     prev_t[c, 0, 0] = t1
     prev_t[c, 1, 0] = t
     count[c, 0] += 1
+
+
+@njit(cache=True, inline="always")
+def _vertex_l(c, g, h1, h2, peak, prev_s, prev_d):
+    """kernel._track's vertex for lane g after :func:`_track_lanes`' shift (the middle
+    sample now prev_s[c, 0, g], its quotients prev_d[c, 1, g] and prev_d[c, 0, g]): the
+    peak becomes the vertex where kernel._track keeps it. The peak is already max(|s|, the
+    old peak), and a vertex above that is above the old peak and above |s|, so this is
+    kernel._track's choice, in its arithmetic."""
+    y1 = prev_s[c, 0, g]
+    d1 = prev_d[c, 1, g]
+    d2 = prev_d[c, 0, g]
+    curv = (d2 - d1) / (h1 + h2)
+    b = d1 + curv * h1
+    sv = -b / (2.0 * curv)
+    val = abs(y1 + b * sv + curv * sv * sv)
+    if (curv != 0.0) & (-h1 <= sv) & (sv <= h2) & (val > peak[c, g]):
+        peak[c, g] = val
 
 
 @njit(cache=True, inline="always")
@@ -737,7 +772,8 @@ def _deck_outputs(b0, u, t, lay, deck, modes, w, ng, forced=True):
                 acc[g] += smooth_acc
         _track_smooth_lanes(lay.c_disp + pt, ng, disp, rate, t, w.peak, w.prev_s, w.prev_t,
                             w.count, w.hit)
-        _track_lanes(lay.c_acc + pt, ng, acc, t, w.peak, w.prev_s, w.prev_t, w.prev_d, w.count)
+        _track_lanes(lay.c_acc + pt, ng, acc, t, w.peak, w.prev_s, w.prev_t, w.prev_d, w.count,
+                     w.hit)
     for i in range(lay.m):
         smooth_stroke, smooth_rate = rough._smooth_stroke(phi_t, i, w.sm, lay, n)
         _re_dot2_l(modes.stroke[u], i, modes.stroke_rate[u], i, w.q_re, w.q_im, nk, disp, rate,
@@ -763,7 +799,7 @@ def _track_bodies(lay, car, x, acc, at, t, even, w, ng):
                     _track_even_lanes(ch + 1, ng, acc[at + dof], w.peak, w.prev_s)
                 else:
                     _track_lanes(ch + 1, ng, acc[at + dof], t, w.peak, w.prev_s, w.prev_t,
-                                 w.prev_d, w.count)
+                                 w.prev_d, w.count, w.hit)
 
 
 @njit(cache=True, inline="always")
@@ -838,7 +874,8 @@ def _vehicle_outputs(b0, u, t, lay, car, ride, modes, w, ng):
                     lo[g] += cl * w.vehicle[i, g]
             for g in range(ng):
                 y[g] -= lo[g]
-        _track_lanes(lay.c_stroke + s, ng, y, t, w.peak, w.prev_s, w.prev_t, w.prev_d, w.count)
+        _track_lanes(lay.c_stroke + s, ng, y, t, w.peak, w.prev_s, w.prev_t, w.prev_d, w.count,
+                     w.hit)
 
 
 @njit(cache=True, _nrt=False, error_model="numpy")
