@@ -207,11 +207,11 @@ def test_run_rough_needs_fewer_seeds_for_the_lanes_against_the_generic_path(batc
     assert taken == [path]
 
 
-def _signals(rng, lanes_n, n):
+def _signals(rng, lanes_n, n, even):
     """Samples (n, lanes_n) at times (n,) that stress the parabola tracker: noisy tones of
     many frequencies, slow tones a few samples a period, plateaus and ties, signs that
-    flip, zeros, and uneven steps (the exit's)."""
-    t = np.cumsum(rng.choice([1e-3, 1e-3, 1e-3, 7e-4, 2.2e-3], size=n))
+    flip, zeros, and uneven steps (the exit's) unless ``even``."""
+    t = np.cumsum(rng.choice([1e-3] if even else [1e-3, 1e-3, 1e-3, 7e-4, 2.2e-3], size=n))
     f = rng.uniform(0.5, 400.0, lanes_n)
     s = np.sin(2 * np.pi * f * t[:, None] + rng.uniform(0, 6, lanes_n))
     s *= rng.uniform(0.2, 3.0, lanes_n) * (1 + 0.5 * np.sin(7 * t[:, None]))
@@ -223,10 +223,11 @@ def _signals(rng, lanes_n, n):
 
 
 @numba.njit(error_model="numpy")
-def _both_trackers(t, s):
-    """Every step's peaks (n, G) of lanes._track_lanes and of kernel._track lane by lane,
-    the lanes' vertex computations and the local maxima of |s| (numba, with the engine's
-    error model)."""
+def _both_trackers(t, s, even):
+    """Every step's peaks (n, G) of lanes._track_lanes and of kernel._track lane by lane
+    (``even``: lanes._track_even_lanes and rough._track_even), the lanes' vertex
+    computations (not counted when ``even``) and the local maxima of |s| (numba, with the
+    engine's error model)."""
     n, ng = s.shape
     peak, prev_s = np.zeros((1, ng)), np.zeros((1, 2, ng))
     prev_t, prev_d = np.zeros((1, 2, ng)), np.zeros((1, 2, ng))
@@ -235,26 +236,37 @@ def _both_trackers(t, s):
     w_s, w_t, w_count = np.zeros((ng, 1, 2)), np.zeros((ng, 1, 2)), np.zeros((ng, 1), np.int64)
     got, ref = np.zeros((n, ng)), np.zeros((n, ng))
     hits = maxima = 0
+    if even:  # the free ride's tracker, which starts from NaN samples
+        prev_s[:] = np.nan
+        w_s[:] = np.nan
     for i in range(n):
         for g in range(ng):
             y0, y1 = prev_s[0, 0, g], prev_s[0, 1, g]
             if i >= 2 and abs(y1) >= abs(y0) and abs(y1) >= abs(s[i, g]):
                 maxima += 1
-        lanes._track_lanes(0, ng, s[i], t[i], peak, prev_s, prev_t, prev_d, count, hit)
-        hits += hit.sum() if i >= 2 else 0
+        if even:
+            lanes._track_even_lanes(0, ng, s[i], peak, prev_s)
+        else:
+            lanes._track_lanes(0, ng, s[i], t[i], peak, prev_s, prev_t, prev_d, count, hit)
+        hits += hit.sum() if i >= 2 and not even else 0
         for g in range(ng):
-            kernel._track(0, s[i, g], t[i], want[g], w_s[g], w_t[g], w_count[g])
+            if even:
+                rough._track_even(0, s[i, g], want[g], w_s[g])
+            else:
+                kernel._track(0, s[i, g], t[i], want[g], w_s[g], w_t[g], w_count[g])
             ref[i, g] = want[g, 0]
         got[i] = peak[0]
     return got, ref, hits, maxima
 
 
-def test_the_lane_tracker_keeps_the_kernels_vertices_bit_for_bit():
+@pytest.mark.parametrize("even", [False, True])
+def test_the_lane_trackers_keep_the_scalar_vertices_bit_for_bit(even):
     """lanes._track_lanes skips the vertex where a bound says it cannot reach the peak:
     every lane's peak array_equal to kernel._track's after every sample, and the bound does
-    skip most local maxima (else it would be no saving)."""
-    t, s = _signals(np.random.default_rng(7), 64, 3000)
-    got, ref, hits, maxima = _both_trackers(t, s)
+    skip most local maxima (else it would be no saving); lanes._track_even_lanes (every
+    vertex, branch-free) array_equal to rough._track_even's on an even grid."""
+    t, s = _signals(np.random.default_rng(7), 64, 3000, even)
+    got, ref, hits, maxima = _both_trackers(t, s, even)
     assert np.array_equal(got, ref)
     assert (ref[-1] > np.abs(s).max(axis=0)).sum() > 10  # peaks that are vertices, not samples
-    assert 0 < hits < 0.2 * maxima, (hits, maxima)
+    assert even or 0 < hits < 0.2 * maxima, (hits, maxima)
