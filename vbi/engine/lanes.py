@@ -72,8 +72,9 @@ class Lanes(NamedTuple):
     Parameters
     ----------
     xr, xc, tmp, xdot, vehicle : (2D, G) the ride, the feedback ride, scratch, the rate (of
-        both rides' sum on the crossing, of xr after it), the whole vehicle state [m, m/s]
-    vehicle_acc : (D, G) its accelerations
+        both rides' sum on the crossing, of xr after it; the bodies' acceleration rows
+        only), the whole vehicle state [m, m/s] (its displacements and the bodies' rates)
+    vehicle_acc : (D, G) its accelerations (the bodies' rows)
     r0, v0, r1, v1, e0, ev0, e1, ev1 : (A, G) road and deck motion under the axles [m, m/s]
     cell0, wrap : (A, G) the axles' road table cells at the entry, periods passed since
     force_r, force_c, eta_r, eta_rd : (n, G) modal forces, deck modes and rates
@@ -552,39 +553,37 @@ def _re_dot3_l(ga, gb, gc, r, q_re, q_im, nk, out_a, out_b, out_c, ng, plus):
 
 
 @njit(cache=True, inline="always")
-def _rate_l(am, bd, br, x, u, du, out, ng, first=0):
-    """rough._rate on every lane, its rows from ``first`` (the accelerations: ``d``)."""
+def _rate_l(am, bd, br, x, u, du, out, ng, i):
+    """Row i of rough._rate on every lane (an acceleration: i >= d)."""
     d2 = x.shape[0]
-    for i in range(first, d2):
+    for g in range(ng):
+        out[i, g] = 0.0
+    for j in range(d2):
+        c = am[i, j]
         for g in range(ng):
-            out[i, g] = 0.0
-        for j in range(d2):
-            c = am[i, j]
-            for g in range(ng):
-                out[i, g] += c * x[j, g]
-        for a in range(u.shape[0]):
-            c0, c1 = bd[i, a], br[i, a]
-            for g in range(ng):
-                out[i, g] += c0 * u[a, g] + c1 * du[a, g]
+            out[i, g] += c * x[j, g]
+    for a in range(u.shape[0]):
+        c0, c1 = bd[i, a], br[i, a]
+        for g in range(ng):
+            out[i, g] += c0 * u[a, g] + c1 * du[a, g]
 
 
 @njit(cache=True, inline="always")
-def _rate_sum_l(am, bd, br, x, y, u, e, du, de, out, ng, first):
-    """The acceleration rows (from ``first``) of rough._vehicle_outputs' rate of the two
-    rides' sum x + y under the inputs' sums u + e, du + de, on every lane."""
+def _rate_sum_l(am, bd, br, x, y, u, e, du, de, out, ng, i):
+    """Acceleration row i of rough._vehicle_outputs' rate of the two rides' sum x + y
+    under the inputs' sums u + e, du + de, on every lane."""
     d2 = x.shape[0]
-    for i in range(first, d2):
-        c = am[i, 0]
+    c = am[i, 0]
+    for g in range(ng):
+        out[i, g] = 0.0 + c * (x[0, g] + y[0, g])
+    for j in range(1, d2):
+        c = am[i, j]
         for g in range(ng):
-            out[i, g] = 0.0 + c * (x[0, g] + y[0, g])
-        for j in range(1, d2):
-            c = am[i, j]
-            for g in range(ng):
-                out[i, g] += c * (x[j, g] + y[j, g])
-        for a in range(u.shape[0]):
-            c0, c1 = bd[i, a], br[i, a]
-            for g in range(ng):
-                out[i, g] += c0 * (u[a, g] + e[a, g]) + c1 * (du[a, g] + de[a, g])
+            out[i, g] += c * (x[j, g] + y[j, g])
+    for a in range(u.shape[0]):
+        c0, c1 = bd[i, a], br[i, a]
+        for g in range(ng):
+            out[i, g] += c0 * (u[a, g] + e[a, g]) + c1 * (du[a, g] + de[a, g])
 
 
 @njit(cache=True, inline="always")
@@ -842,14 +841,21 @@ def _vehicle_outputs(b0, u, t, lay, car, ride, modes, w, ng):
     d = lay.d
     n = lay.n
     am, bd, br = ride.a[b0], ride.b_disp[b0], ride.b_rate[b0]
-    # the accelerations only: the rates' first rows are the state's own velocities
-    _rate_sum_l(am, bd, br, w.xr, w.xc, w.r1, w.e1, w.v1, w.ev1, w.xdot, ng, d)
-    for i in range(d):
-        a0, a1, a2 = w.sm[lay.q + i], w.sm[lay.qd + i], w.smd[lay.qd + i]
+    for i in range(d):  # every displacement (the strokes'), the bodies' rates below
+        a0 = w.sm[lay.q + i]
         for g in range(ng):
             w.vehicle[i, g] = w.xr[i, g] + w.xc[i, g] + a0
-            w.vehicle[d + i, g] = w.xr[d + i, g] + w.xc[d + i, g] + a1
-            w.vehicle_acc[i, g] = w.xdot[d + i, g] + a2
+    for kb in range(lay.nbody):
+        for side in range(2):
+            i = car.body_dofs[kb, side]
+            if i < 0:
+                continue
+            # only the bodies' accelerations are tracked (rough computes the wheels' too)
+            _rate_sum_l(am, bd, br, w.xr, w.xc, w.r1, w.e1, w.v1, w.ev1, w.xdot, ng, d + i)
+            a1, a2 = w.sm[lay.qd + i], w.smd[lay.qd + i]
+            for g in range(ng):
+                w.vehicle[d + i, g] = w.xr[d + i, g] + w.xc[d + i, g] + a1
+                w.vehicle_acc[i, g] = w.xdot[d + i, g] + a2
     _track_bodies(lay, car, w.vehicle, w.vehicle_acc, 0, t, False, w, ng)
     nk = modes.n_keep[u]
     y, lo = w.acc0, w.acc1  # the suspensions' upper and lower ends, lane by lane
@@ -1038,7 +1044,10 @@ def _free_ride(b0, ng, lay, car, fine, ride, roads, w):
             for g in range(ng):
                 w.r0[a, g] = w.r1[a, g]
                 w.v0[a, g] = w.v1[a, g]
-        _rate_l(am, bd, br, w.xr, w.r1, w.v1, w.xdot, ng, d)
+        for kb in range(lay.nbody):  # the bodies' accelerations, the tracked ones
+            for side in range(2):
+                if car.body_dofs[kb, side] >= 0:
+                    _rate_l(am, bd, br, w.xr, w.r1, w.v1, w.xdot, ng, d + car.body_dofs[kb, side])
         # the exit's three samples are unevenly spaced
         _track_bodies(lay, car, w.xr, w.xdot, d, t, step > kx + 1, w, ng)
 
