@@ -221,11 +221,11 @@ def _track_lanes(c, ng, s, t, peak, prev_s, prev_t, prev_d, count, hit):
     peak. Its value is |y1 - b^2 / (4 curv)|, and with the vertex within h = max(h1, h2) of
     the middle sample, b^2 / (4 |curv|) = |b| |sv| / 2 <= |b| h / 2, where b, the rate at
     the middle sample, is the mean of the two difference quotients d1, d2 weighted by
-    h2 / (h1 + h2) and h1 / (h1 + h2): so it is at most |y1| + |b| h / 2, b computed so
-    (its rounding against kernel._track's b bounded by 1e-12 (|d1| + |d2|), the vertex's
-    by the factor 1 + 1e-9), and where that
-    does not reach the peak kernel._track keeps nothing and the three divisions and the
-    vertex are skipped (a broadband signal's |s| has a local maximum about every third
+    h2 / (h1 + h2) and h1 / (h1 + h2). So the vertex is at most |y1| + |b| h / 2, with b
+    computed from those weights here (its rounding against kernel._track's b bounded by
+    adding 1e-12 (|d1| + |d2|), the vertex's rounding by the factor 1 + 1e-9). Where that
+    bound does not reach the peak kernel._track keeps nothing, and the three divisions and
+    the vertex are skipped (a broadband signal's |s| has a local maximum about every third
     sample, one near its running peak far more rarely). The first difference quotient is
     the previous sample's second, the same operands: it is carried in ``prev_d[c, 0]``
     (channels, 2, G) and the one before it kept in ``prev_d[c, 1]`` for the vertex. The
