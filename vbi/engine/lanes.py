@@ -1046,8 +1046,9 @@ def _free_ride(b0, ng, lay, car, fine, ride, roads, w):
                 w.v0[a, g] = w.v1[a, g]
         for kb in range(lay.nbody):  # the bodies' accelerations, the tracked ones
             for side in range(2):
-                if car.body_dofs[kb, side] >= 0:
-                    _rate_l(am, bd, br, w.xr, w.r1, w.v1, w.xdot, ng, d + car.body_dofs[kb, side])
+                dof = car.body_dofs[kb, side]
+                if dof >= 0:
+                    _rate_l(am, bd, br, w.xr, w.r1, w.v1, w.xdot, ng, d + dof)
         # the exit's three samples are unevenly spaced
         _track_bodies(lay, car, w.xr, w.xdot, d, t, step > kx + 1, w, ng)
 

@@ -437,22 +437,26 @@ def stationary_states(matrices: Sequence[VehicleMatrices], offsets: Sequence[np.
     stacked = {grid: np.array(rows) for grid, rows in by_grid.items()}
     # the groups on one grid that sum the same roads (a Monte Carlo batch's speeds) in one
     # pass over the roads' components, which their sums would otherwise each stream
-    passes: dict[tuple, list] = {}
+    passes: dict[tuple, list[list[int]]] = {}
+    rows_of: dict[tuple, np.ndarray] = {}
     for key, members in groups.items():
-        first = members[0]
-        _, lam, vec, w_disp, w_rate = ride_eigen(matrices[first])
-        x_axles = float(x_first[first]) - np.asarray(offsets[first], dtype=float)
         rows = np.array([row_of[roads[b]] for b in members], dtype=np.int64)
-        passes.setdefault((key[-1], rows.tobytes(), lam.size, x_axles.size), []).append(
-            (members, float(speeds[first]), x_axles, w_disp, w_rate, lam, vec, rows))
-    for (grid, *_), part in passes.items():
-        n, _, even = components[roads[part[0][0][0]]]
-        modal = _stationary_sums(n, even, np.array([p[1] for p in part]),
-                                 np.array([p[2] for p in part]), np.array([p[3] for p in part]),
-                                 np.array([p[4] for p in part]), np.array([p[5] for p in part]),
-                                 stacked[grid], part[0][7])
-        for (members, *_, vec, _rows), sums in zip(part, modal, strict=True):
-            out[members] = _to_states(vec, sums)
+        shape = (ride_eigen(matrices[members[0]])[1].size, np.size(offsets[members[0]]))
+        at = (key[-1], rows.tobytes(), shape)  # a pass stacks its vehicles' arrays
+        rows_of.setdefault(at, rows)
+        passes.setdefault(at, []).append(members)
+    for at, part in passes.items():
+        first = [members[0] for members in part]
+        eigen = [ride_eigen(matrices[b]) for b in first]  # (system, lam, vec, W0, W1)
+        n, _, even = components[roads[first[0]]]
+        x_axles = np.array([float(x_first[b]) - np.asarray(offsets[b], dtype=float)
+                            for b in first])
+        modal = _stationary_sums(n, even, np.array([float(speeds[b]) for b in first]),
+                                 x_axles, np.array([e[3] for e in eigen]),
+                                 np.array([e[4] for e in eigen]), np.array([e[1] for e in eigen]),
+                                 stacked[at[0]], rows_of[at])
+        for members, e, sums in zip(part, eigen, modal, strict=True):
+            out[members] = _to_states(e[2], sums)
     return out
 
 
