@@ -20,6 +20,7 @@ keeps that figure for comparison.
     python benchmarks/bench_lanes.py --speeds 20 --seeds 25 --lanes 8 25
     python benchmarks/bench_lanes.py --window run         # the vehicle rides on after the exit
     python benchmarks/bench_lanes.py --band 0.011 0.5     # roads without the short waves
+    python benchmarks/bench_lanes.py --no-tmd --window run  # the README grid's car
 
 The two forms measured as bounds in session 18 (every lane tracker a plain max; each
 lane's whole step in one loop) are in ``git show 4467f8d:benchmarks/lanes.py``
@@ -42,13 +43,13 @@ from vbi.engine import lanes, run_batch, unrolled
 from vbi.road import ISO8608_BAND
 
 
-def batch(speeds, seeds: int, road: bool = True, band=ISO8608_BAND) -> list:
-    """The paper's case with TMDs at ``speeds`` for ``seeds`` class C seeds over ``band``
-    [cycle/m] (seeds slowest)."""
+def batch(speeds, seeds: int, road: bool = True, band=ISO8608_BAND, tmd: bool = True) -> list:
+    """The paper's case (with its TMDs unless not ``tmd``) at ``speeds`` for ``seeds`` class
+    C seeds over ``band`` [cycle/m] (seeds slowest)."""
     rough = {"kind": "iso8608", "class": "C", "band": [float(b) for b in band]}
     return [scenario_from_config({"vehicle": {"speed": float(v)},
                                   "road": {**rough, "seed": i} if road else {"kind": "smooth"},
-                                  "tmd": {"devices": PAPER_TMD_DEVICES}})
+                                  "tmd": {"devices": PAPER_TMD_DEVICES if tmd else []}})
             for i in range(seeds) for v in speeds]
 
 
@@ -86,14 +87,17 @@ def main() -> None:
                         help="output.vehicle_window of the rough batch (the smooth one's too)")
     parser.add_argument("--band", type=float, nargs=2, default=list(ISO8608_BAND),
                         metavar=("LOWER", "UPPER"), help="the roads' band [cycle/m]")
+    parser.add_argument("--no-tmd", action="store_true",
+                        help="the quarter car without TMDs (the README's Monte Carlo grid)")
     args = parser.parse_args()
+    tmd = not args.no_tmd
     window = args.window
     speeds = np.linspace(20.0, 100.0, args.speeds)
-    rough_batch = batch(speeds, args.seeds, band=args.band)
+    rough_batch = batch(speeds, args.seeds, band=args.band, tmd=tmd)
     # as many smooth scenarios as rough ones (distinct speeds): the batch's fixed cost shared
     # alike
-    smooth = batch(np.linspace(20.0, 100.0, len(rough_batch)), 1, road=False)
-    smooth_50 = batch(np.linspace(20.0, 100.0, 50), 1, road=False)
+    smooth = batch(np.linspace(20.0, 100.0, len(rough_batch)), 1, road=False, tmd=tmd)
+    smooth_50 = batch(np.linspace(20.0, 100.0, 50), 1, road=False, tmd=tmd)
     check(rough_batch[: 3 * args.speeds], max(args.lanes), window)
     check(rough_batch, max(args.lanes), window)
 
@@ -129,7 +133,7 @@ def main() -> None:
         for name, run in runs.items():
             times[name].append(best_of(run, 1) / size[name])
     base = min(times[smooth_row])
-    print(f"run_batch per scenario, paper's case with TMDs, class C, band "
+    print(f"run_batch per scenario, paper's case {'with TMDs' if tmd else 'without TMDs'}, class C, band "
           f"{args.band[0]:g}..{args.band[1]:g} cycle/m, {args.speeds} speeds x {args.seeds} "
           f"seeds, output.vehicle_window={window}, interleaved, best of {args.repeat}:")
     for name, values in times.items():
