@@ -21,3 +21,30 @@ def best_of(fn: Callable[[], object], repeat: int = 5) -> float:
         fn()
         times.append(time.perf_counter() - t0)
     return min(times)
+
+
+def machine() -> str:
+    """The CPU and the code numba generates for it, for a benchmark's first line: the
+    lanes (vbi.engine.lanes) are SIMD across seeds, so their ratios to the scalar smooth
+    kernel depend on the vector width (AVX-512 against AVX2: docs/roughness.md, Cost).
+    NUMBA_CPU_NAME / NUMBA_CPU_FEATURES, when set, are what numba compiles for."""
+    import os
+    import platform
+
+    from llvmlite import binding
+    from numba.core import config
+
+    model = platform.processor() or platform.machine()
+    try:
+        with open("/proc/cpuinfo") as info:
+            model = next((line.split(":", 1)[1].strip() for line in info
+                          if line.startswith("model name")), model)
+    except OSError:
+        pass
+    host = binding.get_host_cpu_name()
+    features = config.CPU_FEATURES or binding.get_host_cpu_features().flatten()
+    enabled = {f[1:] for f in features.split(",") if f.startswith("+")}
+    widest = next((isa for isa in ("avx512f", "avx2", "sse4.2") if isa in enabled), "none")
+    target = config.CPU_NAME or host
+    return (f"machine: {model}, {os.cpu_count()} cores; numba compiles for {target} "
+            f"(host {host}), widest vectors {widest}")

@@ -42,6 +42,8 @@ HERE = Path(__file__).resolve().parents[1]
 if "--measure" in sys.argv:  # import vbi from the tree being measured, not this one
     sys.path.insert(0, sys.argv[sys.argv.index("--measure") + 1])
 
+from _timing import machine  # noqa: E402
+
 from vbi.config import PAPER_TMD_DEVICES, scenario_from_config  # noqa: E402
 from vbi.engine import run_batch  # noqa: E402
 from vbi.engine.phase_rhs import solve_peaks  # noqa: E402
@@ -226,6 +228,7 @@ def main() -> None:
     if args.measure:
         print(json.dumps(measure(args.case, args.count)))
         return
+    print(machine())
     if args.baseline:
         compare(args.baseline, args.rounds)
         return

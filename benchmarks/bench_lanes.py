@@ -36,7 +36,7 @@ import contextlib
 from unittest import mock
 
 import numpy as np
-from _timing import best_of
+from _timing import best_of, machine
 
 from vbi.config import PAPER_TMD_DEVICES, scenario_from_config
 from vbi.engine import lanes, run_batch, unrolled
@@ -90,6 +90,7 @@ def main() -> None:
     parser.add_argument("--no-tmd", action="store_true",
                         help="the quarter car without TMDs (the README's Monte Carlo grid)")
     args = parser.parse_args()
+    print(machine())
     tmd = not args.no_tmd
     window = args.window
     speeds = np.linspace(20.0, 100.0, args.speeds)

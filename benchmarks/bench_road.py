@@ -28,7 +28,7 @@ from unittest import mock
 import numba
 import numpy as np
 import yaml
-from _timing import best_of
+from _timing import best_of, machine
 
 from vbi.config import PAPER_TMD_DEVICES, scenario_from_config
 from vbi.engine import lanes, rough, run_batch, unrolled
@@ -389,6 +389,7 @@ def main() -> None:
                         help="solver.free_vibration [s] of the engine rows (default: one "
                              "fundamental period)")
     args = parser.parse_args()
+    print(machine())
     if args.accuracy:
         accuracy()
         return

@@ -44,6 +44,7 @@ import tracemalloc
 from pathlib import Path
 
 import numpy as np
+from _timing import machine
 
 from vbi.engine import run_batch
 from vbi.sweep import build_plan, resolved_config
@@ -257,6 +258,7 @@ def main() -> None:
     args = parser.parse_args()
     global SEEDS
     SEEDS = args.seeds
+    print(machine())
     where = Path(tempfile.mkdtemp(prefix="bench_sweep_"))
     if args.checks:
         try:
