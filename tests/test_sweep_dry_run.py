@@ -9,7 +9,8 @@ bullet 6 and item 6; issue 15's leftover).
   values and store fingerprint as the list they replace) and a long range axis is
   checked at a sample of its values plus a vectorized whole-number check, which still
   refuses a bad end or a fractional mode count;
-- the compile notice is printed once per process, only when numba's cache is cold;
+- the compile notice is printed once per process, only when numba's cache is cold (a
+  kernel cached for another CPU model counts as cold: numba compiles it again);
 - the estimate's sample times each scenario in the batch a task runs it in: a passive car
   on a rough road with at least ``lanes.MIN_LANES`` seeds of its speed in its chunk
   (``lanes.MIN_LANES_GENERIC`` in a chunk too small for the unrolled fine grid) among
@@ -146,6 +147,16 @@ def test_the_compile_notice_only_when_the_cache_is_cold(monkeypatch, capsys):
 
 def test_an_empty_numba_cache_is_seen_as_cold(tmp_path):
     env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path)}
+    out = subprocess.run([sys.executable, "-c", "from vbi.compile_notice import "
+                          "kernel_cache_cold; print(kernel_cache_cold())"],
+                         env=env, capture_output=True, text=True, timeout=120)
+    assert out.stdout.strip() == "True", out.stderr
+
+
+def test_a_kernel_cached_for_another_cpu_model_is_seen_as_cold():
+    # numba keys its cache by the CPU model it tuned for (vbi.jit_target may pick one)
+    assert compile_notice.kernel_cache_cold() is False  # this suite has run the kernel
+    env = {**os.environ, "NUMBA_CPU_NAME": "haswell"}
     out = subprocess.run([sys.executable, "-c", "from vbi.compile_notice import "
                           "kernel_cache_cold; print(kernel_cache_cold())"],
                          env=env, capture_output=True, text=True, timeout=120)
