@@ -6,7 +6,8 @@ configuration is process-wide and read once its code generator exists):
   features stay the host's), and the code generator numba then builds reports that model
   in its cache key (``magic_tuple``);
 - numba's own switches (NUMBA_CPU_NAME, NUMBA_CPU_FEATURES) and VBI_CPU_TUNING=native keep
-  numba's choice, as does a host not in RETUNE;
+  numba's choice, as does a host not in RETUNE; another value of VBI_CPU_TUNING warns,
+  naming it, and tunes as the default;
 - a process that compiled with numba before importing vbi keeps the host's model: changing
   it then would mislabel numba's cache.
 - with VBI_SLOW=1: the same batches (smooth with TMDs, rough as lanes and generic, fuzzy, a
@@ -63,6 +64,16 @@ def test_the_environment_keeps_numbas_choice(env):
     name, key = probe(**env)
     assert name == env.get("NUMBA_CPU_NAME")  # numba's own value: None unless set
     assert key == env.get("NUMBA_CPU_NAME", HOST)
+
+
+def test_an_unknown_switch_value_warns_and_tunes_as_auto():
+    environ = {k: v for k, v in os.environ.items()
+               if k not in ("NUMBA_CPU_NAME", "NUMBA_CPU_FEATURES")}
+    out = subprocess.run([sys.executable, "-W", "always", "-c", PROBE.format(
+        host=HOST, compile_first=False)], env={**environ, jit_target.SWITCH: "fast"},
+        capture_output=True, text=True, check=True)
+    assert json.loads(out.stdout.strip().splitlines()[-1])[0] == jit_target.RETUNE[HOST]
+    assert f"{jit_target.SWITCH}='fast' is not understood" in out.stderr
 
 
 def test_a_host_not_in_the_table_is_left_alone():

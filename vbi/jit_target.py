@@ -21,14 +21,16 @@ afterwards would mislabel numba's cache).
 from __future__ import annotations
 
 import os
+from collections.abc import Mapping
 
 #: host CPU (LLVM's name) -> the CPU model to tune for instead, with the host's features
 RETUNE: dict[str, str] = {"znver5": "x86-64-v4"}
-#: the environment variable that keeps numba's own choice (``native``)
+#: the environment variable that keeps numba's own choice (``native``; ``auto``, the
+#: default, applies :data:`RETUNE`)
 SWITCH = "VBI_CPU_TUNING"
 
 
-def choose(environ: os._Environ | dict | None = None) -> str | None:
+def choose(environ: Mapping[str, str] | None = None) -> str | None:
     """Tune numba for :data:`RETUNE`'s model of this host, if it has one and nothing
     overrides it (module docstring).
 
@@ -39,8 +41,14 @@ def choose(environ: os._Environ | dict | None = None) -> str | None:
     environ : the environment to read (default ``os.environ``)
     """
     environ = os.environ if environ is None else environ
-    if environ.get(SWITCH, "").strip().lower() == "native":
+    switch = environ.get(SWITCH, "").strip().lower()
+    if switch == "native":
         return None
+    if switch not in ("", "auto"):
+        import warnings
+
+        warnings.warn(f"vbi: {SWITCH}={environ[SWITCH]!r} is not understood (native or auto); "
+                      "using auto", stacklevel=3)
     if environ.get("NUMBA_CPU_NAME") or environ.get("NUMBA_CPU_FEATURES"):
         return None
     from llvmlite import binding
