@@ -27,12 +27,15 @@ def machine() -> str:
     """The CPU and the code numba generates for it, for a benchmark's first line: the
     lanes (vbi.engine.lanes) are SIMD across seeds, so their ratios to the scalar smooth
     kernel depend on the vector width (AVX-512 against AVX2: docs/roughness.md, Cost).
-    NUMBA_CPU_NAME / NUMBA_CPU_FEATURES, when set, are what numba compiles for."""
+    NUMBA_CPU_NAME / NUMBA_CPU_FEATURES, when set, are what numba compiles for; the model is
+    vbi.jit_target's choice (importing vbi makes it)."""
     import os
     import platform
 
     from llvmlite import binding
     from numba.core import config
+
+    from vbi import jit_target
 
     model = platform.processor() or platform.machine()
     try:
@@ -45,6 +48,6 @@ def machine() -> str:
     features = config.CPU_FEATURES or binding.get_host_cpu_features().flatten()
     enabled = {f[1:] for f in features.split(",") if f.startswith("+")}
     widest = next((isa for isa in ("avx512f", "avx2", "sse4.2") if isa in enabled), "none")
-    target = config.CPU_NAME or host
-    return (f"machine: {model}, {os.cpu_count()} cores; numba compiles for {target} "
+    return (f"machine: {model}, {os.cpu_count()} cores; numba compiles for "
+            f"{jit_target.tuned_for()} "
             f"(host {host}), widest vectors {widest}")

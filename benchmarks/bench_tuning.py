@@ -22,7 +22,6 @@ import json
 import os
 import subprocess
 import sys
-import time
 
 import numpy as np
 
@@ -32,6 +31,7 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 def measure(repeat: int) -> dict:
     """ms per scenario of each batch in this process (best of ``repeat``)."""
     sys.path.insert(0, HERE)
+    from _timing import best_of
     from bench_lanes import batch
 
     from vbi import jit_target
@@ -50,11 +50,7 @@ def measure(repeat: int) -> dict:
     out = {"model": jit_target.tuned_for()}
     for name, (scenarios, window) in cases.items():
         run_batch(scenarios, vehicle_window=window)  # compile or load, build the tables
-        best = np.inf
-        for _ in range(repeat):
-            t0 = time.perf_counter()
-            run_batch(scenarios, vehicle_window=window)
-            best = min(best, time.perf_counter() - t0)
+        best = best_of(lambda s=scenarios, w=window: run_batch(s, vehicle_window=w), repeat)
         out[name] = best / len(scenarios) * 1e3
     return out
 
@@ -69,8 +65,6 @@ def main() -> None:
         print(json.dumps(measure(args.repeat)))
         return
     from _timing import machine
-
-    import vbi  # noqa: F401  (its choice of model, which machine() reports)
 
     print(machine())
     arms = {"numba's own": {"VBI_CPU_TUNING": "native"}, "vbi's choice": {}}

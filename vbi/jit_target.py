@@ -2,13 +2,13 @@
 
 numba compiles for the host as LLVM names it (``llvmlite.binding.get_host_cpu_name()``),
 with the host's instruction set. On an AMD Zen 5 host (``znver5``; numba 0.68, LLVM 22)
-the smooth kernel was measured 1.5x slower than the same instructions tuned for LLVM's
+the smooth kernel was measured 1.2x-1.5x slower than the same instructions tuned for LLVM's
 generic ``x86-64-v4`` (the AVX-512 level), which prefers 256-bit vectors: with the host's
-own features, a smooth scenario of the paper's case took 0.67 of the time, a rough-road
-scenario run as lanes 0.98 (``benchmarks/bench_tuning.py``; docs/engine.md, "The CPU numba
-tunes for"). The results do not depend on the tuning (numba asks for no fast-math, so
-LLVM does not reorder floating point operations): every peak and final state of a mixed
-set of batches was bit-identical under both.
+own features, a smooth scenario of the paper's case took 0.68-0.82 of the time, a
+rough-road scenario run as lanes 0.98-0.99 (``benchmarks/bench_tuning.py``;
+docs/engine.md, "The CPU numba tunes for"). The results do not depend on the tuning
+(numba asks for no fast-math, so LLVM does not reorder floating point operations): every
+peak and final state of a mixed set of batches was bit-identical under both.
 
 :func:`choose` runs when vbi is imported, before numba compiles anything. It sets
 ``numba.core.config.CPU_NAME`` for a host named in :data:`RETUNE`, and leaves numba's
