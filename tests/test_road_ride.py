@@ -224,8 +224,8 @@ def test_stationary_state_equals_the_direct_solve(x_first):
 def test_the_table_pool_keeps_each_batchs_tables_intact():
     """Road tables copied once into the process's pool: a batch reads each of its tables at
     its row, also after the pool has grown and after it has dropped other batches' tables."""
-    pool = ride_module._TablePool(limit=3 * 65_536)
     roads = [ISO8608("C", seed=s) for s in range(5)]
+    pool = ride_module._TablePool(limit=3 * roads[0].periodic_table().values.size)
     for batch in ([0, 1], [1, 2], [3, 4, 0], [2]):
         tables = {id(roads[i].periodic_table()): roads[i].periodic_table() for i in batch}
         start = pool.place(tables)

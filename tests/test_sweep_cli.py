@@ -88,12 +88,13 @@ BAD = [
     (["solver.dt=1.0"], "solver.dt=1.0: unstable"),
     (["output.histories=maybe"], "output.histories='maybe': must be true or false"),
     (["--bogus"], "--bogus: unknown option"),
-    # road (vbi.road): class, approach, seed, band
+    # road (vbi.road): class, approach, seed, band, resolution
     (["road=iso8608", "road.class=Z"], "road.class='Z'"),
     (["road=iso8608", "road.approach=-10"], "road.approach=-10.0"),
     (["road=iso8608", "road.seed=-3"], "road.seed=-3"),
     (["road=iso8608", "road.band=[3.0,0.1]"], "road.band=[3.0, 0.1]"),
     (["road=iso8608", "sweep.axes.road.seed=[0,1.5]"], "road.seed=1.5"),
+    (["road=iso8608", "road.points_per_wavelength=2"], "road.points_per_wavelength=2"),
     # values an axis replaces are still checked (they used to pass silently)
     (["vehicle.speed=abc"], "vehicle.speed='abc': must be a number"),
     (["controller=pd", "controller.kp=-1", "sweep.axes.controller=[passive]"],

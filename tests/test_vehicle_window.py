@@ -30,6 +30,8 @@ Validates:
 
 from __future__ import annotations
 
+import copy
+
 import numpy as np
 import pytest
 import xarray as xr
@@ -202,8 +204,12 @@ def test_a_store_without_the_key_keeps_its_fingerprint(tmp_path):
                           file_option_loader()).spec()
     assert "vehicle_window" not in plain["physics"]["output"]
     assert run_ == plain
-    # what the code before the key (304b61e) computed for this grid
-    assert fingerprint(plain) == "546f834f6f0c33d3"
+    # what the code before the key (304b61e) computed for this grid, whose road section has
+    # since gained road.points_per_wavelength (a finer table before it: another road, so
+    # older rough stores are meant not to match)
+    before = copy.deepcopy(plain)
+    assert before["physics"]["road"].pop("points_per_wavelength") == 8
+    assert fingerprint(before) == "546f834f6f0c33d3"
     assert crossing["physics"]["output"]["vehicle_window"] == "crossing"
 
 

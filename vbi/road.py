@@ -33,6 +33,7 @@ from typing import Any
 
 import numba
 import numpy as np
+import scipy.fft
 
 from vbi.errors import ConfigError, check_keys, check_number
 
@@ -55,8 +56,15 @@ ISO8608_BAND = (0.011, 2.83)
 #: 5.8e3 components, 11+ in the lowest octave). A run may ride at most this far.
 ROAD_PERIOD = 2048.0
 #: Table points per shortest wavelength 1 / n_upper (cubic Hermite with exact slopes:
-#: interpolation error below (pi/4)^4/384 = 0.1 % of the shortest component).
+#: interpolation error below (pi/4)^4/384 = 0.1 % of the shortest component): the default of
+#: ``road.points_per_wavelength`` for ISO 8608 roads, and a harmonic road's table (4 of them
+#: a wavelength). An ISO 8608 table has :func:`iso_table_size` points; the engine takes one
+#: fine step a table cell, so its cost on a rough road scales with this (docs/roughness.md,
+#: Generation and Cost)
 POINTS_PER_WAVELENGTH = 8
+#: the range ``road.points_per_wavelength`` may take: 4 keeps the interpolation error below
+#: 1.6 % of the shortest component, 32 costs 4 times the default's steps and table memory
+POINTS_PER_WAVELENGTH_RANGE = (4.0, 32.0)
 #: ISO 8608 tables kept per process (about 1 MB each with the default band, and as much
 #: again in the engine's pool of tables, vbi.engine.ride): room for the 100 seeds of a
 #: Monte Carlo sweep, so that a worker builds each road once however its chunks come
@@ -66,7 +74,8 @@ TABLE_CACHE = 128
 ROAD_KINDS = ("smooth", "iso8608", "harmonic")
 ROAD_DEFAULTS: dict[str, dict[str, Any]] = {
     "smooth": {},
-    "iso8608": {"class": "A", "seed": 0, "band": list(ISO8608_BAND), "approach": 100.0},
+    "iso8608": {"class": "A", "seed": 0, "band": list(ISO8608_BAND), "approach": 100.0,
+                "points_per_wavelength": POINTS_PER_WAVELENGTH},
     "harmonic": {"amplitude": 0.005, "wavelength": 10.0, "approach": 100.0},
 }
 
@@ -284,12 +293,16 @@ class ISO8608:
     seed : non-negative integer; one seed is one road
     band : (lower, upper) spatial frequencies [cycle/m], 0 < lower < upper
     approach : road ridden before the span [m], >= 0
+    points_per_wavelength : table points per shortest wavelength 1 / band[1], in
+        :data:`POINTS_PER_WAVELENGTH_RANGE` (the road's resolution: docs/roughness.md,
+        Generation)
     """
 
     road_class: str = "A"
     seed: int = 0
     band: tuple[float, float] = ISO8608_BAND
     approach: float = 100.0
+    points_per_wavelength: float = POINTS_PER_WAVELENGTH
     kind: str = "iso8608"
 
     def __post_init__(self) -> None:
@@ -310,6 +323,13 @@ class ISO8608:
             raise ConfigError("road.band[0]", lower, f"must be >= 1/{ROAD_PERIOD:g} cycle/m "
                               "(the frequency step of the generated profile)")
         check_number("road.approach", self.approach, strict=False, unit=" [m]")
+        fewest, most = POINTS_PER_WAVELENGTH_RANGE
+        points = check_number("road.points_per_wavelength", self.points_per_wavelength)
+        if not fewest <= points <= most:
+            raise ConfigError("road.points_per_wavelength", self.points_per_wavelength,
+                              f"must be in [{fewest:g}, {most:g}] (table points per shortest "
+                              "wavelength)")
+        object.__setattr__(self, "points_per_wavelength", points)
         object.__setattr__(self, "seed", int(self.seed))
         object.__setattr__(self, "band", (lower, upper))
 
@@ -354,7 +374,7 @@ class ISO8608:
             raise ConfigError("road.approach", self.approach,
                               f"the ridden stretch {x_end - x_start:.6g} m exceeds the "
                               f"profile period {ROAD_PERIOD:g} m")
-        return _iso_table(self.road_class, self.seed, self.band)
+        return _iso_table(self.road_class, self.seed, self.band, self.points_per_wavelength)
 
     def periodic_table(self) -> ProfileTable:
         """The whole period tabulated (the table the engine rides, cached per process)."""
@@ -387,12 +407,27 @@ def _iso_harmonics(road_class: str, seed: int,
     return out
 
 
+def iso_table_size(upper: float, points_per_wavelength: float = POINTS_PER_WAVELENGTH) -> int:
+    """Points of an ISO 8608 road's table over its period: the smallest even 5-smooth
+    number (a fast inverse FFT size) with at least ``points_per_wavelength`` points per
+    shortest wavelength 1 / ``upper``. (Until 2026-12-24 the size was rounded up to a power
+    of two: 65,536 points, 11.3 a wavelength, with the default band.)
+
+    Parameters
+    ----------
+    upper : the band's upper spatial frequency [cycle/m]
+    points_per_wavelength : the fewest table points per shortest wavelength
+    """
+    half = math.ceil(points_per_wavelength * upper * ROAD_PERIOD / 2.0)
+    return 2 * scipy.fft.next_fast_len(half, real=True)
+
+
 @functools.lru_cache(maxsize=TABLE_CACHE)
-def _iso_table(road_class: str, seed: int, band: tuple[float, float]) -> ProfileTable:
+def _iso_table(road_class: str, seed: int, band: tuple[float, float],
+               points_per_wavelength: float = POINTS_PER_WAVELENGTH) -> ProfileTable:
     """The table of one road, built once per process (a seed ridden at many speeds)."""
     road = ISO8608(road_class, seed, band)
-    upper = band[1]
-    m = 1 << math.ceil(math.log2(POINTS_PER_WAVELENGTH * upper * ROAD_PERIOD))
+    m = iso_table_size(band[1], points_per_wavelength)
     k, amplitude, phase = road.components()
     spectrum = np.zeros(m // 2 + 1, dtype=np.complex128)
     spectrum[k] = amplitude * np.exp(1j * phase)
@@ -440,5 +475,7 @@ def build_road(section: Mapping[str, Any]) -> Road:
         band = params.get("band", ISO8608_BAND)
         return ISO8608(road_class=params.get("class", "A"), seed=params.get("seed", 0),
                        band=tuple(band) if isinstance(band, list) else band,
-                       approach=params.get("approach", 100.0))
+                       approach=params.get("approach", 100.0),
+                       points_per_wavelength=params.get("points_per_wavelength",
+                                                        POINTS_PER_WAVELENGTH))
     raise ConfigError("road.kind", kind, f"must be one of {list(ROAD_KINDS)}")

@@ -89,6 +89,7 @@ AXIS_ATTRS: dict[str, tuple[str, str]] = {
     "road.class": ("", "ISO 8608 road class"),
     "road.seed": ("1", "random road seed (Monte Carlo sample)"),
     "road.approach": ("m", "road ridden before the span"),
+    "road.points_per_wavelength": ("1", "road table points per shortest wavelength"),
     "road.amplitude": ("m", "harmonic road amplitude"),
     "road.wavelength": ("m", "harmonic road wavelength"),
 }
