@@ -40,13 +40,16 @@ from _timing import best_of, machine
 
 from vbi.config import PAPER_TMD_DEVICES, scenario_from_config
 from vbi.engine import lanes, run_batch, unrolled
-from vbi.road import ISO8608_BAND
+from vbi.road import ISO8608_BAND, POINTS_PER_WAVELENGTH, iso_table_size
 
 
-def batch(speeds, seeds: int, road: bool = True, band=ISO8608_BAND, tmd: bool = True) -> list:
+def batch(speeds, seeds: int, road: bool = True, band=ISO8608_BAND, tmd: bool = True,
+          points: float = POINTS_PER_WAVELENGTH) -> list:
     """The paper's case (with its TMDs unless not ``tmd``) at ``speeds`` for ``seeds`` class
-    C seeds over ``band`` [cycle/m] (seeds slowest)."""
-    rough = {"kind": "iso8608", "class": "C", "band": [float(b) for b in band]}
+    C seeds over ``band`` [cycle/m] (seeds slowest), their tables ``points`` a shortest
+    wavelength (``road.points_per_wavelength``)."""
+    rough = {"kind": "iso8608", "class": "C", "band": [float(b) for b in band],
+             "points_per_wavelength": float(points)}
     return [scenario_from_config({"vehicle": {"speed": float(v)},
                                   "road": {**rough, "seed": i} if road else {"kind": "smooth"},
                                   "tmd": {"devices": PAPER_TMD_DEVICES if tmd else []}})
@@ -135,7 +138,8 @@ def main() -> None:
             times[name].append(best_of(run, 1) / size[name])
     base = min(times[smooth_row])
     print(f"run_batch per scenario, paper's case {'with TMDs' if tmd else 'without TMDs'}, class C, band "
-          f"{args.band[0]:g}..{args.band[1]:g} cycle/m, {args.speeds} speeds x {args.seeds} "
+          f"{args.band[0]:g}..{args.band[1]:g} cycle/m ({iso_table_size(args.band[1])}-point "
+          f"tables), {args.speeds} speeds x {args.seeds} "
           f"seeds, output.vehicle_window={window}, interleaved, best of {args.repeat}:")
     for name, values in times.items():
         print(f"  {name:36s} {min(values) * 1e3:8.3f} ms  {min(values) / base:6.2f}x smooth")
