@@ -65,8 +65,8 @@ POINTS_PER_WAVELENGTH = 8
 #: the range ``road.points_per_wavelength`` may take: 4 keeps the interpolation error below
 #: 1.6 % of the shortest component, 32 costs 4 times the default's steps and table memory
 POINTS_PER_WAVELENGTH_RANGE = (4.0, 32.0)
-#: ISO 8608 tables kept per process (about 1 MB each with the default band, and as much
-#: again in the engine's pool of tables, vbi.engine.ride): room for the 100 seeds of a
+#: ISO 8608 tables kept per process (0.75 MB each with the default band and resolution,
+#: and as much again in the engine's pool of tables, vbi.engine.ride): room for the 100 seeds of a
 #: Monte Carlo sweep, so that a worker builds each road once however its chunks come
 #: (docs/roughness.md, Generation: 300 builds instead of 1,100-1,300 on 3 workers)
 TABLE_CACHE = 128
