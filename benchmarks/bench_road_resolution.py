@@ -3,8 +3,8 @@
 For each resolution: the peaks of a Monte Carlo batch (``--speeds`` speeds 20-100 m/s x
 ``--seeds`` class C seeds, the paper's car with its TMDs or ``--no-tmd`` without, the
 default band) against the same batch on a table of ``--reference`` points a shortest
-wavelength (each peak's worst relative error, its signed median and how often it is
-below the reference), and the cost of the
+wavelength (each peak's worst relative error, the median of its magnitude, its signed
+median and how often it is below the reference), and the cost of the
 bench_lanes batch (10 speeds x 64 seeds, as lanes) per scenario against a smooth batch of as
 many scenarios, interleaved with it in one run (one resolution at a time, so that its 64
 roads' tables stay cached, as a Monte Carlo sweep's do), best of ``--repeat``.
@@ -32,9 +32,9 @@ NAMES = ("body_acc_max", "midspan_acc_max", "suspension_stroke_max", "body_acc_r
          "body_disp_max", "midspan_disp_max")
 
 
-def errors(points, reference, speeds, seeds, tmd, window) -> dict[str, tuple[float, float, float]]:
-    """(worst, median, fraction below) of each peak's relative error at ``points`` against
-    ``reference`` (the median and the fraction signed: below the reference's peak)."""
+def errors(points, reference, speeds, seeds, tmd, window) -> dict[str, tuple[float, ...]]:
+    """(worst, median of the magnitude, signed median, fraction below) of each peak's
+    relative error at ``points`` against ``reference``."""
     def peaks(p):
         return run_batch(batch(speeds, seeds, tmd=tmd, points=p), vehicle_window=window).peaks
 
@@ -42,7 +42,8 @@ def errors(points, reference, speeds, seeds, tmd, window) -> dict[str, tuple[flo
     out = {}
     for name in NAMES:
         e = (got[name] - ref[name]) / np.abs(ref[name])
-        out[name] = (float(np.abs(e).max()), float(np.median(e)), float(np.mean(e < 0)))
+        out[name] = (float(np.abs(e).max()), float(np.median(np.abs(e))), float(np.median(e)),
+                     float(np.mean(e < 0)))
     return out
 
 
@@ -67,8 +68,8 @@ def main() -> None:
           f"{args.speeds} speeds x {args.seeds} seeds, output.vehicle_window={window}:")
     for p in args.points:
         found = errors(p, args.reference, speeds, args.seeds, tmd, window)
-        text = "; ".join(f"{n} {w * 100:.3f} % (median {m * 100:+.4f} %, low in {low:.0%})"
-                         for n, (w, m, low) in found.items())
+        text = "; ".join(f"{n} {w * 100:.3f} % (median {m * 100:.4f} %, signed {sm * 100:+.4f} "
+                         f"%, low in {low:.0%})" for n, (w, m, sm, low) in found.items())
         print(f"  {p:5g} points ({iso_table_size(upper, p):6d}): {text}", flush=True)
     if args.no_cost:
         return

@@ -7,12 +7,17 @@ Validates:
 - the size changes only the grid, not the road: the table's values are the harmonic sum
   (``road.harmonics()``) at its points within 1e-12 of the profile's standard deviation,
   and a table of twice the points holds the default table's values at every other point;
-- the peaks converge with the resolution, to 4th order: against a table of 32 points a
-  wavelength, the quarter car's and the deck's acceleration peaks at the default 8 points
+- the peaks converge with the resolution (between the 2nd and the 4th power of the cell):
+  against a table of 32 points a wavelength, the quarter car's and the deck's acceleration peaks at the default 8 points
   are within 0.5 % (here 0.13 %; the worst over 80 scenarios 0.22 %, docs/roughness.md,
   Generation), the suspension stroke's within 0.1 %, the displacements' within 1e-6, and
-  every error at 16 points is at most a third of the error at 8 (4th order would give a
-  sixteenth; measured 0.07-0.21);
+  every error at 16 points is at most a third of the error at 8 (measured 0.07-0.21: 4th
+  order would give a sixteenth, 2nd a quarter);
+- a batch that mixes resolutions runs each as a batch of its own would (lanes: bit-identical
+  peaks), and the key is a sweep axis that does not split batches;
+- 8 and 8.0 are one resolution (one resolved config, one store fingerprint), the yaml's
+  defaults are vbi.road's, and an older rough store's spec, without the key, is told apart
+  naming it;
 - bad values name the key and the value (a number in [4, 32]; not a key of the harmonic
   road); the command-line case (one line, exit 2) is in tests/test_sweep_cli.py.
 """
@@ -30,10 +35,14 @@ from vbi.errors import ConfigError
 from vbi.road import (
     ISO8608,
     ISO8608_BAND,
-    POINTS_PER_WAVELENGTH,
+    ISO8608_POINTS_PER_WAVELENGTH,
+    ROAD_DEFAULTS,
     ROAD_PERIOD,
     iso_table_size,
 )
+from vbi.sweep.grid import Grid, collect_axes
+from vbi.sweep.plan import build_plan, file_option_loader
+from vbi.sweep.store import describe_difference, fingerprint
 
 
 def _five_smooth(m: int) -> bool:
@@ -55,7 +64,8 @@ def test_table_size_is_the_smallest_even_five_smooth_size_with_the_points(upper,
 
 def test_the_default_table():
     table = ISO8608("C", seed=3).table()
-    assert POINTS_PER_WAVELENGTH == 8 and table.values.size == 46_656
+    assert ISO8608_POINTS_PER_WAVELENGTH == 8 and table.values.size == 46_656
+    assert iso_table_size(2.83, 11.3) == 65_536  # the table before the key
     assert table.dx == pytest.approx(ROAD_PERIOD / 46_656) and table.dx <= 1 / (8 * 2.83)
 
 
@@ -84,7 +94,7 @@ def _peaks(points: float) -> dict[str, np.ndarray]:
     return run_batch(scenarios).peaks
 
 
-def test_peaks_converge_with_the_resolution_to_fourth_order():
+def test_peaks_converge_with_the_resolution():
     fine, default, double = _peaks(32), _peaks(8), _peaks(16)
 
     def error(peaks, name):
@@ -114,3 +124,57 @@ def test_the_harmonic_road_has_no_resolution_key():
     assert err.value.key == "road.points_per_wavelength" and "unknown key" in err.value.reason
     assert resolve({"road": {"kind": "iso8608"}})["road"]["points_per_wavelength"] == 8
     assert list(ISO8608_BAND) == resolve({"road": {"kind": "iso8608"}})["road"]["band"]
+
+
+def test_a_batch_of_two_resolutions_runs_each_as_its_own_batch():
+    def scenarios(points):
+        return [scenario_from_config({
+            "vehicle": {"speed": 40.0}, "tmd": {"devices": []},
+            "road": {"kind": "iso8608", "class": "C", "seed": s,
+                     "points_per_wavelength": points}}) for s in range(16)]
+
+    coarse, fine = scenarios(8), scenarios(12)
+    mixed = run_batch(coarse + fine).peaks
+    alone = [run_batch(coarse).peaks, run_batch(fine).peaks]
+    for name in ("body_acc_max", "midspan_acc_max", "suspension_stroke_max"):
+        np.testing.assert_array_equal(mixed[name], np.concatenate([a[name] for a in alone]))
+        assert not np.array_equal(alone[0][name], alone[1][name])
+
+
+def test_the_resolution_is_a_sweep_axis_that_shares_batches():
+    base = resolve({"road": {"kind": "iso8608", "class": "C"}})
+    axes = collect_axes({"road": {"points_per_wavelength": [8, 12]}}, base,
+                        file_option_loader())
+    assert [a.dim for a in axes] == ["points_per_wavelength"] and not axes[0].structural
+    grid = Grid(base, tuple(axes), chunks=(2,))
+    built = grid.scenarios((slice(0, 2),))
+    assert [r.road.table().values.size for r in built] == [46_656, iso_table_size(2.83, 12)]
+    assert len({r.structure() for r in built}) == 1
+
+
+def _rough_config(points):
+    road = {"kind": "iso8608", "class": "C"}
+    if points is not None:
+        road["points_per_wavelength"] = points
+    return {"road": road, "sweep": {"axes": {"vehicle": {"speed": [30.0, 60.0]},
+                                             "road": {"seed": [0, 1]}}}}
+
+
+def test_eight_and_eight_point_zero_are_one_resolution_and_old_stores_are_told_apart():
+    loader = file_option_loader()
+    given = {p: build_plan(_rough_config(p), loader).spec() for p in (None, 8, 8.0)}
+    assert fingerprint(given[None]) == fingerprint(given[8]) == fingerprint(given[8.0])
+    old = {**given[None], "physics": {**given[None]["physics"],
+                                      "road": dict(given[None]["physics"]["road"])}}
+    del old["physics"]["road"]["points_per_wavelength"]  # a store from before the key
+    assert fingerprint(old) != fingerprint(given[None])
+    assert "road.points_per_wavelength: <absent> -> 8.0" in describe_difference(
+        old, given[None])
+
+
+def test_the_yaml_defaults_are_vbi_roads():
+    loader = file_option_loader()
+    for kind, defaults in ROAD_DEFAULTS.items():
+        section = dict(loader("road", kind))
+        assert section.pop("kind") == kind
+        assert section == defaults, kind

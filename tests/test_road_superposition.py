@@ -127,7 +127,7 @@ def _lookups_both_ways(row, values, slopes, x_start, advance, steps):
 
 @pytest.mark.parametrize("road, x_start, advance, steps", [
     (ISO8608("C", seed=4), 2048.0 - 3.3, 0.0297, 400),   # across the table's wrap
-    (ISO8608("C", seed=4), -1.7, 0.03125, 200),           # behind the entry, on nodes
+    (ISO8608("C", seed=4), -1.7, ISO8608("C", seed=4).table().dx, 200),  # behind the entry, on nodes
     (Harmonic(amplitude=0.01, wavelength=0.7), 0.2, 0.0213, 2000),  # ~60 periods
 ])
 def test_road_by_cells_equals_hermite(road, x_start, advance, steps):
@@ -136,7 +136,7 @@ def test_road_by_cells_equals_hermite(road, x_start, advance, steps):
     scale = np.abs(got[:, :2]).max(axis=0)
     assert scale.min() > 0.0
     np.testing.assert_allclose(got[:, 2], got[:, 0], rtol=0, atol=1e-12 * scale[0])
-    # a position 65,000 cells into the table is rounded to ~1e-11 of a cell either way; the
+    # a position 46,000 cells into the table is rounded to ~1e-11 of a cell either way; the
     # slope moves with the road's curvature, ~3e-12 of its scale here
     np.testing.assert_allclose(got[:, 3], got[:, 1], rtol=0, atol=1e-10 * scale[1])
 

@@ -205,8 +205,9 @@ def test_a_store_without_the_key_keeps_its_fingerprint(tmp_path):
     assert "vehicle_window" not in plain["physics"]["output"]
     assert run_ == plain
     # what the code before the key (304b61e) computed for this grid, whose road section has
-    # since gained road.points_per_wavelength (a finer table before it: another road, so
-    # older rough stores are meant not to match)
+    # since gained road.points_per_wavelength (rough stores from before it no longer match:
+    # their tables were a power of two, at this grid's band the same 16,384 points, at the
+    # default band finer, another road)
     before = copy.deepcopy(plain)
     assert before["physics"]["road"].pop("points_per_wavelength") == 8
     assert fingerprint(before) == "546f834f6f0c33d3"

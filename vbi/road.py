@@ -33,7 +33,6 @@ from typing import Any
 
 import numba
 import numpy as np
-import scipy.fft
 
 from vbi.errors import ConfigError, check_keys, check_number
 
@@ -55,13 +54,17 @@ ISO8608_BAND = (0.011, 2.83)
 #: (about 2.3e4 components over the default band would need P = 8192; 2048 m gives
 #: 5.8e3 components, 11+ in the lowest octave). A run may ride at most this far.
 ROAD_PERIOD = 2048.0
-#: Table points per shortest wavelength 1 / n_upper (cubic Hermite with exact slopes:
-#: interpolation error below (pi/4)^4/384 = 0.1 % of the shortest component): the default of
-#: ``road.points_per_wavelength`` for ISO 8608 roads, and a harmonic road's table (4 of them
-#: a wavelength). An ISO 8608 table has :func:`iso_table_size` points; the engine takes one
-#: fine step a table cell, so its cost on a rough road scales with this (docs/roughness.md,
-#: Generation and Cost)
+#: Table points per wavelength of a harmonic road (4 times this a wavelength) and, before
+#: ``road.points_per_wavelength`` existed, the fewest per shortest wavelength of an ISO 8608
+#: table (cubic Hermite with exact slopes: interpolation error below (pi/4)^4/384 = 0.1 %
+#: of the shortest component)
 POINTS_PER_WAVELENGTH = 8
+#: The default of ``road.points_per_wavelength``: an ISO 8608 table's points per shortest
+#: wavelength 1 / n_upper (:func:`iso_table_size`). The engine takes one fine step a table
+#: cell, so a rough scenario's cost scales with it; the default's acceleration peaks are
+#: within 0.22 % of the continuous profile's, 12 points' within 0.08 % (docs/roughness.md,
+#: Generation, "The resolution"). Its value is also in vbi/conf/road/iso8608.yaml.
+ISO8608_POINTS_PER_WAVELENGTH = 8.0
 #: the range ``road.points_per_wavelength`` may take: 4 keeps the interpolation error below
 #: 1.6 % of the shortest component, 32 costs 4 times the default's steps and table memory
 POINTS_PER_WAVELENGTH_RANGE = (4.0, 32.0)
@@ -75,7 +78,7 @@ ROAD_KINDS = ("smooth", "iso8608", "harmonic")
 ROAD_DEFAULTS: dict[str, dict[str, Any]] = {
     "smooth": {},
     "iso8608": {"class": "A", "seed": 0, "band": list(ISO8608_BAND), "approach": 100.0,
-                "points_per_wavelength": POINTS_PER_WAVELENGTH},
+                "points_per_wavelength": ISO8608_POINTS_PER_WAVELENGTH},
     "harmonic": {"amplitude": 0.005, "wavelength": 10.0, "approach": 100.0},
 }
 
@@ -302,7 +305,7 @@ class ISO8608:
     seed: int = 0
     band: tuple[float, float] = ISO8608_BAND
     approach: float = 100.0
-    points_per_wavelength: float = POINTS_PER_WAVELENGTH
+    points_per_wavelength: float = ISO8608_POINTS_PER_WAVELENGTH
     kind: str = "iso8608"
 
     def __post_init__(self) -> None:
@@ -407,7 +410,8 @@ def _iso_harmonics(road_class: str, seed: int,
     return out
 
 
-def iso_table_size(upper: float, points_per_wavelength: float = POINTS_PER_WAVELENGTH) -> int:
+def iso_table_size(upper: float,
+                   points_per_wavelength: float = ISO8608_POINTS_PER_WAVELENGTH) -> int:
     """Points of an ISO 8608 road's table over its period: the smallest even 5-smooth
     number (a fast inverse FFT size) with at least ``points_per_wavelength`` points per
     shortest wavelength 1 / ``upper``. (Until 2026-12-24 the size was rounded up to a power
@@ -418,13 +422,24 @@ def iso_table_size(upper: float, points_per_wavelength: float = POINTS_PER_WAVEL
     upper : the band's upper spatial frequency [cycle/m]
     points_per_wavelength : the fewest table points per shortest wavelength
     """
-    half = math.ceil(points_per_wavelength * upper * ROAD_PERIOD / 2.0)
-    return 2 * scipy.fft.next_fast_len(half, real=True)
+    need = math.ceil(points_per_wavelength * upper * ROAD_PERIOD)
+    best = None
+    five = 1
+    while five <= 2 * need:  # 2^a 3^b 5^c with a >= 1, the least at or above need
+        three = five
+        while three <= 2 * need:
+            size = 2 * three
+            while size < need:
+                size *= 2
+            best = size if best is None else min(best, size)
+            three *= 3
+        five *= 5
+    return best
 
 
 @functools.lru_cache(maxsize=TABLE_CACHE)
 def _iso_table(road_class: str, seed: int, band: tuple[float, float],
-               points_per_wavelength: float = POINTS_PER_WAVELENGTH) -> ProfileTable:
+               points_per_wavelength: float = ISO8608_POINTS_PER_WAVELENGTH) -> ProfileTable:
     """The table of one road, built once per process (a seed ridden at many speeds)."""
     road = ISO8608(road_class, seed, band)
     m = iso_table_size(band[1], points_per_wavelength)
@@ -459,7 +474,9 @@ def resolve_road(given: Any) -> dict[str, Any]:
     out = {"kind": kind, **road_defaults(kind)}
     check_keys("road", given, out, f"unknown key for road.kind={kind}; known: {sorted(out)}")
     out.update(given)
-    build_road(out)  # validates every value now, before any work
+    road = build_road(out)  # validates every value now, before any work
+    if kind == "iso8608":  # 8 and 8.0 are one table: one fingerprint
+        out["points_per_wavelength"] = road.points_per_wavelength
     return out
 
 
@@ -477,5 +494,5 @@ def build_road(section: Mapping[str, Any]) -> Road:
                        band=tuple(band) if isinstance(band, list) else band,
                        approach=params.get("approach", 100.0),
                        points_per_wavelength=params.get("points_per_wavelength",
-                                                        POINTS_PER_WAVELENGTH))
+                                                        ISO8608_POINTS_PER_WAVELENGTH))
     raise ConfigError("road.kind", kind, f"must be one of {list(ROAD_KINDS)}")

@@ -34,7 +34,7 @@ import numba
 import numpy as np
 from scipy.linalg import expm
 
-from vbi.road import TABLE_CACHE, hermite_in
+from vbi.road import ISO8608_BAND, TABLE_CACHE, hermite_in, iso_table_size
 from vbi.vehicle import VehicleMatrices
 
 #: Columns of a scenario's road row in the kernel: on (0/1), x0 [m], dx [m], period [m],
@@ -256,7 +256,8 @@ class _TablePool:
     """The distinct road tables a process rides, end to end in two arrays it keeps.
 
     A batch's kernel reads its tables from one pair of arrays; concatenating every table
-    of every batch anew (1 MB per default-band road) cost more than the stationary starts.
+    of every batch anew (0.75 MB per road of the default band and resolution; 1 MB before
+    2026-12-24) cost more than the stationary starts.
     Each table is copied in once, the first time a batch rides it; when the pool would
     outgrow ``limit`` points it keeps only the tables of the batch asking. Arrays already
     handed out are never written where they hold a table, so a kernel running in another
@@ -305,9 +306,9 @@ class _TablePool:
         self.values, self.slopes = values, slopes
 
 
-#: the tables of this process (vbi.road.TABLE_CACHE default-band roads before it keeps
-#: only a batch's)
-_TABLES = _TablePool(limit=TABLE_CACHE * 65_536)
+#: the tables of this process (vbi.road.TABLE_CACHE roads of the default band and
+#: resolution before it keeps only a batch's: fewer at a finer road.points_per_wavelength)
+_TABLES = _TablePool(limit=TABLE_CACHE * iso_table_size(ISO8608_BAND[1]))
 
 
 def road_tables(roads: list) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

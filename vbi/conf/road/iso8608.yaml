@@ -7,5 +7,5 @@ class: A                     # A..H
 seed: 0                      # non-negative integer: one seed is one road
 band: [0.011, 2.83]          # spatial frequencies [cycle/m] (ISO 8608 range)
 approach: 100.0              # road ridden before the span [m]
-points_per_wavelength: 8     # table points per shortest wavelength 1/band[1], 4..32: the
+points_per_wavelength: 8.0   # table points per shortest wavelength 1/band[1], 4..32: the
                              # road's resolution (one engine step a point; docs/roughness.md)
