@@ -40,11 +40,11 @@ from _timing import best_of, machine
 
 from vbi.config import PAPER_TMD_DEVICES, scenario_from_config
 from vbi.engine import lanes, run_batch, unrolled
-from vbi.road import ISO8608_BAND, POINTS_PER_WAVELENGTH, iso_table_size
+from vbi.road import ISO8608_BAND, ISO8608_POINTS_PER_WAVELENGTH, iso_table_size
 
 
 def batch(speeds, seeds: int, road: bool = True, band=ISO8608_BAND, tmd: bool = True,
-          points: float = POINTS_PER_WAVELENGTH) -> list:
+          points: float = ISO8608_POINTS_PER_WAVELENGTH) -> list:
     """The paper's case (with its TMDs unless not ``tmd``) at ``speeds`` for ``seeds`` class
     C seeds over ``band`` [cycle/m] (seeds slowest), their tables ``points`` a shortest
     wavelength (``road.points_per_wavelength``)."""
