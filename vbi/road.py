@@ -16,6 +16,8 @@ the grid k / P, the sum at the points x_j = j P / M of one period is exactly an 
 real FFT of size M: the profile is tabulated (values and exact slopes) in O(M log M),
 and evaluated between grid points by cubic Hermite interpolation (C^1, so the contact
 velocity v r'(x) is continuous). The profile is periodic with period P = ROAD_PERIOD.
+M (:func:`iso_table_size`) gives ``road.points_per_wavelength`` points per shortest
+wavelength, 8 by default: the road's resolution, which the engine steps at.
 
 The phases come from ``numpy.random.Generator(PCG64(seed)).random(K)`` alone: no
 global state, nothing depends on the chunk, the worker or the scenario's speed, so one
