@@ -32,13 +32,14 @@ NAMES = ("body_acc_max", "midspan_acc_max", "suspension_stroke_max", "body_acc_r
          "body_disp_max", "midspan_disp_max")
 
 
-def errors(points, reference, speeds, seeds, tmd, window) -> dict[str, tuple[float, ...]]:
-    """(worst, median of the magnitude, signed median, fraction below) of each peak's
-    relative error at ``points`` against ``reference``."""
-    def peaks(p):
-        return run_batch(batch(speeds, seeds, tmd=tmd, points=p), vehicle_window=window).peaks
+def peaks(points, speeds, seeds, tmd, window) -> dict[str, np.ndarray]:
+    """The Monte Carlo batch's peaks on tables of ``points`` a shortest wavelength."""
+    return run_batch(batch(speeds, seeds, tmd=tmd, points=points), vehicle_window=window).peaks
 
-    ref, got = peaks(reference), peaks(points)
+
+def errors(got, ref) -> dict[str, tuple[float, ...]]:
+    """(worst, median of the magnitude, signed median, fraction below) of each peak's
+    relative error in ``got`` against ``ref``."""
     out = {}
     for name in NAMES:
         e = (got[name] - ref[name]) / np.abs(ref[name])
@@ -66,8 +67,9 @@ def main() -> None:
     print(f"peaks against {args.reference:g} points a wavelength "
           f"({iso_table_size(upper, args.reference)} a table), {car}, class C, "
           f"{args.speeds} speeds x {args.seeds} seeds, output.vehicle_window={window}:")
+    ref = peaks(args.reference, speeds, args.seeds, tmd, window)
     for p in args.points:
-        found = errors(p, args.reference, speeds, args.seeds, tmd, window)
+        found = errors(peaks(p, speeds, args.seeds, tmd, window), ref)
         text = "; ".join(f"{n} {w * 100:.3f} % (median {m * 100:.4f} %, signed {sm * 100:+.4f} "
                          f"%, low in {low:.0%})" for n, (w, m, sm, low) in found.items())
         print(f"  {p:5g} points ({iso_table_size(upper, p):6d}): {text}", flush=True)
@@ -92,6 +94,7 @@ def main() -> None:
         base, cost = min(times["smooth"]), min(times["rough"])
         print(f"  {p:5g} points, lanes of 64  {cost * 1e3:7.3f} ms against {base * 1e3:7.3f} ms "
               f"smooth: {cost / base:5.2f}x", flush=True)
+
 
 if __name__ == "__main__":
     main()

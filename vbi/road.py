@@ -35,6 +35,7 @@ from typing import Any
 
 import numba
 import numpy as np
+import scipy.fft
 
 from vbi.errors import ConfigError, check_keys, check_number
 
@@ -424,24 +425,14 @@ def iso_table_size(upper: float,
     upper : the band's upper spatial frequency [cycle/m]
     points_per_wavelength : the fewest table points per shortest wavelength
     """
-    need = math.ceil(points_per_wavelength * upper * ROAD_PERIOD)
-    best = None
-    five = 1
-    while five <= 2 * need:  # 2^a 3^b 5^c with a >= 1, the least at or above need
-        three = five
-        while three <= 2 * need:
-            size = 2 * three
-            while size < need:
-                size *= 2
-            best = size if best is None else min(best, size)
-            three *= 3
-        five *= 5
-    return best
+    # an even size 2k has the points when k >= half; scipy's fast real-FFT sizes are 5-smooth
+    half = math.ceil(points_per_wavelength * upper * ROAD_PERIOD / 2.0)
+    return 2 * scipy.fft.next_fast_len(half, real=True)
 
 
 @functools.lru_cache(maxsize=TABLE_CACHE)
 def _iso_table(road_class: str, seed: int, band: tuple[float, float],
-               points_per_wavelength: float = ISO8608_POINTS_PER_WAVELENGTH) -> ProfileTable:
+               points_per_wavelength: float) -> ProfileTable:
     """The table of one road, built once per process (a seed ridden at many speeds)."""
     road = ISO8608(road_class, seed, band)
     m = iso_table_size(band[1], points_per_wavelength)
